@@ -1,0 +1,155 @@
+"""The pymunk/Chipmunk2D platform: impulse contacts, batch force pass.
+
+Chipmunk resolves contacts with impulses, not springs. The spring-dashpot
+model enters through restitution: each pair kind gets the e that (k_N, γ_N)
+give it, and since Chipmunk multiplies two shapes' elasticities, particles get
+√e_pair and walls e_wall/√e_pair. Friction is zero: the paper's contact is
+normal-only.
+
+pymunk's length defaults assume pixels; ``collision_slop`` is set from the
+particle diameter instead.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pymunk
+import pymunk.batch as batch
+
+from .. import contact
+from ..forces import StokesDrag, constant_force
+
+_GET = batch.BodyFields.BODY_ID | batch.BodyFields.POSITION | batch.BodyFields.VELOCITY
+_SET = batch.BodyFields.FORCE
+
+
+class PymunkEngine:
+    """Chipmunk's semi-implicit Euler with an impulse solver.
+
+    ``iterations``: Chipmunk solver iterations (default 10).
+    ``slop``: allowed overlap before positional correction, as a fraction of the
+    particle diameter (default 1e-3, so 1e-5 m for the paper's particles).
+    Drag is integrated exactly over each step (see
+    :func:`pymunkbed.forces.exact_drag_velocity`), so any dt/τ_p is stable.
+    """
+
+    name = "pymunk"
+
+    def __init__(self, scene, dt: float, iterations: int = 10, slop: float = 1e-3):
+        self.scene, self.dt = scene, float(dt)
+        self.iterations, self.slop = int(iterations), float(slop)
+        d = scene.diameter
+        space = pymunk.Space()
+        space.iterations = self.iterations
+        space.collision_slop = self.slop * d
+        space.gravity = (0.0, 0.0)  # gravity comes from the force pass
+        self.space = space
+
+        e_pair, e_wall = scene.restitution_pair(), scene.restitution_wall()
+        self.e_particle, self.e_wall = contact.chipmunk_elasticities(e_pair, e_wall)
+        self.bodies = []
+        for r, m, p, v in zip(scene.radius, scene.mass, scene.positions, scene.velocities):
+            body = pymunk.Body(float(m), pymunk.moment_for_circle(float(m), 0, float(r)))
+            body.position = (float(p[0]), float(p[1]))
+            body.velocity = (float(v[0]), float(v[1]))
+            shape = pymunk.Circle(body, float(r))
+            shape.elasticity, shape.friction = self.e_particle, 0.0
+            space.add(body, shape)
+            self.bodies.append(body)
+
+        # Thick walls (half-thickness = d) whose inner faces are the box edges:
+        # a fast particle must cross a whole diameter of wall to escape.
+        t, w, h = d, scene.width, scene.height
+        static = space.static_body
+        for a, b in (((-t, -t), (w + t, -t)), ((-t, h + t), (w + t, h + t)), ((-t, -t), (-t, h + t)), ((w + t, -t), (w + t, h + t))):
+            seg = pymunk.Segment(static, a, b, t)
+            seg.elasticity, seg.friction = self.e_wall, 0.0
+            space.add(seg)
+
+        # The batch calls return bodies in the space's own order, static body
+        # included: map that order to particle indices once.
+        self._buf = batch.Buffer()
+        batch.get_space_bodies(space, _GET, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp)
+        index_of = {b.id: i for i, b in enumerate(self.bodies)}
+        rows = len(ids)
+        self._order = np.array([index_of.get(int(i), -1) for i in ids])
+        self._live = np.flatnonzero(self._order >= 0)  # rows holding particles
+        self._particle_rows = np.empty(scene.n, dtype=int)
+        self._particle_rows[self._order[self._live]] = self._live
+
+        mass = np.ones(rows)
+        mass[self._live] = scene.mass[self._order[self._live]]
+        const = np.zeros((rows, 2))
+        const[self._live] = constant_force(scene.forces, scene.n)[self._order[self._live]]
+        drag = scene.drag
+        # Per row: force = gain · (target − v). Without drag the force is constant.
+        if drag is not None:
+            coef = np.ones(rows)
+            coef[self._live] = drag.coefficient[self._order[self._live]]
+            v_inf = np.asarray(drag.fluid_velocity) + const / coef[:, None]
+            decay = np.exp(-self.dt * coef / mass)
+            gain = (mass * (1 - decay) / self.dt)[:, None]
+            gain[self._order < 0] = 0.0
+            self._drag_terms = (gain, v_inf)
+        else:
+            self._drag_terms = None
+        const[self._order < 0] = 0.0
+        self._force = np.ascontiguousarray(const)
+        self._force_buf = batch.Buffer()
+        self._force_buf.set_float_buf(self._force.reshape(-1))
+        self._lo = np.zeros(2)
+        self._hi = np.array([w, h])
+        self._state = np.frombuffer(self._buf.float_buf()).reshape(rows, 4).copy()
+
+    def advance(self, steps: int) -> str | None:
+        space, dt, buf, fbuf, force = self.space, self.dt, self._buf, self._force_buf, self._force
+        drag_terms, lo, hi, live = self._drag_terms, self._lo, self._hi, self._live
+        rows = len(self._order)
+        tmp = np.empty_like(force)
+        for _ in range(steps):
+            buf.clear()
+            batch.get_space_bodies(space, _GET, buf)
+            state = np.frombuffer(buf.float_buf()).reshape(rows, 4)
+            pos = state[live, 0:2]
+            # One comparison catches NaN too: NaN fails both bounds.
+            if not ((pos >= lo) & (pos <= hi)).all():
+                self._state = state.copy()
+                return self._why(pos)
+            if drag_terms is not None:
+                gain, v_inf = drag_terms
+                np.subtract(v_inf, state[:, 2:4], out=tmp)
+                np.multiply(gain, tmp, out=force)
+            batch.set_space_bodies(space, _SET, fbuf)
+            space.step(dt)
+        buf.clear()
+        batch.get_space_bodies(space, _GET, buf)
+        self._state = np.frombuffer(buf.float_buf()).reshape(rows, 4).copy()
+        pos = self._state[live, 0:2]
+        if not ((pos >= lo) & (pos <= hi)).all():
+            return self._why(pos)
+        return None
+
+    def _why(self, pos) -> str:
+        bad = ~np.isfinite(pos).all(axis=1)
+        if bad.any():
+            return f"non-finite position of particle {int(self._order[self._live][np.argmax(bad)])}"
+        out = ~((pos >= self._lo) & (pos <= self._hi)).all(axis=1)
+        i = int(np.argmax(out))
+        return (f"particle {int(self._order[self._live][i])} left the box at "
+                f"({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m")
+
+    def positions(self) -> np.ndarray:
+        return self._state[self._particle_rows, 0:2].copy()
+
+    def velocities(self) -> np.ndarray:
+        return self._state[self._particle_rows, 2:4].copy()
+
+    def info(self) -> dict:
+        return {
+            "iterations": self.iterations,
+            "collision_slop_m": self.slop * self.scene.diameter,
+            "elasticity_particle": self.e_particle,
+            "elasticity_wall": self.e_wall,
+            "pymunk_version": pymunk.version,
+        }

@@ -1,0 +1,72 @@
+"""Observables of a particle state, as pure numpy functions (SI units).
+
+Heights are particle-centre heights above the floor (y = 0), in m.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def in_box(positions: np.ndarray, width: float, height: float) -> np.ndarray:
+    """Mask of particles whose centre lies inside the box (NaN counts as outside)."""
+    x, y = positions[:, 0], positions[:, 1]
+    return (x >= 0) & (x <= width) & (y >= 0) & (y <= height)
+
+
+def mean_height(positions: np.ndarray) -> float:
+    """Mean centre height, m: the bed's centroid."""
+    return float(positions[:, 1].mean())
+
+
+def max_height(positions: np.ndarray) -> float:
+    """Highest centre, m."""
+    return float(positions[:, 1].max())
+
+
+def kinetic_energy(mass: np.ndarray, velocities: np.ndarray) -> float:
+    """Translational kinetic energy Σ ½ m v², J."""
+    return float(0.5 * (mass * (velocities**2).sum(axis=1)).sum())
+
+
+def contact_pairs(positions: np.ndarray, radius: np.ndarray, skin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i < j) whose gap is below ``skin`` (m), found by a sweep along x."""
+    n = len(radius)
+    if n < 2:
+        return np.empty(0, int), np.empty(0, int)
+    order = np.argsort(positions[:, 0], kind="stable")
+    xs = positions[order, 0]
+    reach = 2 * radius.max() + skin
+    end = np.searchsorted(xs, xs + reach, side="right")
+    counts = end - np.arange(n) - 1
+    first = np.repeat(np.arange(n), counts)
+    step = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    a, b = order[first], order[first + 1 + step]
+    gap = np.linalg.norm(positions[a] - positions[b], axis=1) - radius[a] - radius[b]
+    keep = gap < skin
+    a, b = a[keep], b[keep]
+    return np.minimum(a, b), np.maximum(a, b)
+
+
+def max_overlap(positions: np.ndarray, radius: np.ndarray, width: float, height: float) -> float:
+    """Largest overlap ξ (m) of any particle–particle or particle–wall pair."""
+    x, y = positions[:, 0], positions[:, 1]
+    walls = np.concatenate([radius - x, x + radius - width, radius - y, y + radius - height])
+    worst = max(0.0, float(np.nanmax(walls))) if len(walls) else 0.0
+    a, b = contact_pairs(positions, radius)
+    if len(a):
+        xi = radius[a] + radius[b] - np.linalg.norm(positions[a] - positions[b], axis=1)
+        worst = max(worst, float(xi.max()))
+    return worst
+
+
+def vertical_drag(drag, velocities: np.ndarray) -> float:
+    """Total vertical drag on the particles, N (upward positive)."""
+    if drag is None:
+        return 0.0
+    return float(drag.force(velocities)[:, 1].sum())
+
+
+def pressure_drop(drag, velocities: np.ndarray, width: float, thickness: float) -> float:
+    """ΔP = total vertical drag / (w·t), Pa: what a manometer across the bed reads."""
+    return vertical_drag(drag, velocities) / (width * thickness)

@@ -1,0 +1,235 @@
+"""One run: scene → engine step loop → samples → results on disk.
+
+:func:`run` is what ``pymunkbed run`` calls, and what a notebook calls::
+
+    from pymunkbed import load_scenario, run
+    sc = load_scenario(overrides=["run.t_end=5"])
+    res = run(sc, fluid="liquid", velocity=60.0)
+    res.timeseries["mean_height"][-1]
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import __version__, metrics
+from .engines import make_engine
+from .scenario import Scenario, ScenarioError
+from .scene import Scene, build_scene
+
+COLUMNS = ("t", "mean_height", "max_height", "kinetic_energy", "n_in_box", "pressure_drop", "max_overlap")
+
+
+@dataclass
+class RunResult:
+    """What a run produced. ``timeseries`` maps each of :data:`COLUMNS` to an
+    array; ``summary`` is what ``summary.json`` holds; ``positions`` is the
+    final state (N, 2) in m. ``status`` is ``"ok"`` or ``"failed"``."""
+
+    summary: dict
+    timeseries: dict[str, np.ndarray]
+    positions: np.ndarray
+    velocities: np.ndarray
+    scene: Scene = field(repr=False)
+
+    @property
+    def ok(self) -> bool:
+        return self.summary["status"] == "ok"
+
+
+def resolve_dt(scenario: Scenario, scene: Scene, engine: str, dt: float | None = None) -> float:
+    """The time step (s): ``dt`` if given; for spring-dashpot, ``[spring_dashpot] dt``
+    or, when that is "auto", t_c / steps_per_contact; otherwise ``[run] dt``."""
+    if dt is not None:
+        return float(dt)
+    if engine == "spring-dashpot":
+        if scenario.sd_dt == "auto":
+            return scene.contact_duration() / scenario.sd_steps_per_contact
+        return float(scenario.sd_dt)
+    return scenario.dt
+
+
+def engine_options(scenario: Scenario, engine: str, integrator: str | None = None) -> dict:
+    """The engine-specific settings a scenario carries."""
+    if engine == "pymunk":
+        return {"iterations": scenario.pymunk_iterations, "slop": scenario.pymunk_slop}
+    return {"integrator": integrator or scenario.sd_integrator}
+
+
+class _Sampler:
+    """Takes one sample of every observable, and streams it to CSV if asked."""
+
+    def __init__(self, scene: Scene, path: Path | None):
+        self.scene = scene
+        self.rows: list[tuple] = []
+        self._file = None
+        if path is not None:
+            self._file = open(path, "w", newline="")
+            self._csv = csv.writer(self._file)
+            self._csv.writerow(COLUMNS)
+
+    def take(self, t: float, pos: np.ndarray, vel: np.ndarray) -> None:
+        s = self.scene
+        inside = metrics.in_box(pos, s.width, s.height)
+        finite = np.isfinite(pos).all(axis=1)
+        p = pos[finite]
+        row = (
+            t,
+            metrics.mean_height(p) if len(p) else math.nan,
+            metrics.max_height(p) if len(p) else math.nan,
+            metrics.kinetic_energy(s.mass, vel),
+            int(inside.sum()),
+            metrics.pressure_drop(s.drag, vel, s.width, s.thickness),
+            metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
+        )
+        self.rows.append(row)
+        if self._file:
+            self._csv.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
+            self._file.flush()
+
+    def close(self) -> None:
+        if self._file:
+            self._file.close()
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        data = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
+        return {c: data[:, i] for i, c in enumerate(COLUMNS)}
+
+
+def run(
+    scenario: Scenario,
+    fluid: str | None = None,
+    velocity: float | None = None,
+    *,
+    t_end: float | None = None,
+    dt: float | None = None,
+    seed: int | None = None,
+    engine: str | None = None,
+    integrator: str | None = None,
+    out: str | Path | None = None,
+    snapshot: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+) -> RunResult:
+    """Run one scene and return its :class:`RunResult`.
+
+    ``fluid`` by name (``"none"`` for none), ``velocity`` the upward fluid
+    velocity in m/s, ``t_end`` and ``dt`` in s. With ``out``, writes
+    ``timeseries.csv`` as it goes, then ``summary.json`` and ``snapshot.png``.
+    A run that hits a non-finite or escaped particle stops there, keeps what it
+    has, and reports ``status = "failed"`` with the reason.
+    """
+    engine = engine or scenario.engine
+    t_end = scenario.t_end if t_end is None else float(t_end)
+    scene = build_scene(scenario, fluid, velocity, seed)
+    step = resolve_dt(scenario, scene, engine, dt)
+    if not step > 0:
+        raise ScenarioError(f"{scenario.source}: [run] dt: must be positive, got {step!r}")
+    if step >= t_end:
+        raise ScenarioError(f"{scenario.source}: [run] dt: must be less than t_end ({t_end} s), got {step!r}")
+    steps = int(round(t_end / step))
+    per_sample = max(1, int(round(scenario.sample_interval / step)))
+    if scenario.sample_interval > t_end:
+        per_sample = steps
+
+    out_dir = Path(out) if out is not None else None
+    if out_dir is not None:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    sim = make_engine(engine, scene, step, **engine_options(scenario, engine, integrator))
+    sampler = _Sampler(scene, out_dir / "timeseries.csv" if out_dir else None)
+
+    done, wall, reason = 0, 0.0, None
+    try:
+        sampler.take(0.0, sim.positions(), sim.velocities())
+        while done < steps:
+            chunk = min(per_sample, steps - done)
+            t0 = time.perf_counter()
+            reason = sim.advance(chunk)
+            wall += time.perf_counter() - t0
+            done += chunk
+            sampler.take(done * step, sim.positions(), sim.velocities())
+            if progress:
+                progress(done, steps)
+            if reason:
+                break
+    except KeyboardInterrupt:
+        reason = "interrupted"
+    finally:
+        sampler.close()
+
+    ts = sampler.arrays()
+    pos, vel = sim.positions(), sim.velocities()
+    fl = scene.fluid
+    late = ts["t"] >= 0.8 * done * step - 1e-12
+    summary = {
+        "status": "failed" if reason else "ok",
+        "reason": reason,
+        "scenario": scenario.source,
+        "digest": scenario.digest(),
+        "engine": engine,
+        "fluid": fl.name if fl else "none",
+        "fluid_velocity": scene.fluid_velocity,
+        "dt": step,
+        "t_end": t_end,
+        "t_reached": done * step,
+        "steps": done,
+        "seed": scenario.particles.seed if seed is None else seed,
+        "n_particles": scene.n,
+        "n_in_box": int(metrics.in_box(pos, scene.width, scene.height).sum()),
+        "mean_height": float(np.mean(ts["mean_height"][late])),
+        "max_height": float(np.mean(ts["max_height"][late])),
+        "pressure_drop": float(np.mean(ts["pressure_drop"][late])),
+        "max_overlap": float(np.nanmax(ts["max_overlap"])),
+        "wall_time_s": wall,
+        "stiffness": scene.stiffness,
+        "damping": scene.damping,
+        "restitution_pair": scene.restitution_pair(),
+        "restitution_wall": scene.restitution_wall(),
+        "contact_duration": scene.contact_duration(),
+        "steps_per_contact": scene.contact_duration() / step,
+        "relaxation_time": scene.relaxation_time(),
+        "stokes_terminal_velocity": scene.terminal_velocity(),
+        "bed_weight_pressure": scene.bed_weight_pressure(),
+        "engine_info": sim.info(),
+        "pymunkbed_version": __version__,
+        "pymunk_version": _pymunk_version(),
+    }
+    result = RunResult(summary, ts, pos, vel, scene)
+    if out_dir is not None:
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+        if snapshot:
+            from .plotting import snapshot_figure
+
+            snapshot_figure(result, out_dir / "snapshot.png")
+    return result
+
+
+def _pymunk_version() -> str:
+    import importlib.metadata
+
+    return importlib.metadata.version("pymunk")
+
+
+def _json_default(x):
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    raise TypeError(type(x))
+
+
+def one_line(summary: dict) -> str:
+    """The line ``pymunkbed run`` prints at the end."""
+    s = summary
+    head = "FAILED: " + s["reason"] + " | " if s["status"] != "ok" else ""
+    return (
+        f"{head}{s['engine']} {s['fluid']} v_f={s['fluid_velocity']:g} m/s: "
+        f"mean height {s['mean_height']:.4g} m, max {s['max_height']:.4g} m, "
+        f"{s['n_in_box']}/{s['n_particles']} in box, max overlap {100 * s['max_overlap']:.2f}% d, "
+        f"{s['steps']} steps in {s['wall_time_s']:.2f} s"
+    )

@@ -1,0 +1,390 @@
+"""Scenario files: TOML in SI units, checked key by key.
+
+A scenario is read with :func:`load_scenario`, which returns a frozen
+:class:`Scenario`. Every problem is a :class:`ScenarioError` whose message
+names the file and the key, so the CLI can print it on one line.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import re
+import tomllib
+from dataclasses import dataclass
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+ENGINES = ("pymunk", "spring-dashpot")
+PACKINGS = ("lattice", "random")
+INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
+NO_FLUID = "none"
+
+
+class ScenarioError(ValueError):
+    """Bad input: the message names the file (or --set) and the key."""
+
+
+# --- schema -----------------------------------------------------------------
+# Each key: (kind, required, default). Kinds: "pos" positive float, "nonneg",
+# "float", "posint", "nonnegint", "str", "floatlist", "dt_or_auto", or a tuple
+# of allowed strings.
+
+_SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
+    "box": {
+        "height": ("pos", True, None),
+        "width": ("pos", True, None),
+        "thickness": ("pos", True, None),
+    },
+    "particles": {
+        "count": ("posint", True, None),
+        "diameter": ("pos", True, None),
+        "density": ("pos", True, None),
+        "packing": (PACKINGS, False, "lattice"),
+        "seed": ("nonnegint", False, 0),
+    },
+    "contact": {
+        "stiffness": ("pos", True, None),
+        "damping": ("nonneg", False, None),
+        "restitution": ("restitution", False, None),
+    },
+    "gravity": {
+        "acceleration": ("nonneg", False, 9.81),
+    },
+    "flow": {
+        "velocities": ("floatlist", False, [0.0]),
+        "fluid": ("str", False, None),
+        "velocity": ("float", False, 0.0),
+    },
+    "run": {
+        "dt": ("pos", True, None),
+        "t_end": ("pos", True, None),
+        "sample_interval": ("pos", False, None),
+        "engine": (ENGINES, False, "pymunk"),
+    },
+    "pymunk": {
+        "iterations": ("posint", False, 10),
+        "slop": ("nonneg", False, 1e-3),
+    },
+    "spring_dashpot": {
+        "dt": ("dt_or_auto", False, "auto"),
+        "integrator": (INTEGRATORS, False, "semi-implicit-euler"),
+        "steps_per_contact": ("pos", False, 50.0),
+    },
+}
+_FLUID_SCHEMA = {"density": ("nonneg", True, None), "viscosity": ("pos", True, None)}
+_REQUIRED_SECTIONS = ("box", "particles", "contact", "run")
+
+
+# --- the frozen result --------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class Box:
+    """The 2D box: ``height`` and ``width`` in m; ``thickness`` (m) is the third
+    dimension, used only for the cross-section w·t of the pressure drop."""
+
+    height: float
+    width: float
+    thickness: float
+
+
+@dataclass(frozen=True)
+class Particles:
+    """``count`` equal spheres of ``diameter`` (m) and ``density`` (kg/m³)."""
+
+    count: int
+    diameter: float
+    density: float
+    packing: str
+    seed: int
+
+
+@dataclass(frozen=True)
+class Contact:
+    """Linear spring-dashpot: ``stiffness`` k_N (N/m) and ``damping`` γ_N (kg/s),
+    or ``restitution`` e for particle–particle pairs, from which γ_N is derived."""
+
+    stiffness: float
+    damping: float | None
+    restitution: float | None
+
+
+@dataclass(frozen=True)
+class Fluid:
+    """A Newtonian fluid: ``density`` (kg/m³) and dynamic ``viscosity`` (Pa·s)."""
+
+    name: str
+    density: float
+    viscosity: float
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything a run needs, validated. ``source`` names where it came from."""
+
+    source: str
+    box: Box
+    particles: Particles
+    contact: Contact
+    gravity: float
+    fluids: dict[str, Fluid]
+    velocities: tuple[float, ...]
+    default_fluid: str | None
+    default_velocity: float
+    dt: float
+    t_end: float
+    sample_interval: float
+    engine: str
+    pymunk_iterations: int
+    pymunk_slop: float
+    sd_dt: float | str
+    sd_integrator: str
+    sd_steps_per_contact: float
+    raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
+
+    def fluid(self, name: str | None) -> Fluid | None:
+        """The named fluid, or None for ``"none"`` (vacuum: no drag, no buoyancy)."""
+        if name is None:
+            name = self.default_fluid or (next(iter(self.fluids)) if self.fluids else NO_FLUID)
+        if name == NO_FLUID:
+            return None
+        if name not in self.fluids:
+            known = ", ".join(list(self.fluids) + [NO_FLUID])
+            raise ScenarioError(f"{self.source}: fluid {name!r} is not defined (known: {known})")
+        return self.fluids[name]
+
+    def digest(self) -> str:
+        """A short hash of the resolved inputs, to key cached results."""
+        text = json.dumps(self.raw, sort_keys=True, default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def with_overrides(self, *assignments: str) -> Scenario:
+        """A new scenario with ``section.key=value`` assignments applied."""
+        raw = json.loads(json.dumps(self.raw))
+        for text in assignments:
+            apply_assignment(raw, text)
+        return _build(raw, self.source)
+
+
+# --- loading ----------------------------------------------------------------
+
+
+def default_scenario_path() -> Path:
+    """The embedded default: the paper's Table 1."""
+    return Path(str(resources.files("pymunkbed.scenarios").joinpath("paper.toml")))
+
+
+def bundled_scenarios() -> dict[str, Path]:
+    """Scenario files shipped with the package, by stem."""
+    folder = resources.files("pymunkbed.scenarios")
+    return {
+        Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")
+    }
+
+
+def load_scenario(path: str | Path | None = None, overrides: tuple[str, ...] | list[str] = ()) -> Scenario:
+    """Read a scenario file (default: the embedded paper.toml) and apply
+    ``section.key=value`` overrides. A bare name like ``"drop"`` finds a
+    bundled scenario."""
+    if path is None:
+        path = default_scenario_path()
+    path = Path(path)
+    if not path.exists() and path.suffix == "" and str(path) in bundled_scenarios():
+        path = bundled_scenarios()[str(path)]
+    source = str(path)
+    try:
+        text = path.read_text()
+    except OSError as err:
+        raise ScenarioError(f"{source}: cannot read file ({err.strerror})") from None
+    try:
+        raw = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(f"{source}: not valid TOML ({err})") from None
+    for text in overrides:
+        apply_assignment(raw, text)
+    return _build(raw, source)
+
+
+_BARE_WORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
+
+
+def parse_value(text: str) -> Any:
+    """A ``--set`` value: a TOML value, or else a bare word taken as a string."""
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        if _BARE_WORD.match(text.strip()):
+            return text.strip()
+        raise ScenarioError(f"--set: cannot read value {text!r} (use TOML: 1.5, [1, 2], \"text\")") from None
+
+
+def apply_assignment(raw: dict, text: str) -> None:
+    """Apply one ``section.key=value`` (or ``fluids.NAME.key=value``) to a raw dict."""
+    if "=" not in text:
+        raise ScenarioError(f"--set {text}: expected section.key=value")
+    lhs, value = text.split("=", 1)
+    parts = lhs.strip().split(".")
+    if len(parts) == 3 and parts[0] == "fluids":
+        section, name, key = parts
+        if key not in _FLUID_SCHEMA:
+            raise ScenarioError(f"--set {text}: [fluids.{name}] has no key {key!r}")
+        raw.setdefault("fluids", {}).setdefault(name, {})[key] = parse_value(value)
+        return
+    if len(parts) != 2 or not all(parts):
+        raise ScenarioError(f"--set {text}: expected section.key=value")
+    section, key = parts
+    if section not in _SCHEMA or key not in _SCHEMA[section]:
+        raise ScenarioError(f"--set {text}: unknown key {section}.{key}")
+    raw.setdefault(section, {})[key] = parse_value(value)
+
+
+def _check(source: str, where: str, kind: Any, value: Any) -> Any:
+    def bad(msg: str) -> ScenarioError:
+        return ScenarioError(f"{source}: {where}: {msg}, got {value!r}")
+
+    is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if isinstance(kind, tuple):
+        if value not in kind:
+            raise bad("must be one of " + ", ".join(repr(k) for k in kind))
+        return value
+    if kind in ("pos", "nonneg", "float", "restitution"):
+        if not is_number:
+            raise bad("must be a number")
+        value = float(value)
+        if value != value or value in (float("inf"), float("-inf")):
+            raise bad("must be finite")
+        if kind == "pos" and value <= 0:
+            raise bad("must be positive")
+        if kind == "nonneg" and value < 0:
+            raise bad("must not be negative")
+        if kind == "restitution" and not 0 < value <= 1:
+            raise bad("must be in (0, 1]")
+        return value
+    if kind in ("posint", "nonnegint"):
+        if not isinstance(value, int) or isinstance(value, bool):
+            raise bad("must be an integer")
+        if kind == "posint" and value <= 0:
+            raise bad("must be positive")
+        if value < 0:
+            raise bad("must not be negative")
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise bad("must be a string")
+        return value
+    if kind == "floatlist":
+        if not isinstance(value, list) or not value:
+            raise bad("must be a non-empty list of numbers")
+        return [_check(source, where, "float", v) for v in value]
+    if kind == "dt_or_auto":
+        if value == "auto":
+            return value
+        return _check(source, where, "pos", value)
+    raise AssertionError(kind)
+
+
+def _build(raw: dict, source: str) -> Scenario:
+    if not isinstance(raw, dict):
+        raise ScenarioError(f"{source}: not a table")
+    for section in raw:
+        if section not in _SCHEMA and section != "fluids":
+            raise ScenarioError(f"{source}: unknown section [{section}]")
+    for section in _REQUIRED_SECTIONS:
+        if section not in raw:
+            raise ScenarioError(f"{source}: missing section [{section}]")
+
+    values: dict[str, dict[str, Any]] = {}
+    resolved: dict[str, Any] = {}
+    for section, keys in _SCHEMA.items():
+        table = raw.get(section, {})
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{source}: [{section}] must be a table")
+        for key in table:
+            if key not in keys:
+                raise ScenarioError(f"{source}: [{section}] unknown key {key!r}")
+        out = {}
+        for key, (kind, required, default) in keys.items():
+            where = f"[{section}] {key}"
+            if key in table:
+                out[key] = _check(source, where, kind, table[key])
+            elif required:
+                raise ScenarioError(f"{source}: {where}: missing")
+            else:
+                out[key] = default
+        values[section] = out
+        resolved[section] = out
+
+    fluids: dict[str, Fluid] = {}
+    fluid_tables = raw.get("fluids", {})
+    if not isinstance(fluid_tables, dict):
+        raise ScenarioError(f"{source}: [fluids] must hold tables [fluids.NAME]")
+    for name, table in fluid_tables.items():
+        if name == NO_FLUID:
+            raise ScenarioError(f"{source}: [fluids.{name}]: the name {NO_FLUID!r} is reserved for no fluid")
+        if not isinstance(table, dict):
+            raise ScenarioError(f"{source}: [fluids.{name}] must be a table")
+        for key in table:
+            if key not in _FLUID_SCHEMA:
+                raise ScenarioError(f"{source}: [fluids.{name}] unknown key {key!r}")
+        kw = {}
+        for key, (kind, _, _) in _FLUID_SCHEMA.items():
+            if key not in table:
+                raise ScenarioError(f"{source}: [fluids.{name}] {key}: missing")
+            kw[key] = _check(source, f"[fluids.{name}] {key}", kind, table[key])
+        fluids[name] = Fluid(name=name, **kw)
+    resolved["fluids"] = {n: {"density": f.density, "viscosity": f.viscosity} for n, f in fluids.items()}
+
+    contact = values["contact"]
+    if (contact["damping"] is None) == (contact["restitution"] is None):
+        raise ScenarioError(f"{source}: [contact]: give exactly one of damping or restitution")
+
+    run = values["run"]
+    if run["dt"] >= run["t_end"]:
+        raise ScenarioError(f"{source}: [run] dt: must be less than t_end ({run['t_end']} s), got {run['dt']!r}")
+    sample = run["sample_interval"] if run["sample_interval"] is not None else max(run["dt"], run["t_end"] / 200)
+    if sample < run["dt"] or sample > run["t_end"]:
+        raise ScenarioError(f"{source}: [run] sample_interval: must lie between dt and t_end, got {sample!r}")
+    resolved["run"]["sample_interval"] = sample
+
+    flow = values["flow"]
+    if flow["fluid"] is not None and flow["fluid"] != NO_FLUID and flow["fluid"] not in fluids:
+        raise ScenarioError(f"{source}: [flow] fluid: {flow['fluid']!r} is not a defined fluid")
+
+    p = values["particles"]
+    box = values["box"]
+    if p["diameter"] >= min(box["width"], box["height"]):
+        raise ScenarioError(f"{source}: [particles] diameter: must be smaller than the box, got {p['diameter']!r}")
+    from .packing import lattice_capacity  # local import: packing needs no scenario
+
+    capacity = lattice_capacity(box["width"], box["height"], p["diameter"])
+    if p["count"] > capacity:
+        raise ScenarioError(
+            f"{source}: [particles] count: {p['count']} particles do not fit in the box "
+            f"(at most {capacity} on the densest lattice)"
+        )
+
+    sd = values["spring_dashpot"]
+    return Scenario(
+        source=source,
+        box=Box(**box),
+        particles=Particles(**p),
+        contact=Contact(**contact),
+        gravity=values["gravity"]["acceleration"],
+        fluids=fluids,
+        velocities=tuple(flow["velocities"]),
+        default_fluid=flow["fluid"],
+        default_velocity=flow["velocity"],
+        dt=run["dt"],
+        t_end=run["t_end"],
+        sample_interval=sample,
+        engine=run["engine"],
+        pymunk_iterations=values["pymunk"]["iterations"],
+        pymunk_slop=values["pymunk"]["slop"],
+        sd_dt=sd["dt"],
+        sd_integrator=sd["integrator"],
+        sd_steps_per_contact=sd["steps_per_contact"],
+        raw=resolved,
+    )

@@ -1,0 +1,1 @@
+"""Scenario files shipped with pymunkbed (SI units); paper.toml is the embedded default."""

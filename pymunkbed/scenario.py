@@ -18,7 +18,7 @@ from pathlib import Path
 from typing import Any
 
 ENGINES = ("pymunk", "spring-dashpot")
-PACKINGS = ("lattice", "random")
+PACKINGS = ("lattice", "random", "explicit")
 INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
 NO_FLUID = "none"
 
@@ -44,6 +44,8 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "density": ("pos", True, None),
         "packing": (PACKINGS, False, "lattice"),
         "seed": ("nonnegint", False, 0),
+        "positions": ("pointlist", False, None),
+        "velocities": ("pointlist", False, None),
     },
     "contact": {
         "stiffness": ("pos", True, None),
@@ -100,6 +102,8 @@ class Particles:
     density: float
     packing: str
     seed: int
+    positions: list | None = None  # m, for packing = "explicit"
+    velocities: list | None = None  # m/s, initial velocities (default at rest)
 
 
 @dataclass(frozen=True)
@@ -279,6 +283,10 @@ def _check(source: str, where: str, kind: Any, value: Any) -> Any:
         if not isinstance(value, list) or not value:
             raise bad("must be a non-empty list of numbers")
         return [_check(source, where, "float", v) for v in value]
+    if kind == "pointlist":
+        if not isinstance(value, list) or not all(isinstance(v, list) and len(v) == 2 for v in value):
+            raise bad("must be a list of [x, y] pairs")
+        return [[_check(source, where, "float", c) for c in v] for v in value]
     if kind == "dt_or_auto":
         if value == "auto":
             return value
@@ -366,6 +374,7 @@ def _build(raw: dict, source: str) -> Scenario:
             f"(at most {capacity} on the densest lattice)"
         )
 
+    _check_explicit(source, p, box)
     sd = values["spring_dashpot"]
     return Scenario(
         source=source,
@@ -388,3 +397,27 @@ def _build(raw: dict, source: str) -> Scenario:
         sd_steps_per_contact=sd["steps_per_contact"],
         raw=resolved,
     )
+
+
+def _check_explicit(source: str, p: dict, box: dict) -> None:
+    """Explicit positions: one per particle, inside the box, not overlapping."""
+    where = f"{source}: [particles]"
+    if p["packing"] != "explicit":
+        if p["positions"] is not None:
+            raise ScenarioError(f"{where} positions: only used with packing = \"explicit\"")
+    else:
+        pos = p["positions"]
+        if pos is None:
+            raise ScenarioError(f"{where} positions: missing (packing = \"explicit\" needs one [x, y] per particle)")
+        if len(pos) != p["count"]:
+            raise ScenarioError(f"{where} positions: {len(pos)} given for count = {p['count']}")
+        r = p["diameter"] / 2
+        for i, (x, y) in enumerate(pos):
+            if not (r <= x <= box["width"] - r and r <= y <= box["height"] - r):
+                raise ScenarioError(f"{where} positions: particle {i} at [{x}, {y}] is not inside the box")
+            for j in range(i):
+                xj, yj = pos[j]
+                if (x - xj) ** 2 + (y - yj) ** 2 < (2 * r) ** 2:
+                    raise ScenarioError(f"{where} positions: particles {j} and {i} overlap")
+    if p["velocities"] is not None and len(p["velocities"]) != p["count"]:
+        raise ScenarioError(f"{where} velocities: {len(p['velocities'])} given for count = {p['count']}")

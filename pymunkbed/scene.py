@@ -105,6 +105,8 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     try:
         if p.packing == "lattice":
             positions = lattice_positions(n, box.width, box.height, d)
+        elif p.packing == "explicit":
+            positions = np.array(p.positions, dtype=float).reshape(n, 2)
         else:
             positions = random_positions(n, box.width, box.height, d, seed)
     except ValueError as err:
@@ -131,7 +133,7 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         radius=radius,
         mass=mass,
         positions=positions,
-        velocities=np.zeros_like(positions),
+        velocities=np.zeros_like(positions) if p.velocities is None else np.array(p.velocities, dtype=float),
         forces=forces,
         stiffness=c.stiffness,
         damping=damping,

@@ -1,0 +1,58 @@
+"""`pymunkbed run` through click's CliRunner."""
+
+import csv
+import json
+import os
+
+from click.testing import CliRunner
+
+from pymunkbed.cli import main
+
+SUMMARY_KEYS = {"scenario", "engine", "fluid", "fluid_velocity", "dt", "t_end", "steps", "seed", "n_particles",
+                "n_in_box", "mean_height", "max_height", "max_overlap", "wall_time_s", "pymunkbed_version",
+                "pymunk_version"}
+
+
+def test_run_writes_summary_timeseries_snapshot(tmp_path):
+    out = tmp_path / "r"
+    res = CliRunner().invoke(main, ["run", "--fluid", "liquid", "--velocity", "20", "--t-end", "0.5",
+                                    "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert "liquid v_f=20 m/s" in res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert SUMMARY_KEYS <= summary.keys()
+    assert summary["steps"] == 500 and summary["n_particles"] == 90 and summary["status"] == "ok"
+    rows = list(csv.DictReader((out / "timeseries.csv").open()))
+    assert {"t", "mean_height", "max_height", "kinetic_energy", "n_in_box"} <= rows[0].keys()
+    assert float(rows[0]["t"]) == 0.0 and float(rows[-1]["t"]) == 0.5
+    assert len(rows) == 6  # every sample_interval = 0.1 s, from t = 0
+    assert (out / "snapshot.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_works_from_any_folder_with_embedded_default(tmp_path):
+    cwd = os.getcwd()
+    os.chdir(tmp_path)
+    try:
+        res = CliRunner().invoke(main, ["run", "--t-end", "0.05", "--set", "particles.count=1"])
+    finally:
+        os.chdir(cwd)
+    assert res.exit_code == 0, res.output
+    assert (tmp_path / "runs" / "run" / "summary.json").exists()
+
+
+def test_escaped_particle_stops_keeps_results_and_says_why(tmp_path):
+    # At 1e5 m/s the particles cross a wall's full thickness in one step (tunnelling).
+    out = tmp_path / "r"
+    res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "1", "--out", str(out)])
+    assert res.exit_code == 1
+    assert "FAILED" in res.output and "left the box" in res.output
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "left the box" in summary["reason"]
+    assert 0 < summary["steps"] < 1000
+    assert len((out / "timeseries.csv").read_text().splitlines()) >= 2
+
+
+def test_named_bundled_scenario_and_seed(tmp_path):
+    res = CliRunner().invoke(main, ["run", "pair", "--out", str(tmp_path), "--seed", "3"])
+    assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / "summary.json").read_text())["seed"] == 3

@@ -63,12 +63,16 @@ class StokesDrag:
     def force(self, velocity: np.ndarray) -> np.ndarray:
         return -self.coefficient[:, None] * (velocity - np.asarray(self.fluid_velocity))
 
+    def coefficients(self, positions, velocities):
+        """(K, u_t) with F = K (u_t − v): every drag law has this form."""
+        return self.coefficient, np.broadcast_to(np.asarray(self.fluid_velocity, dtype=float), (len(self.coefficient), 2))
+
 
 def constant_force(forces: list, n: int) -> np.ndarray:
     """Sum of the forces that do not depend on velocity (gravity, buoyancy)."""
     total = np.zeros((n, 2))
     for f in forces:
-        if not isinstance(f, StokesDrag):
+        if not hasattr(f, "coefficients"):  # drag laws are the velocity-dependent ones
             total += f.force(None)
     return total
 

@@ -60,13 +60,17 @@ def max_overlap(positions: np.ndarray, radius: np.ndarray, width: float, height:
     return worst
 
 
-def vertical_drag(drag, velocities: np.ndarray) -> float:
-    """Total vertical drag on the particles, N (upward positive)."""
+def vertical_drag(drag, velocities: np.ndarray, positions: np.ndarray | None = None) -> float:
+    """Total vertical drag on the particles, N (upward positive). Bed drag laws
+    depend on the local voidage, so they need the ``positions`` too."""
     if drag is None:
         return 0.0
+    if hasattr(drag, "force_at"):
+        return float(drag.force_at(positions, velocities)[:, 1].sum())
     return float(drag.force(velocities)[:, 1].sum())
 
 
-def pressure_drop(drag, velocities: np.ndarray, width: float, thickness: float) -> float:
+def pressure_drop(drag, velocities: np.ndarray, width: float, thickness: float,
+                  positions: np.ndarray | None = None) -> float:
     """ΔP = total vertical drag / (w·t), Pa: what a manometer across the bed reads."""
-    return vertical_drag(drag, velocities) / (width * thickness)
+    return vertical_drag(drag, velocities, positions) / (width * thickness)

@@ -87,7 +87,7 @@ class _Sampler:
             metrics.max_height(p) if len(p) else math.nan,
             metrics.kinetic_energy(s.mass, vel),
             int(inside.sum()),
-            metrics.pressure_drop(s.drag, vel, s.width, s.thickness),
+            metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos),
             metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
         )
         self.rows.append(row)

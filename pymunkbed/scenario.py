@@ -59,6 +59,8 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "velocities": ("floatlist", False, [0.0]),
         "fluid": ("str", False, None),
         "velocity": ("float", False, 0.0),
+        "drag": (("stokes", "schiller-naumann", "di-felice", "gidaspow"), False, "stokes"),
+        "voidage_cell": ("pos", False, None),
     },
     "run": {
         "dt": ("pos", True, None),
@@ -138,6 +140,8 @@ class Scenario:
     velocities: tuple[float, ...]
     default_fluid: str | None
     default_velocity: float
+    drag: str
+    voidage_cell: float | None
     dt: float
     t_end: float
     sample_interval: float
@@ -386,6 +390,8 @@ def _build(raw: dict, source: str) -> Scenario:
         velocities=tuple(flow["velocities"]),
         default_fluid=flow["fluid"],
         default_velocity=flow["velocity"],
+        drag=flow["drag"],
+        voidage_cell=flow["voidage_cell"],
         dt=run["dt"],
         t_end=run["t_end"],
         sample_interval=sample,

@@ -12,6 +12,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from . import contact
+from .drag import BedDrag
 from .forces import Buoyancy, Gravity, StokesDrag, sphere_volume
 from .packing import lattice_positions, random_positions
 from .scenario import Fluid, Scenario, ScenarioError
@@ -53,8 +54,9 @@ class Scene:
         return float(2 * self.radius.max())
 
     @property
-    def drag(self) -> StokesDrag | None:
-        return next((f for f in self.forces if isinstance(f, StokesDrag)), None)
+    def drag(self):
+        """The scene's drag (StokesDrag or BedDrag), or None without a fluid."""
+        return next((f for f in self.forces if isinstance(f, (StokesDrag, BedDrag))), None)
 
     # --- contact time scales (engine-independent physics) ---
     def _m(self) -> float:
@@ -75,7 +77,12 @@ class Scene:
     def relaxation_time(self) -> float | None:
         """τ_p = m / 6πμR (s) of the fastest-relaxing particle, or None without drag."""
         drag = self.drag
-        return None if drag is None else float((self.mass / drag.coefficient).min())
+        if drag is None:
+            return None
+        if isinstance(drag, BedDrag):
+            k, _ = drag.coefficients(self.positions, np.zeros_like(self.positions) + 0.0)
+            return float((self.mass / k).min())
+        return float((self.mass / drag.coefficient).min())
 
     def terminal_velocity(self) -> float | None:
         """Stokes settling velocity (ρ_p − ρ_f) g d² / 18μ (m/s) of the largest particle."""
@@ -119,7 +126,14 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     if fl is not None:
         if fl.density > 0 and g > 0:
             forces.append(Buoyancy(fl.density, volume, g))
-        forces.append(StokesDrag.for_particles(fl.viscosity, radius, (0.0, v_f)))
+        if scenario.drag == "stokes":
+            forces.append(StokesDrag.for_particles(fl.viscosity, radius, (0.0, v_f)))
+        else:
+            # Bed laws need a voidage grid a few diameters wide: fine enough to
+            # resolve the bed, coarse enough to hold several particles a cell.
+            cell = scenario.voidage_cell or min(4 * d, box.width)
+            forces.append(BedDrag(scenario.drag, fl.density, fl.viscosity, 2 * radius, (0.0, v_f),
+                                  (box.width, box.height), cell))
 
     c = scenario.contact
     if c.damping is not None:

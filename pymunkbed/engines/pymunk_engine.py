@@ -17,7 +17,8 @@ import pymunk
 import pymunk.batch as batch
 
 from .. import contact
-from ..forces import StokesDrag, constant_force
+from ..drag import BedDrag
+from ..forces import constant_force
 
 _GET = batch.BodyFields.BODY_ID | batch.BodyFields.POSITION | batch.BodyFields.VELOCITY
 _SET = batch.BodyFields.FORCE
@@ -83,8 +84,15 @@ class PymunkEngine:
         const = np.zeros((rows, 2))
         const[self._live] = constant_force(scene.forces, scene.n)[self._order[self._live]]
         drag = scene.drag
+        self._bed = None
         # Per row: force = gain · (target − v). Without drag the force is constant.
-        if drag is not None:
+        if isinstance(drag, BedDrag):
+            # Re- and voidage-dependent: K and the target are recomputed every step.
+            idx = self._order[self._live]
+            self._bed = (BedDrag(drag.law, drag.density, drag.viscosity, drag.diameter[idx], drag.fluid_velocity,
+                                 drag.box, drag.cell), mass[self._live], const[self._live].copy())
+            self._drag_terms = None
+        elif drag is not None:
             coef = np.ones(rows)
             coef[self._live] = drag.coefficient[self._order[self._live]]
             v_inf = np.asarray(drag.fluid_velocity) + const / coef[:, None]
@@ -120,6 +128,8 @@ class PymunkEngine:
                 gain, v_inf = drag_terms
                 np.subtract(v_inf, state[:, 2:4], out=tmp)
                 np.multiply(gain, tmp, out=force)
+            elif self._bed is not None:
+                force[live] = self._bed_force(pos, state[live, 2:4])
             batch.set_space_bodies(space, _SET, fbuf)
             space.step(dt)
         buf.clear()
@@ -129,6 +139,15 @@ class PymunkEngine:
         if not ((pos >= lo) & (pos <= hi)).all():
             return self._why(pos)
         return None
+
+    def _bed_force(self, pos, vel):
+        """The force that moves v exactly as F_const + K (u_t − v) would over dt."""
+        law, mass, const = self._bed
+        k, target = law.coefficients(pos, vel)
+        k = k[:, None]
+        v_inf = target + const / k
+        decay = np.exp(-self.dt * k / mass[:, None])
+        return mass[:, None] * (1 - decay) / self.dt * (v_inf - vel)
 
     def _why(self, pos) -> str:
         bad = ~np.isfinite(pos).all(axis=1)

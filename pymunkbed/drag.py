@@ -1,0 +1,167 @@
+"""Drag beyond Stokes: Reynolds-number and voidage-dependent drag laws.
+
+All functions are pure numpy over arrays in SI units. The fluid moves upward
+with superficial velocity U (m/s); in a bed of voidage ε it moves between the
+particles at the interstitial velocity U/ε. The slip is w = U/ε − v.
+
+Voidage. The scene is 2D, so the particles' *area* fraction φ₂ is measured on
+a coarse grid and converted to a 3D voidage with the relation of Hoomans,
+Kuipers, Briels & van Swaaij (Chem. Eng. Sci. 51, 99, 1996):
+
+    ε = 1 − (2 / √(π√3)) · φ₂^(3/2),
+
+which maps the densest 2D packing (φ₂ = 0.9069) onto the densest 3D packing
+(ε = 0.26) and an empty cell onto ε = 1.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+DRAG_LAWS = ("stokes", "schiller-naumann", "di-felice", "gidaspow")
+HOOMANS = 2 / math.sqrt(math.pi * math.sqrt(3))
+MIN_VOIDAGE = 0.26  # densest packing of spheres; keeps the laws finite
+
+
+def voidage_3d(area_fraction):
+    """3D voidage from a 2D area fraction (Hoomans et al. 1996)."""
+    phi = np.clip(area_fraction, 0.0, math.pi / (2 * math.sqrt(3)))
+    return np.clip(1 - HOOMANS * phi**1.5, MIN_VOIDAGE, 1.0)
+
+
+def area_fraction_grid(positions, radius, width, height, cell):
+    """Area fraction of the particles in square-ish cells of about ``cell`` m.
+
+    Each disc's area is binned by its centre, which is accurate when the cell
+    spans several diameters. Returns (fraction (ny, nx), cell width, cell height).
+    """
+    nx = max(1, int(round(width / cell)))
+    ny = max(1, int(round(height / cell)))
+    dx, dy = width / nx, height / ny
+    ix = np.clip((positions[:, 0] / dx).astype(int), 0, nx - 1)
+    iy = np.clip((positions[:, 1] / dy).astype(int), 0, ny - 1)
+    area = np.bincount(iy * nx + ix, weights=math.pi * radius**2, minlength=nx * ny)
+    return area.reshape(ny, nx) / (dx * dy), dx, dy
+
+
+def particle_voidage(positions, radius, width, height, cell):
+    """The 3D voidage ε around each particle: that of its grid cell."""
+    frac, dx, dy = area_fraction_grid(positions, radius, width, height, cell)
+    ny, nx = frac.shape
+    ix = np.clip((positions[:, 0] / dx).astype(int), 0, nx - 1)
+    iy = np.clip((positions[:, 1] / dy).astype(int), 0, ny - 1)
+    return voidage_3d(frac[iy, ix])
+
+
+def reynolds(density, viscosity, diameter, slip_speed, voidage=1.0):
+    """Particle Reynolds number ε ρ_f d |w| / μ."""
+    return voidage * density * diameter * slip_speed / viscosity
+
+
+def schiller_naumann_cd(re):
+    """C_d = 24/Re (1 + 0.15 Re^0.687) below Re = 1000, 0.44 above."""
+    re = np.maximum(re, 1e-12)
+    return np.where(re < 1000, 24 / re * (1 + 0.15 * re**0.687), 0.44)
+
+
+def _force_from_cd(cd, density, diameter, slip):
+    # F = C_d · (π d²/4) · ½ ρ_f |w| w
+    speed = np.linalg.norm(slip, axis=1, keepdims=True)
+    return (cd * math.pi * diameter**2 / 8 * density)[:, None] * speed * slip
+
+
+def schiller_naumann(slip, density, viscosity, diameter):
+    """Drag on an isolated sphere at finite Re (N, (n, 2)); slip w = u − v."""
+    re = reynolds(density, viscosity, diameter, np.linalg.norm(slip, axis=1))
+    return _force_from_cd(schiller_naumann_cd(re), density, diameter, slip)
+
+
+def di_felice(slip, voidage, density, viscosity, diameter):
+    """Di Felice (1994): F = C_d (π d²/8) ρ_f ε² |w| w ε^(−χ), slip w = U/ε − v,
+    C_d = (0.63 + 4.8/√Re)², χ = 3.7 − 0.65 exp(−(1.5 − log₁₀Re)²/2)."""
+    speed = np.linalg.norm(slip, axis=1)
+    re = np.maximum(reynolds(density, viscosity, diameter, speed, voidage), 1e-12)
+    cd = (0.63 + 4.8 / np.sqrt(re)) ** 2
+    chi = 3.7 - 0.65 * np.exp(-((1.5 - np.log10(re)) ** 2) / 2)
+    return _force_from_cd(cd * voidage**2 * voidage ** (-chi), density, diameter, slip)
+
+
+def gidaspow_beta(slip_speed, voidage, density, viscosity, diameter):
+    """Gidaspow (1994) momentum exchange β (kg/m³/s): Ergun below ε = 0.8, Wen–Yu above."""
+    eps = np.asarray(voidage, dtype=float)
+    solid = 1 - eps
+    ergun = 150 * solid**2 * viscosity / (eps * diameter**2) + 1.75 * solid * density * slip_speed / diameter
+    re = reynolds(density, viscosity, diameter, slip_speed, eps)
+    wen_yu = 0.75 * schiller_naumann_cd(re) * eps * solid * density * slip_speed / diameter * eps**-2.65
+    return np.where(eps < 0.8, ergun, wen_yu)
+
+
+def gidaspow(slip, voidage, density, viscosity, diameter):
+    """Force on one sphere of a bed: F = β V_p / (1 − ε) · w, slip w = U/ε − v."""
+    speed = np.linalg.norm(slip, axis=1)
+    beta = gidaspow_beta(speed, voidage, density, viscosity, diameter)
+    vp = math.pi * diameter**3 / 6
+    return (beta * vp / np.maximum(1 - voidage, 1e-12))[:, None] * slip
+
+
+def wen_yu_u_mf(diameter, particle_density, fluid_density, viscosity, g=9.81):
+    """Wen & Yu (1966): Re_mf = √(33.7² + 0.0408 Ar) − 33.7, u_mf = Re_mf μ / (ρ_f d), m/s."""
+    ar = diameter**3 * fluid_density * (particle_density - fluid_density) * g / viscosity**2
+    re_mf = math.sqrt(33.7**2 + 0.0408 * ar) - 33.7
+    return re_mf * viscosity / (fluid_density * diameter)
+
+
+class BedDrag:
+    """A drag law that depends on the local voidage and the particle Reynolds number.
+
+    Written as F = K (u_t − v): per particle a coefficient K (kg/s) and a target
+    velocity u_t (m/s), both taken from the current state. Engines integrate
+    that linear form exactly over one step, as they do Stokes drag, so a stiff
+    drag (small particles) stays stable.
+
+    ``law`` is one of ``schiller-naumann`` (isolated sphere, u_t = U),
+    ``di-felice`` or ``gidaspow`` (bed laws, u_t = U/ε). ``cell`` (m) is the
+    voidage grid spacing; ``box`` is (width, height) in m.
+    """
+
+    def __init__(self, law, density, viscosity, diameter, fluid_velocity, box, cell):
+        if law not in DRAG_LAWS[1:]:
+            raise ValueError(f"unknown drag law {law!r}")
+        self.law, self.density, self.viscosity = law, float(density), float(viscosity)
+        self.diameter = np.asarray(diameter, dtype=float)
+        self.fluid_velocity = tuple(fluid_velocity)
+        self.box, self.cell = box, float(cell)
+
+    def voidage(self, positions):
+        if self.law == "schiller-naumann":
+            return np.ones(len(positions))
+        return particle_voidage(positions, self.diameter / 2, self.box[0], self.box[1], self.cell)
+
+    def coefficients(self, positions, velocities):
+        """(K (n,), u_t (n, 2)) such that F = K (u_t − v)."""
+        eps = self.voidage(positions)
+        target = np.asarray(self.fluid_velocity)[None, :] / eps[:, None]
+        slip = target - velocities
+        speed = np.linalg.norm(slip, axis=1)
+        d = self.diameter
+        if self.law == "gidaspow":
+            beta = gidaspow_beta(speed, eps, self.density, self.viscosity, d)
+            k = beta * (math.pi * d**3 / 6) / np.maximum(1 - eps, 1e-12)
+        else:
+            re = np.maximum(reynolds(self.density, self.viscosity, d, speed, eps), 1e-12)
+            if self.law == "schiller-naumann":
+                cd = schiller_naumann_cd(re)
+            else:
+                chi = 3.7 - 0.65 * np.exp(-((1.5 - np.log10(re)) ** 2) / 2)
+                cd = (0.63 + 4.8 / np.sqrt(re)) ** 2 * eps ** (2 - chi)
+            k = cd * math.pi * d**2 / 8 * self.density * speed
+        # At zero slip K → Stokes-like limit; keep it finite and positive.
+        stokes = 3 * math.pi * self.viscosity * d
+        return np.maximum(k, stokes * 1e-6), target
+
+    def force_at(self, positions, velocities):
+        """Drag force (N, (n, 2)) on each particle."""
+        k, target = self.coefficients(positions, velocities)
+        return k[:, None] * (target - velocities)

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 DRAG_LAWS = ("stokes", "schiller-naumann", "di-felice", "gidaspow")
 HOOMANS = 2 / math.sqrt(math.pi * math.sqrt(3))
@@ -140,7 +141,17 @@ class BedDrag:
         return particle_voidage(positions, self.diameter / 2, self.box[0], self.box[1], self.cell)
 
     def coefficients(self, positions, velocities):
-        """(K (n,), u_t (n, 2)) such that F = K (u_t − v)."""
+        """(K (n,), u_t (n, 2)) such that F = K (u_t − v). Compiled; equal to
+        :meth:`coefficients_reference` to rounding."""
+        nx = max(1, int(round(self.box[0] / self.cell)))
+        ny = max(1, int(round(self.box[1] / self.cell)))
+        return _bed_coefficients(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(velocities, dtype=float),
+                                 self.diameter, DRAG_LAWS.index(self.law), self.density, self.viscosity,
+                                 float(self.fluid_velocity[0]), float(self.fluid_velocity[1]),
+                                 float(self.box[0]), float(self.box[1]), nx, ny)
+
+    def coefficients_reference(self, positions, velocities):
+        """The same as :meth:`coefficients`, in plain numpy."""
         eps = self.voidage(positions)
         target = np.asarray(self.fluid_velocity)[None, :] / eps[:, None]
         slip = target - velocities
@@ -165,3 +176,53 @@ class BedDrag:
         """Drag force (N, (n, 2)) on each particle."""
         k, target = self.coefficients(positions, velocities)
         return k[:, None] * (target - velocities)
+
+
+@njit(cache=True)
+def _cd_schiller_naumann(re):
+    if re < 1000.0:
+        return 24.0 / re * (1.0 + 0.15 * re**0.687)
+    return 0.44
+
+
+@njit(cache=True)
+def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny):
+    # One pass to bin the area fraction, one to evaluate the law per particle.
+    n = pos.shape[0]
+    dx, dy = width / nx, height / ny
+    area = np.zeros(nx * ny)
+    cell = np.empty(n, np.int64)
+    for i in range(n):
+        ix = min(max(int(pos[i, 0] / dx), 0), nx - 1)
+        iy = min(max(int(pos[i, 1] / dy), 0), ny - 1)
+        cell[i] = iy * nx + ix
+        area[cell[i]] += math.pi * 0.25 * d[i] * d[i]
+    phi_max = math.pi / (2.0 * math.sqrt(3.0))
+    k = np.empty(n)
+    target = np.empty((n, 2))
+    for i in range(n):
+        if law == 1:  # schiller-naumann: an isolated sphere, no voidage
+            eps = 1.0
+        else:
+            phi = min(max(area[cell[i]] / (dx * dy), 0.0), phi_max)
+            eps = min(max(1.0 - HOOMANS * phi**1.5, MIN_VOIDAGE), 1.0)
+        tx, ty = ux / eps, uy / eps
+        target[i, 0], target[i, 1] = tx, ty
+        speed = math.sqrt((tx - vel[i, 0]) ** 2 + (ty - vel[i, 1]) ** 2)
+        re = max(eps * rho * d[i] * speed / mu, 1e-12)
+        if law == 3:  # gidaspow
+            solid = 1.0 - eps
+            if eps < 0.8:
+                beta = 150.0 * solid * solid * mu / (eps * d[i] ** 2) + 1.75 * solid * rho * speed / d[i]
+            else:
+                beta = 0.75 * _cd_schiller_naumann(re) * eps * solid * rho * speed / d[i] * eps**-2.65
+            ki = beta * (math.pi * d[i] ** 3 / 6.0) / max(solid, 1e-12)
+        else:
+            if law == 1:
+                cd = _cd_schiller_naumann(re)
+            else:
+                chi = 3.7 - 0.65 * math.exp(-((1.5 - math.log10(re)) ** 2) / 2.0)
+                cd = (0.63 + 4.8 / math.sqrt(re)) ** 2 * eps ** (2.0 - chi)
+            ki = cd * math.pi * d[i] ** 2 / 8.0 * rho * speed
+        k[i] = max(ki, 3.0 * math.pi * mu * d[i] * 1e-6)
+    return k, target

@@ -20,7 +20,8 @@ from .. import contact
 from ..drag import BedDrag
 from ..forces import constant_force
 
-_GET = batch.BodyFields.BODY_ID | batch.BodyFields.POSITION | batch.BodyFields.VELOCITY
+_IDS = batch.BodyFields.BODY_ID
+_GET = batch.BodyFields.POSITION | batch.BodyFields.VELOCITY  # the order is fixed: no ids per step
 _SET = batch.BodyFields.FORCE
 
 
@@ -70,8 +71,8 @@ class PymunkEngine:
         # The batch calls return bodies in the space's own order, static body
         # included: map that order to particle indices once.
         self._buf = batch.Buffer()
-        batch.get_space_bodies(space, _GET, self._buf)
-        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp)
+        batch.get_space_bodies(space, _IDS, self._buf)
+        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp).copy()
         index_of = {b.id: i for i, b in enumerate(self.bodies)}
         rows = len(ids)
         self._order = np.array([index_of.get(int(i), -1) for i in ids])
@@ -108,6 +109,8 @@ class PymunkEngine:
         self._force_buf.set_float_buf(self._force.reshape(-1))
         self._lo = np.zeros(2)
         self._hi = np.array([w, h])
+        self._buf.clear()
+        batch.get_space_bodies(space, _GET, self._buf)
         self._state = np.frombuffer(self._buf.float_buf()).reshape(rows, 4).copy()
 
     def advance(self, steps: int) -> str | None:

@@ -1,0 +1,27 @@
+"""``pymunkbed validate``: the canonical cases on both engines."""
+
+from __future__ import annotations
+
+import sys
+
+import click
+
+
+@click.command("validate")
+@click.option("--quick", is_flag=True, help="Shorter runs and fewer cases (about a few seconds).")
+@click.option("--out", type=click.Path(file_okay=False), default="runs/validate", show_default=True,
+              help="Folder for validate.md, validate.json and validate.png.")
+def validate_command(quick, out):
+    """Check both engines against analytic results and each other; exit 1 if any check fails."""
+    from ..validate import validate  # local import: numba compiles on first use
+
+    records = validate(quick=quick, out=out)
+    failed = [r for r in records if not r["passed"]]
+    for r in records:
+        mark = "ok  " if r["passed"] else "FAIL"
+        click.echo(f"{mark} {r['case']:<36} {r['engine']:<15} measured {r['measured']:.6g} "
+                   f"expected {r['expected']:.6g} ({r['mode']} tol {r['tolerance']:.3g})")
+    click.echo(f"{len(records) - len(failed)}/{len(records)} checks passed; wrote {out}/validate.md, "
+               f"validate.json, validate.png")
+    if failed:
+        sys.exit(1)

@@ -1,0 +1,318 @@
+"""The paper's own model (Eq. 1–12): linear spring-dashpot contacts, explicit forces.
+
+Contact (Eq. 3–5), between particles and against the four walls (planes
+x = 0, x = W, y = 0, y = H, with m* = m):
+
+    ξ = max(0, R_i + R_j − r_ij),  F_i = (k ξ + γ dξ/dt) r̂_ij,  F_j = −F_i.
+
+The dashpot is not clipped: a contact lasts while ξ > 0, so the force may pull
+just before separation. That is the case in which e = exp(−ζπ/√(1−ζ²)) holds
+exactly (see :mod:`pymunkbed.contact`).
+
+Integrators (``integrator``):
+
+- ``"euler"``: the paper's Eq. 12, explicit; x and v both advance with values
+  at t, drag included as an explicit force.
+- ``"semi-implicit-euler"``: v first, then x with the new v (Chipmunk's scheme).
+- ``"velocity-verlet"``: kick–drift–kick; the drift solves gravity, buoyancy
+  and drag exactly, so without drag it is plain velocity Verlet. Its positions
+  then match semi-implicit Euler's (both are Störmer–Verlet); its velocities are
+  the ones at the same time as the positions.
+
+In the last two the linear Stokes drag is integrated exactly over each step
+(:func:`pymunkbed.forces.exact_drag_velocity`), so τ_p ~ dt stays stable.
+
+The whole step loop runs in one numba kernel; neighbours come from a cell list
+rebuilt every step (O(N)). :func:`contact_forces_reference` is the plain numpy
+version of the contact force, kept to check the kernel.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numba
+import numpy as np
+from numba import njit
+
+from .. import contact
+from ..forces import StokesDrag, constant_force
+
+INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
+
+
+# --- reference implementation (numpy, O(N²)) ----------------------------------
+
+
+def contact_forces_reference(pos, vel, radius, mass, k, gamma, width, height):
+    """Contact forces (N, 2) in N from all pairs and the four walls, by brute force.
+
+    ``pos`` (m), ``vel`` (m/s) are (N, 2); ``radius`` (m), ``mass`` (kg) are
+    (N,); ``k`` in N/m, ``gamma`` in kg/s; the box is [0, width] × [0, height] m.
+    ``mass`` is unused (the force law needs no mass) but kept so the signature
+    matches the physics of Eq. 3–5 and the kernel's.
+    """
+    pos, vel = np.asarray(pos, float), np.asarray(vel, float)
+    n = len(radius)
+    f = np.zeros((n, 2))
+    i, j = np.triu_indices(n, 1)
+    d = pos[i] - pos[j]  # r_ij = r_i − r_j
+    r = np.sqrt((d * d).sum(axis=1))
+    xi = radius[i] + radius[j] - r
+    hit = xi > 0
+    i, j, d, r, xi = i[hit], j[hit], d[hit], r[hit], xi[hit]
+    nhat = d / r[:, None]
+    xi_dot = -((vel[i] - vel[j]) * nhat).sum(axis=1)  # dξ/dt = −d r_ij/dt
+    fij = (k * xi + gamma * xi_dot)[:, None] * nhat
+    np.add.at(f, i, fij)
+    np.add.at(f, j, -fij)
+    # Walls: the normal points into the box; ξ̇ = −v·n̂.
+    for axis, lo_hi in ((0, width), (1, height)):
+        x, v = pos[:, axis], vel[:, axis]
+        xi_lo = radius - x
+        m = xi_lo > 0
+        f[m, axis] += k * xi_lo[m] - gamma * v[m]
+        xi_hi = x + radius - lo_hi
+        m = xi_hi > 0
+        f[m, axis] -= k * xi_hi[m] + gamma * v[m]
+    return f
+
+
+# --- numba kernels -----------------------------------------------------------
+
+
+@njit(cache=True)
+def _build_cells(pos, cell, nx, ny, head, nxt):
+    """Linked-list cell list: head[c] is the first particle in cell c, nxt[i] the next."""
+    head[:] = -1
+    for i in range(pos.shape[0]):
+        cx = min(max(int(pos[i, 0] / cell), 0), nx - 1)
+        cy = min(max(int(pos[i, 1] / cell), 0), ny - 1)
+        c = cy * nx + cx
+        nxt[i] = head[c]
+        head[c] = i
+
+
+@njit(cache=True)
+def _pair_force(i, j, pos, vel, radius, k, gamma, f):
+    """Add the force of pair (i, j) to ``f``; True when the two overlap."""
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    r2 = dx * dx + dy * dy
+    reach = radius[i] + radius[j]
+    if r2 >= reach * reach or r2 == 0.0:
+        return False
+    r = math.sqrt(r2)
+    nx_ = dx / r
+    ny_ = dy / r
+    xi_dot = -((vel[i, 0] - vel[j, 0]) * nx_ + (vel[i, 1] - vel[j, 1]) * ny_)
+    fn = k * (reach - r) + gamma * xi_dot
+    # Equal and opposite: momentum is conserved pair by pair (Eq. 1).
+    f[i, 0] += fn * nx_
+    f[i, 1] += fn * ny_
+    f[j, 0] -= fn * nx_
+    f[j, 1] -= fn * ny_
+    return True
+
+
+@njit(cache=True)
+def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f, pairs):
+    """Contact forces into ``f`` (N, 2), N; neighbours from a cell list of size ``cell`` ≥ 2 R_max (m).
+
+    Returns the number of overlapping pairs; the first ``len(pairs)`` of them are
+    written to ``pairs`` (M, 2) (pass an empty array when they are not wanted).
+    """
+    n = pos.shape[0]
+    f[:, :] = 0.0
+    _build_cells(pos, cell, nx, ny, head, nxt)
+    count = 0
+    cap = pairs.shape[0]
+    for cy in range(ny):
+        for cx in range(nx):
+            i = head[cy * nx + cx]
+            while i >= 0:
+                # Same cell: the particles after i in its list, so each pair once;
+                # then half of the 8 neighbouring cells (E, NW, N, NE).
+                for o in range(5):
+                    if o == 0:
+                        j = nxt[i]
+                    else:
+                        ex = cx + (1, -1, 0, 1)[o - 1]
+                        ey = cy + (0, 1, 1, 1)[o - 1]
+                        if ex < 0 or ex >= nx or ey >= ny:
+                            continue
+                        j = head[ey * nx + ex]
+                    while j >= 0:
+                        if _pair_force(i, j, pos, vel, radius, k, gamma, f):
+                            if count < cap:
+                                pairs[count, 0] = i
+                                pairs[count, 1] = j
+                            count += 1
+                        j = nxt[j]
+                i = nxt[i]
+    for i in range(n):
+        r = radius[i]
+        for a in range(2):
+            top = width if a == 0 else height
+            xi = r - pos[i, a]
+            if xi > 0.0:
+                f[i, a] += k * xi - gamma * vel[i, a]
+            xi = pos[i, a] + r - top
+            if xi > 0.0:
+                f[i, a] -= k * xi + gamma * vel[i, a]
+    return count
+
+
+@njit(cache=True)
+def _phi(h):
+    """h + e^(−h) − 1, without cancellation for small h."""
+    if h < 1e-4:
+        return h * h * (0.5 - h / 6.0 + h * h / 24.0)
+    return h + math.expm1(-h)
+
+
+@njit(cache=True)
+def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
+             k, gamma, width, height, cell, nx, ny, head, nxt):
+    """Take ``steps`` steps in place. ``fc`` holds the contact force at the current
+    state (needed by velocity Verlet; refreshed for all schemes). Returns −1, or the
+    index of the first particle found non-finite or outside the box (state kept)."""
+    n = pos.shape[0]
+    no_pairs = np.empty((0, 2), dtype=np.int64)
+    for _ in range(steps):
+        if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
+            contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
+            for i in range(n):
+                inv_m = 1.0 / mass[i]
+                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - vfx)) * inv_m
+                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - vfy)) * inv_m
+                pos[i, 0] += vel[i, 0] * dt
+                pos[i, 1] += vel[i, 1] * dt
+                vel[i, 0] += ax * dt
+                vel[i, 1] += ay * dt
+        elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
+            contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
+            for i in range(n):
+                for a in range(2):
+                    vf = vfx if a == 0 else vfy
+                    force = fc[i, a] + f0[i, a]
+                    if drag[i] > 0.0:
+                        # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
+                        h = drag[i] * dt / mass[i]
+                        vel[i, a] += (vf - vel[i, a] + force / drag[i]) * -math.expm1(-h)
+                    else:
+                        vel[i, a] += force / mass[i] * dt
+                    pos[i, a] += vel[i, a] * dt
+        else:  # velocity Verlet: half kick (contact), exact drift (body forces + drag), half kick
+            for i in range(n):
+                for a in range(2):
+                    vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
+                    vf = vfx if a == 0 else vfy
+                    if drag[i] > 0.0:
+                        tau = mass[i] / drag[i]
+                        h = dt / tau
+                        dv = vf + f0[i, a] / drag[i] - vel[i, a]  # v_∞ − v
+                        pos[i, a] += vel[i, a] * dt + dv * tau * _phi(h)
+                        vel[i, a] += dv * -math.expm1(-h)
+                    else:
+                        acc = f0[i, a] / mass[i]
+                        pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
+                        vel[i, a] += acc * dt
+            # The dashpot sees the velocity before the second half kick: the usual explicit choice.
+            contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
+            for i in range(n):
+                vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
+                vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
+        # Check every step; "not inside" also catches NaN.
+        for i in range(n):
+            x = pos[i, 0]
+            y = pos[i, 1]
+            if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
+                return i
+    return -1
+
+
+# --- the engine ---------------------------------------------------------------
+
+
+class SpringDashpotEngine:
+    """The paper's spring-dashpot DEM with a choice of integrator.
+
+    ``dt`` in s; ``integrator`` one of ``"euler"``, ``"semi-implicit-euler"``
+    (default), ``"velocity-verlet"``. k (N/m) and γ (kg/s) come from the scene,
+    for particle–particle and particle–wall contacts alike.
+    """
+
+    name = "spring-dashpot"
+
+    def __init__(self, scene, dt: float, integrator: str = "semi-implicit-euler"):
+        if integrator not in INTEGRATOR_CODES:
+            raise ValueError(f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATOR_CODES)}")
+        self.scene, self.dt, self.integrator = scene, float(dt), integrator
+        n = scene.n
+        self._pos = np.ascontiguousarray(scene.positions, dtype=float).copy()
+        self._vel = np.ascontiguousarray(scene.velocities, dtype=float).copy()
+        self._radius = np.ascontiguousarray(scene.radius, dtype=float)
+        self._mass = np.ascontiguousarray(scene.mass, dtype=float)
+        self._f0 = np.ascontiguousarray(constant_force(scene.forces, n))
+        drag: StokesDrag | None = scene.drag
+        self._drag = np.zeros(n) if drag is None else np.ascontiguousarray(drag.coefficient, dtype=float)
+        self._vf = (0.0, 0.0) if drag is None else tuple(float(v) for v in drag.fluid_velocity)
+        self._k, self._gamma = float(scene.stiffness), float(scene.damping)
+        # Cells at least one contact reach (2 R_max) wide, so only neighbouring cells interact.
+        reach = 2 * float(self._radius.max())
+        self._nx = max(1, int(scene.width / reach))
+        self._ny = max(1, int(scene.height / reach))
+        self._cell = max(scene.width / self._nx, scene.height / self._ny)
+        self._nx = max(1, int(math.ceil(scene.width / self._cell)))
+        self._ny = max(1, int(math.ceil(scene.height / self._cell)))
+        self._head = np.empty(self._nx * self._ny, dtype=np.int64)
+        self._next = np.empty(n, dtype=np.int64)
+        self._fc = np.zeros((n, 2))
+        self._refresh_contact()
+
+    def _refresh_contact(self) -> None:
+        contact_forces(self._pos, self._vel, self._radius, self._k, self._gamma, self.scene.width,
+                       self.scene.height, self._cell, self._nx, self._ny, self._head, self._next, self._fc,
+                       np.empty((0, 2), dtype=np.int64))
+
+    def advance(self, steps: int) -> str | None:
+        s = self.scene
+        bad = _advance(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
+                       self._radius, self._mass, self._f0, self._drag, self._vf[0], self._vf[1],
+                       self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
+                       self._head, self._next)
+        if bad < 0:
+            return None
+        p = self._pos[bad]
+        if not np.isfinite(p).all():
+            return f"non-finite position of particle {bad}"
+        return f"particle {bad} left the box at ({p[0]:.4g}, {p[1]:.4g}) m"
+
+    def positions(self) -> np.ndarray:
+        return self._pos.copy()
+
+    def velocities(self) -> np.ndarray:
+        return self._vel.copy()
+
+    def contact_forces(self) -> np.ndarray:
+        """Contact forces (N, 2), N, at the current state."""
+        self._refresh_contact()
+        return self._fc.copy()
+
+    def info(self) -> dict:
+        s = self.scene
+        t_c = s.contact_duration()
+        m = float(s.mass.min())
+        return {
+            "integrator": self.integrator,
+            "contact_duration": t_c,
+            "contact_duration_wall": contact.contact_duration(s.stiffness, s.damping, m),
+            "steps_per_contact": t_c / self.dt,
+            "omega0_dt_wall": math.sqrt(s.stiffness / m) * self.dt,
+            "dashpot_clipped": False,
+            "drag": "exact" if self.integrator != "euler" else "explicit",
+            "cell_size_m": self._cell,
+            "cells": [self._nx, self._ny],
+            "numba_version": numba.__version__,
+        }

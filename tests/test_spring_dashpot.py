@@ -1,0 +1,179 @@
+"""The spring-dashpot engine against analytic physics and its numpy reference."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from pymunkbed import build_scene, contact, load_scenario, run
+from pymunkbed.engines import make_engine
+from pymunkbed.engines.spring_dashpot import SpringDashpotEngine, contact_forces, contact_forces_reference
+from pymunkbed.validate import floor_bounce, one_particle, pair_bounce, place, stokes_rise_exact
+
+INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
+
+
+def dt_for(scene, integrator):
+    """t_c/50, except explicit Euler, which needs ω₀dt ~ 1e-3 to keep e within 2 %."""
+    return scene.contact_duration() / (50 if integrator != "euler" else 2000)
+
+
+def dense_state(n=400, width=0.15, height=0.12, seed=1):
+    """Random overlapping discs, some across the walls, with random velocities."""
+    rng = np.random.default_rng(seed)
+    radius = rng.uniform(0.004, 0.006, n)
+    pos = np.column_stack([rng.uniform(0, width, n), rng.uniform(0, height, n)])
+    vel = rng.normal(0, 0.5, (n, 2))
+    return pos, vel, radius
+
+
+def numba_forces(pos, vel, radius, k, gamma, width, height, capacity=0):
+    reach = 2 * radius.max()
+    nx, ny = max(1, int(width / reach)), max(1, int(height / reach))
+    cell = max(width / nx, height / ny)
+    nx, ny = math.ceil(width / cell), math.ceil(height / cell)
+    f = np.zeros_like(pos)
+    pairs = np.zeros((capacity, 2), dtype=np.int64)
+    count = contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny,
+                           np.empty(nx * ny, dtype=np.int64), np.empty(len(radius), dtype=np.int64), f, pairs)
+    return f, pairs[:count], count
+
+
+@pytest.mark.parametrize("width,height", [(0.15, 0.12), (0.6, 0.03), (0.011, 0.4)])
+def test_numba_forces_equal_numpy_reference(width, height):
+    pos, vel, radius = dense_state(width=width, height=height)
+    mass = 2000 * math.pi * (2 * radius) ** 3 / 6
+    ref = contact_forces_reference(pos, vel, radius, mass, 2000.0, 0.03, width, height)
+    got, _, _ = numba_forces(pos, vel, radius, 2000.0, 0.03, width, height)
+    assert np.abs(ref).max() > 0
+    assert np.abs(got - ref).max() <= 1e-12 * np.abs(ref).max()
+
+
+@pytest.mark.parametrize("width,height", [(0.15, 0.12), (0.6, 0.03), (0.011, 0.4)])
+def test_cell_list_finds_the_brute_force_pairs(width, height):
+    pos, vel, radius = dense_state(width=width, height=height)
+    _, pairs, count = numba_forces(pos, vel, radius, 2000.0, 0.0, width, height, capacity=20000)
+    assert 0 < count <= 20000
+    found = {(min(a, b), max(a, b)) for a, b in pairs}
+    assert len(found) == count  # no pair visited twice
+    i, j = np.triu_indices(len(radius), 1)
+    overlap = np.linalg.norm(pos[i] - pos[j], axis=1) < radius[i] + radius[j]
+    assert found == set(zip(i[overlap].tolist(), j[overlap].tolist()))
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_floor_bounce_restitution(integrator):
+    base = one_particle(gravity=False)
+    r = float(base.radius[0])
+    scene = place(base, [[0.075, r + 1e-4]], [[0.0, -1.0]])
+    e = floor_bounce(SpringDashpotEngine(scene, dt_for(scene, integrator), integrator), r)
+    assert e == pytest.approx(contact.restitution(scene.stiffness, scene.damping, float(scene.mass[0])), rel=0.02)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_pair_restitution_and_momentum(integrator):
+    base = build_scene(load_scenario(overrides=["particles.count=2", "gravity.acceleration=0"]), "none")
+    r = float(base.radius[0])
+    scene = place(base, [[0.07 - r, 0.2], [0.08 + r, 0.2]], [[1.0, 0.0], [-0.5, 0.0]])
+    e, dp = pair_bounce(SpringDashpotEngine(scene, dt_for(scene, integrator), integrator), r, scene.mass)
+    assert e == pytest.approx(0.9, rel=0.02)  # the scenario's pair restitution
+    assert dp <= 1e-12
+
+
+def test_explicit_euler_gains_energy_at_the_papers_step():
+    # ω₀dt ≈ 1.4 at dt = 1e-3: |1 + iω₀dt| > 1 each step, far more than the dashpot takes.
+    base = one_particle(gravity=False)
+    r = float(base.radius[0])
+    scene = place(base, [[0.075, r + 1e-4]], [[0.0, -1.0]])
+    assert floor_bounce(SpringDashpotEngine(scene, 1e-3, "euler"), r) > 1.0
+    assert floor_bounce(SpringDashpotEngine(scene, 1e-3, "semi-implicit-euler"), r) < 1.0
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_resting_overlap_is_net_weight_over_stiffness(integrator):
+    base = one_particle("liquid", 0.0)
+    r = float(base.radius[0])
+    scene = place(base, [[0.075, r]], [[0.0, 0.0]])
+    # Explicit Euler settles only where its gain per step is below the dashpot's
+    # loss (ω₀dt < 2ζ), hence its smaller step.
+    eng = SpringDashpotEngine(scene, dt_for(scene, integrator), integrator)
+    assert eng.advance(int(0.3 / eng.dt)) is None
+    g_eff = scene.gravity * (1 - scene.fluid.density / scene.particle_density)
+    expected = float(scene.mass[0]) * g_eff / scene.stiffness
+    assert r - eng.positions()[0, 1] == pytest.approx(expected, rel=0.02)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_stokes_rise(integrator):
+    v_f, dt = 60.0, 1e-4
+    base = one_particle("liquid", v_f)
+    r = float(base.radius[0])
+    scene = place(base, [[0.075, r]], [[0.0, 0.0]])
+    eng = SpringDashpotEngine(scene, dt, integrator)
+    t, y = [0.0], [r]
+    for _ in range(100):
+        assert eng.advance(100) is None
+        t.append(t[-1] + 100 * dt)
+        y.append(eng.positions()[0, 1])
+    exact = stokes_rise_exact(np.array(t), r, v_f, scene.terminal_velocity(), scene.relaxation_time())
+    assert scene.terminal_velocity() == pytest.approx(54.41, abs=0.01)
+    assert np.abs(np.array(y) - exact).max() <= 1e-3 * (exact[-1] - r)
+
+
+def test_velocity_verlet_free_fall_is_exact():
+    # Constant acceleration: velocity Verlet is exact to rounding, Euler is not.
+    base = one_particle()
+    scene = place(base, [[0.075, 0.3]], [[0.0, 0.0]])
+    eng = SpringDashpotEngine(scene, 1e-3, "velocity-verlet")
+    assert eng.advance(200) is None
+    t = 0.2
+    assert eng.positions()[0, 1] == pytest.approx(0.3 - 0.5 * scene.gravity * t * t, abs=1e-12)
+    assert eng.velocities()[0, 1] == pytest.approx(-scene.gravity * t, abs=1e-12)
+
+
+def test_exact_drag_is_stable_for_tiny_particles():
+    # d = 1e-4 m in water: τ_p ≈ 1.1 ms ≈ dt. Explicit drag would still be stable
+    # here (dt < 2τ_p), so take dt = 5τ_p: the particle must settle at v_t.
+    sc = load_scenario(overrides=["particles.count=1", "particles.diameter=1e-4"])
+    scene = build_scene(sc, "liquid", 0.0)
+    scene = place(scene, [[0.075, 0.3]], [[0.0, 0.0]])
+    tau = scene.relaxation_time()
+    eng = SpringDashpotEngine(scene, 5 * tau, "semi-implicit-euler")
+    assert eng.advance(20) is None
+    assert eng.velocities()[0, 1] == pytest.approx(-scene.terminal_velocity(), rel=1e-9)
+
+
+def test_same_scene_gives_identical_trajectory():
+    scene = build_scene(load_scenario(overrides=["particles.packing=random"]), "liquid", 50.0)
+    dt = scene.contact_duration() / 50
+    a, b = SpringDashpotEngine(scene, dt), SpringDashpotEngine(scene, dt)
+    assert a.advance(3000) is None and b.advance(3000) is None
+    assert np.array_equal(a.positions(), b.positions())
+    assert np.array_equal(a.velocities(), b.velocities())
+    assert not np.array_equal(a.positions(), scene.positions)
+
+
+def test_advance_reports_escape_and_nan_at_once():
+    base = one_particle(gravity=False)
+    scene = place(base, [[0.075, 0.39]], [[0.0, 50.0]])  # 0.05 m per step: through the roof
+    eng = SpringDashpotEngine(scene, 1e-3)
+    reason = eng.advance(100)
+    assert reason is not None and "left the box" in reason
+    assert eng.positions()[0, 1] > scene.height  # stopped at the step it happened
+    nan = SpringDashpotEngine(place(base, [[0.075, 0.2]], [[math.nan, 0.0]]), 1e-3)
+    assert "non-finite" in nan.advance(10)
+    assert SpringDashpotEngine(base, 1e-3).advance(0) is None
+
+
+def test_info_and_run_through_runner(tmp_path):
+    sc = load_scenario(overrides=["run.t_end=0.05", "run.sample_interval=0.01"])
+    res = run(sc, "liquid", 0.0, engine="spring-dashpot", integrator="velocity-verlet")
+    assert res.ok
+    info = res.summary["engine_info"]
+    assert info["integrator"] == "velocity-verlet"
+    assert info["steps_per_contact"] == pytest.approx(50.0)
+    assert info["contact_duration"] == pytest.approx(res.scene.contact_duration())
+    assert res.summary["dt"] == pytest.approx(res.scene.contact_duration() / 50)
+    with pytest.raises(ValueError):
+        make_engine("spring-dashpot", res.scene, 1e-4, integrator="rk4")

@@ -1,0 +1,33 @@
+"""``pymunkbed validate --quick`` through the CLI."""
+
+import json
+
+from click.testing import CliRunner
+
+from pymunkbed import validate as validate_module
+from pymunkbed.cli import main
+
+FIELDS = {"case", "engine", "measured", "expected", "tolerance", "passed"}
+
+
+def test_validate_quick_passes_and_writes_files(tmp_path):
+    result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    for name in ("validate.md", "validate.json", "validate.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    records = json.loads((tmp_path / "validate.json").read_text())["records"]
+    assert all(FIELDS <= set(r) for r in records)
+    assert all(r["passed"] for r in records)
+    cases = {r["case"].split()[0] for r in records}
+    assert {"floor_bounce_e", "pair_e", "pair_momentum", "resting_overlap", "stokes_rise", "bed_height",
+            "u_mf", "euler_energy_gain", "euler_gains_energy"} <= cases
+    engines = {(r["case"], r["engine"]) for r in records}
+    for case in ("floor_bounce_e", "pair_e", "stokes_rise", "bed_height", "u_mf"):
+        assert {(case, "pymunk"), (case, "spring-dashpot")} <= engines
+
+
+def test_validate_exits_1_when_a_check_fails(tmp_path, monkeypatch):
+    monkeypatch.setitem(validate_module.TOLERANCES, "stokes_rise", {"pymunk": 1e-9, "spring-dashpot": 1e-9})
+    result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
+    assert result.exit_code == 1, result.output
+    assert "FAIL" in result.output

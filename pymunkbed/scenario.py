@@ -172,6 +172,9 @@ class Scenario:
     def with_overrides(self, *assignments: str) -> Scenario:
         """A new scenario with ``section.key=value`` assignments applied."""
         raw = json.loads(json.dumps(self.raw))
+        # Resolved defaults of None mean "absent": drop them before re-checking.
+        raw = {sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
+               for sec, t in raw.items()}
         for text in assignments:
             apply_assignment(raw, text)
         return _build(raw, self.source)

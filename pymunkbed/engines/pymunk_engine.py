@@ -12,6 +12,8 @@ particle diameter instead.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pymunk
 import pymunk.batch as batch
@@ -112,12 +114,15 @@ class PymunkEngine:
         self._buf.clear()
         batch.get_space_bodies(space, _GET, self._buf)
         self._state = np.frombuffer(self._buf.float_buf()).reshape(rows, 4).copy()
+        # Seconds spent inside Chipmunk's own step: the rest of advance() is ours.
+        self.chipmunk_seconds = 0.0
 
     def advance(self, steps: int) -> str | None:
         space, dt, buf, fbuf, force = self.space, self.dt, self._buf, self._force_buf, self._force
         drag_terms, lo, hi, live = self._drag_terms, self._lo, self._hi, self._live
         rows = len(self._order)
         tmp = np.empty_like(force)
+        clock = time.perf_counter
         for _ in range(steps):
             buf.clear()
             batch.get_space_bodies(space, _GET, buf)
@@ -134,7 +139,9 @@ class PymunkEngine:
             elif self._bed is not None:
                 force[live] = self._bed_force(pos, state[live, 2:4])
             batch.set_space_bodies(space, _SET, fbuf)
+            t0 = clock()
             space.step(dt)
+            self.chipmunk_seconds += clock() - t0
         buf.clear()
         batch.get_space_bodies(space, _GET, buf)
         self._state = np.frombuffer(buf.float_buf()).reshape(rows, 4).copy()

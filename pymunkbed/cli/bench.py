@@ -1,0 +1,23 @@
+"""``pymunkbed bench``: particle-steps per second, by engine and bed size."""
+
+from __future__ import annotations
+
+import click
+
+from ..bench import DEFAULT_NS, bench, table
+from ..scenario import ENGINES
+
+
+@click.command("bench")
+@click.option("--engine", "engines", multiple=True, type=click.Choice(ENGINES), help="Engine (repeatable; default both).")
+@click.option("--n", "ns", multiple=True, type=click.IntRange(min=1), help=f"Bed size (repeatable; default {', '.join(map(str, DEFAULT_NS))}).")
+@click.option("--seconds", type=click.FloatRange(min=0.01), default=2.0, show_default=True, help="Wall time per measurement.")
+@click.option("--out", type=click.Path(file_okay=False), default="runs/bench", show_default=True, help="Folder for bench.json.")
+def bench_command(engines, ns, seconds, out):
+    """Measure particle-steps per second on the paper's bed, widened to N particles."""
+    def progress(r):
+        click.echo(f"  {r['engine']} N={r['n']}: {r['particle_steps_per_s']:.3e} particle-steps/s", err=True)
+
+    result = bench(engines or ENGINES, ns or DEFAULT_NS, seconds, out, progress)
+    click.echo(table(result))
+    click.echo(f"wrote {out}/bench.json")

@@ -36,7 +36,8 @@ import numpy as np
 from numba import njit
 
 from .. import contact
-from ..forces import StokesDrag, constant_force
+from ..drag import DRAG_LAWS, BedDrag, _bed_coefficients
+from ..forces import constant_force
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
 
@@ -232,6 +233,24 @@ def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
     return -1
 
 
+@njit(cache=True)
+def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny):
+    """Steps under a bed drag law, re-linearised each step as F = K (u_t − v):
+    K u_t joins the constant force, and the kernel's drag is −K v with v_f = 0."""
+    f0 = np.empty_like(f_body)
+    for _ in range(steps):
+        kd, target = _bed_coefficients(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny)
+        for i in range(pos.shape[0]):
+            f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
+            f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
+        bad = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, 0.0, 0.0,
+                       k, gamma, width, height, cell, nx, ny, head, nxt)
+        if bad >= 0:
+            return bad
+    return -1
+
+
 # --- the engine ---------------------------------------------------------------
 
 
@@ -255,7 +274,13 @@ class SpringDashpotEngine:
         self._radius = np.ascontiguousarray(scene.radius, dtype=float)
         self._mass = np.ascontiguousarray(scene.mass, dtype=float)
         self._f0 = np.ascontiguousarray(constant_force(scene.forces, n))
-        drag: StokesDrag | None = scene.drag
+        drag = scene.drag
+        # A bed drag law (voidage- and Re-dependent) is re-linearised every step
+        # as F = K (u_t − v); Stokes drag is linear once and for all.
+        self._bed = drag if isinstance(drag, BedDrag) else None
+        if self._bed is not None:
+            self._f0_body = self._f0.copy()
+            drag = None
         self._drag = np.zeros(n) if drag is None else np.ascontiguousarray(drag.coefficient, dtype=float)
         self._vf = (0.0, 0.0) if drag is None else tuple(float(v) for v in drag.fluid_velocity)
         self._k, self._gamma = float(scene.stiffness), float(scene.damping)
@@ -277,11 +302,27 @@ class SpringDashpotEngine:
                        np.empty((0, 2), dtype=np.int64))
 
     def advance(self, steps: int) -> str | None:
+        if self._bed is None:
+            return self._advance(steps)
+        b, s = self._bed, self.scene
+        nx = max(1, int(round(b.box[0] / b.cell)))
+        ny = max(1, int(round(b.box[1] / b.cell)))
+        bad = _advance_bed(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
+                           self._radius, self._mass, self._f0_body, self._k, self._gamma, s.width, s.height,
+                           self._cell, self._nx, self._ny, self._head, self._next,
+                           b.diameter, DRAG_LAWS.index(b.law), b.density, b.viscosity,
+                           float(b.fluid_velocity[0]), float(b.fluid_velocity[1]), nx, ny)
+        return self._reason(bad)
+
+    def _advance(self, steps: int) -> str | None:
         s = self.scene
         bad = _advance(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
                        self._radius, self._mass, self._f0, self._drag, self._vf[0], self._vf[1],
                        self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
                        self._head, self._next)
+        return self._reason(bad)
+
+    def _reason(self, bad: int) -> str | None:
         if bad < 0:
             return None
         p = self._pos[bad]
@@ -311,7 +352,8 @@ class SpringDashpotEngine:
             "steps_per_contact": t_c / self.dt,
             "omega0_dt_wall": math.sqrt(s.stiffness / m) * self.dt,
             "dashpot_clipped": False,
-            "drag": "exact" if self.integrator != "euler" else "explicit",
+            "drag": ("explicit" if self.integrator == "euler" else "exact")
+                    + (f", {self._bed.law} re-linearised every step" if self._bed is not None else ""),
             "cell_size_m": self._cell,
             "cells": [self._nx, self._ny],
             "numba_version": numba.__version__,

@@ -12,6 +12,12 @@ Kuipers, Briels & van Swaaij (Chem. Eng. Sci. 51, 99, 1996):
 
 which maps the densest 2D packing (φ₂ = 0.9069) onto the densest 3D packing
 (ε = 0.26) and an empty cell onto ε = 1.
+
+Pressure gradient. There is no fluid solver, so each particle in a bed also
+carries its share of the dynamic pressure gradient. The fluid's momentum
+balance, −ε∇p = n·F_drag, makes that share (1 − ε)/ε of the drag, so the
+total fluid force on a particle is F_drag/ε, and the bed's total over the
+cross-section is Ergun's (Gidaspow) pressure drop, not ε times it.
 """
 
 from __future__ import annotations
@@ -168,12 +174,13 @@ class BedDrag:
                 chi = 3.7 - 0.65 * np.exp(-((1.5 - np.log10(re)) ** 2) / 2)
                 cd = (0.63 + 4.8 / np.sqrt(re)) ** 2 * eps ** (2 - chi)
             k = cd * math.pi * d**2 / 8 * self.density * speed
+        k = k / eps  # drag plus the particle's share of the pressure gradient (eps = 1 when isolated)
         # At zero slip K → Stokes-like limit; keep it finite and positive.
         stokes = 3 * math.pi * self.viscosity * d
         return np.maximum(k, stokes * 1e-6), target
 
     def force_at(self, positions, velocities):
-        """Drag force (N, (n, 2)) on each particle."""
+        """Total fluid force beyond buoyancy (N, (n, 2)) on each particle: drag/ε."""
         k, target = self.coefficients(positions, velocities)
         return k[:, None] * (target - velocities)
 
@@ -224,5 +231,5 @@ def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny):
                 chi = 3.7 - 0.65 * math.exp(-((1.5 - math.log10(re)) ** 2) / 2.0)
                 cd = (0.63 + 4.8 / math.sqrt(re)) ** 2 * eps ** (2.0 - chi)
             ki = cd * math.pi * d[i] ** 2 / 8.0 * rho * speed
-        k[i] = max(ki, 3.0 * math.pi * mu * d[i] * 1e-6)
+        k[i] = max(ki / eps, 3.0 * math.pi * mu * d[i] * 1e-6)
     return k, target

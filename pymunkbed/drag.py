@@ -5,13 +5,16 @@ with superficial velocity U (m/s); in a bed of voidage ε it moves between the
 particles at the interstitial velocity U/ε. The slip is w = U/ε − v.
 
 Voidage. The scene is 2D, so the particles' *area* fraction φ₂ is measured on
-a coarse grid and converted to a 3D voidage with the relation of Hoomans,
-Kuipers, Briels & van Swaaij (Chem. Eng. Sci. 51, 99, 1996):
+a coarse grid and converted to a 3D voidage, by one of two relations
+(``[flow] voidage_model``):
 
-    ε = 1 − (2 / √(π√3)) · φ₂^(3/2),
-
-which maps the densest 2D packing (φ₂ = 0.9069) onto the densest 3D packing
-(ε = 0.26) and an empty cell onto ε = 1.
+- ``"monolayer"`` (default): the bed is one layer of spheres of diameter d in
+  a slab d thick. A sphere fills 2/3 of its circumscribed cylinder, so
+  ε = 1 − (2/3) φ₂: the densest 2D packing (φ₂ = 0.9069) gives ε = 0.395,
+  close to the ε_mf ≈ 0.4 of real beds of spheres.
+- ``"hoomans"``: ε = 1 − (2/√(π√3)) φ₂^(3/2) (Hoomans, Kuipers, Briels &
+  van Swaaij, Chem. Eng. Sci. 51, 99, 1996), which maps the densest 2D packing
+  onto the densest 3D packing (ε = 0.26): a bed denser than real ones.
 
 Pressure gradient. There is no fluid solver, so each particle in a bed also
 carries its share of the dynamic pressure gradient. The fluid's momentum
@@ -32,10 +35,14 @@ HOOMANS = 2 / math.sqrt(math.pi * math.sqrt(3))
 MIN_VOIDAGE = 0.26  # densest packing of spheres; keeps the laws finite
 
 
-def voidage_3d(area_fraction):
-    """3D voidage from a 2D area fraction (Hoomans et al. 1996)."""
+VOIDAGE_MODELS = ("monolayer", "hoomans")
+
+
+def voidage_3d(area_fraction, model: str = "monolayer"):
+    """3D voidage from a 2D area fraction (see the module notes)."""
     phi = np.clip(area_fraction, 0.0, math.pi / (2 * math.sqrt(3)))
-    return np.clip(1 - HOOMANS * phi**1.5, MIN_VOIDAGE, 1.0)
+    eps = 1 - HOOMANS * phi**1.5 if model == "hoomans" else 1 - 2 * phi / 3
+    return np.clip(eps, MIN_VOIDAGE, 1.0)
 
 
 def area_fraction_grid(positions, radius, width, height, cell):
@@ -53,13 +60,13 @@ def area_fraction_grid(positions, radius, width, height, cell):
     return area.reshape(ny, nx) / (dx * dy), dx, dy
 
 
-def particle_voidage(positions, radius, width, height, cell):
+def particle_voidage(positions, radius, width, height, cell, model: str = "monolayer"):
     """The 3D voidage ε around each particle: that of its grid cell."""
     frac, dx, dy = area_fraction_grid(positions, radius, width, height, cell)
     ny, nx = frac.shape
     ix = np.clip((positions[:, 0] / dx).astype(int), 0, nx - 1)
     iy = np.clip((positions[:, 1] / dy).astype(int), 0, ny - 1)
-    return voidage_3d(frac[iy, ix])
+    return voidage_3d(frac[iy, ix], model)
 
 
 def reynolds(density, viscosity, diameter, slip_speed, voidage=1.0):
@@ -133,18 +140,19 @@ class BedDrag:
     voidage grid spacing; ``box`` is (width, height) in m.
     """
 
-    def __init__(self, law, density, viscosity, diameter, fluid_velocity, box, cell):
+    def __init__(self, law, density, viscosity, diameter, fluid_velocity, box, cell, voidage_model="monolayer"):
         if law not in DRAG_LAWS[1:]:
             raise ValueError(f"unknown drag law {law!r}")
         self.law, self.density, self.viscosity = law, float(density), float(viscosity)
         self.diameter = np.asarray(diameter, dtype=float)
         self.fluid_velocity = tuple(fluid_velocity)
         self.box, self.cell = box, float(cell)
+        self.voidage_model = voidage_model
 
     def voidage(self, positions):
         if self.law == "schiller-naumann":
             return np.ones(len(positions))
-        return particle_voidage(positions, self.diameter / 2, self.box[0], self.box[1], self.cell)
+        return particle_voidage(positions, self.diameter / 2, self.box[0], self.box[1], self.cell, self.voidage_model)
 
     def coefficients(self, positions, velocities):
         """(K (n,), u_t (n, 2)) such that F = K (u_t − v). Compiled; equal to
@@ -154,7 +162,8 @@ class BedDrag:
         return _bed_coefficients(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(velocities, dtype=float),
                                  self.diameter, DRAG_LAWS.index(self.law), self.density, self.viscosity,
                                  float(self.fluid_velocity[0]), float(self.fluid_velocity[1]),
-                                 float(self.box[0]), float(self.box[1]), nx, ny)
+                                 float(self.box[0]), float(self.box[1]), nx, ny,
+                                 VOIDAGE_MODELS.index(self.voidage_model))
 
     def coefficients_reference(self, positions, velocities):
         """The same as :meth:`coefficients`, in plain numpy."""
@@ -193,7 +202,7 @@ def _cd_schiller_naumann(re):
 
 
 @njit(cache=True)
-def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny):
+def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model):
     # One pass to bin the area fraction, one to evaluate the law per particle.
     n = pos.shape[0]
     dx, dy = width / nx, height / ny
@@ -212,7 +221,8 @@ def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny):
             eps = 1.0
         else:
             phi = min(max(area[cell[i]] / (dx * dy), 0.0), phi_max)
-            eps = min(max(1.0 - HOOMANS * phi**1.5, MIN_VOIDAGE), 1.0)
+            eps = 1.0 - HOOMANS * phi**1.5 if model == 1 else 1.0 - 2.0 * phi / 3.0
+            eps = min(max(eps, MIN_VOIDAGE), 1.0)
         tx, ty = ux / eps, uy / eps
         target[i, 0], target[i, 1] = tx, ty
         speed = math.sqrt((tx - vel[i, 0]) ** 2 + (ty - vel[i, 1]) ** 2)

@@ -61,6 +61,7 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "velocity": ("float", False, 0.0),
         "drag": (("stokes", "schiller-naumann", "di-felice", "gidaspow"), False, "stokes"),
         "voidage_cell": ("pos", False, None),
+        "voidage_model": (("monolayer", "hoomans"), False, "monolayer"),
     },
     "run": {
         "dt": ("pos", True, None),
@@ -142,6 +143,7 @@ class Scenario:
     default_velocity: float
     drag: str
     voidage_cell: float | None
+    voidage_model: str
     dt: float
     t_end: float
     sample_interval: float
@@ -395,6 +397,7 @@ def _build(raw: dict, source: str) -> Scenario:
         default_velocity=flow["velocity"],
         drag=flow["drag"],
         voidage_cell=flow["voidage_cell"],
+        voidage_model=flow["voidage_model"],
         dt=run["dt"],
         t_end=run["t_end"],
         sample_interval=sample,

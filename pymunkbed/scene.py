@@ -133,7 +133,7 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
             # resolve the bed, coarse enough to hold several particles a cell.
             cell = scenario.voidage_cell or min(4 * d, box.width)
             forces.append(BedDrag(scenario.drag, fl.density, fl.viscosity, 2 * radius, (0.0, v_f),
-                                  (box.width, box.height), cell))
+                                  (box.width, box.height), cell, scenario.voidage_model))
 
     c = scenario.contact
     if c.damping is not None:

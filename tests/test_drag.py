@@ -53,8 +53,12 @@ def test_gidaspow_dense_bed_force_is_ergun():
 
 def test_voidage_conversion_end_points():
     phi_hex = math.pi / (2 * math.sqrt(3))
-    assert drag.voidage_3d(np.array([0.0]))[0] == 1.0
-    assert drag.voidage_3d(np.array([phi_hex]))[0] == pytest.approx(1 - math.pi / (3 * math.sqrt(2)), abs=2e-3)
+    for model in drag.VOIDAGE_MODELS:
+        assert drag.voidage_3d(np.array([0.0]), model)[0] == 1.0
+    # Hoomans: densest discs → densest spheres (fcc, 1 − π/(3√2)).
+    assert drag.voidage_3d(np.array([phi_hex]), "hoomans")[0] == pytest.approx(1 - math.pi / (3 * math.sqrt(2)), abs=2e-3)
+    # Monolayer: a sphere fills 2/3 of its cylinder.
+    assert drag.voidage_3d(np.array([phi_hex]), "monolayer")[0] == pytest.approx(1 - 2 * phi_hex / 3, rel=1e-12)
 
 
 def test_area_fraction_grid_conserves_area():
@@ -64,9 +68,10 @@ def test_area_fraction_grid_conserves_area():
     assert (frac * dx * dy).sum() == pytest.approx((math.pi * scene.radius**2).sum(), rel=1e-12)
 
 
+@pytest.mark.parametrize("model", ["monolayer", "hoomans"])
 @pytest.mark.parametrize("law", ["schiller-naumann", "di-felice", "gidaspow"])
-def test_compiled_coefficients_equal_numpy_reference(law):
-    sc = load_scenario(overrides=[f"flow.drag={law}", "particles.packing=random"])
+def test_compiled_coefficients_equal_numpy_reference(law, model):
+    sc = load_scenario(overrides=[f"flow.drag={law}", "particles.packing=random", f"flow.voidage_model={model}"])
     scene = build_scene(sc, "liquid", 0.05)
     vel = np.random.default_rng(3).normal(scale=0.05, size=scene.positions.shape)
     k, t = scene.drag.coefficients(scene.positions, vel)

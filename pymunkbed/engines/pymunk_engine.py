@@ -93,7 +93,7 @@ class PymunkEngine:
             # Re- and voidage-dependent: K and the target are recomputed every step.
             idx = self._order[self._live]
             self._bed = (BedDrag(drag.law, drag.density, drag.viscosity, drag.diameter[idx], drag.fluid_velocity,
-                                 drag.box, drag.cell), mass[self._live], const[self._live].copy())
+                                 drag.box, drag.cell, drag.voidage_model), mass[self._live], const[self._live].copy())
             self._drag_terms = None
         elif drag is not None:
             coef = np.ones(rows)

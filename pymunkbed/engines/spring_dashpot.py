@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from .. import contact
-from ..drag import DRAG_LAWS, BedDrag, _bed_coefficients
+from ..drag import DRAG_LAWS, VOIDAGE_MODELS, BedDrag, _bed_coefficients
 from ..forces import constant_force
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
@@ -235,12 +235,12 @@ def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
 
 @njit(cache=True)
 def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny):
+                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model):
     """Steps under a bed drag law, re-linearised each step as F = K (u_t − v):
     K u_t joins the constant force, and the kernel's drag is −K v with v_f = 0."""
     f0 = np.empty_like(f_body)
     for _ in range(steps):
-        kd, target = _bed_coefficients(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny)
+        kd, target = _bed_coefficients(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model)
         for i in range(pos.shape[0]):
             f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
             f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
@@ -311,7 +311,8 @@ class SpringDashpotEngine:
                            self._radius, self._mass, self._f0_body, self._k, self._gamma, s.width, s.height,
                            self._cell, self._nx, self._ny, self._head, self._next,
                            b.diameter, DRAG_LAWS.index(b.law), b.density, b.viscosity,
-                           float(b.fluid_velocity[0]), float(b.fluid_velocity[1]), nx, ny)
+                           float(b.fluid_velocity[0]), float(b.fluid_velocity[1]), nx, ny,
+                           VOIDAGE_MODELS.index(b.voidage_model))
         return self._reason(bad)
 
     def _advance(self, steps: int) -> str | None:

@@ -14,13 +14,14 @@ import csv
 import json
 import math
 import time
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
-from . import __version__, metrics
+from . import __version__, metrics, stability
 from .engines import make_engine
 from .scenario import Scenario, ScenarioError
 from .scene import Scene, build_scene
@@ -55,6 +56,42 @@ def resolve_dt(scenario: Scenario, scene: Scene, engine: str, dt: float | None =
             return scene.contact_duration() / scenario.sd_steps_per_contact
         return float(scenario.sd_dt)
     return scenario.dt
+
+
+def dt_name(scenario: Scenario, engine: str, dt: float | None = None) -> str:
+    """The parameter that set the time step, for error messages."""
+    own = scenario.dt if engine != "spring-dashpot" else scenario.sd_dt
+    if dt is not None and dt != own:  # a caller (e.g. the sweep) may pass the scenario's own dt
+        return "--dt"
+    if engine == "spring-dashpot":
+        return "[spring_dashpot] dt" + (" (auto: t_c/steps_per_contact)" if scenario.sd_dt == "auto" else "")
+    return "[run] dt"
+
+
+class StabilityWarning(UserWarning):
+    """A run that the stability check refuses, run anyway with ``unsafe=True``."""
+
+
+def stability_check(scenario: Scenario, scene: Scene, engine: str, step: float, integrator: str | None = None,
+                    substeps: int | str | None = None, dt: float | None = None) -> tuple[int, list, str | None]:
+    """Check ``scene`` at step ``step`` (s) split into ``substeps`` (an int, ``"auto"``
+    or None for 1). Returns ``(substeps, findings, refusal)``: the substeps used, the
+    :mod:`pymunkbed.stability` findings at the engine's step, and the one-line refusal
+    (None when every limit passes). ``dt`` is the caller's explicit dt, if any."""
+    integ = (integrator or scenario.sd_integrator) if engine == "spring-dashpot" else None
+    if substeps is None:
+        n = 1
+    elif substeps == "auto":
+        n = stability.auto_substeps(scene, engine, step, integ) or 1
+    else:
+        try:
+            n = int(substeps)
+        except (TypeError, ValueError):
+            n = 0
+        if n < 1 or str(n) != str(substeps).strip():
+            raise ScenarioError(f"--substeps: must be a positive integer or 'auto', got {substeps!r}")
+    findings = stability.check(scene, engine, step / n, integ)
+    return n, findings, stability.refusal(findings, scenario.source, dt_name(scenario, engine, dt), step, n)
 
 
 def engine_options(scenario: Scenario, engine: str, integrator: str | None = None) -> dict:
@@ -117,6 +154,9 @@ def run(
     out: str | Path | None = None,
     snapshot: bool = True,
     progress: Callable[[int, int], None] | None = None,
+    substeps: int | str | None = None,
+    unsafe: bool = False,
+    on_warning: Callable[[str], None] | None = None,
 ) -> RunResult:
     """Run one scene and return its :class:`RunResult`.
 
@@ -125,6 +165,13 @@ def run(
     ``timeseries.csv`` as it goes, then ``summary.json`` and ``snapshot.png``.
     A run that hits a non-finite or escaped particle stops there, keeps what it
     has, and reports ``status = "failed"`` with the reason.
+
+    Before it starts, the settings are checked (:func:`pymunkbed.stability.check`):
+    unstable or tunnelling ones raise :class:`ScenarioError`, naming the parameter
+    and the largest safe dt (or the smallest safe stiffness). ``substeps`` (an int
+    N, or ``"auto"`` for the smallest N that passes) makes the engine take N steps
+    of dt/N per dt. ``unsafe=True`` runs anyway, with a :class:`StabilityWarning`
+    (or ``on_warning(message)`` if given).
     """
     engine = engine or scenario.engine
     t_end = scenario.t_end if t_end is None else float(t_end)
@@ -134,6 +181,16 @@ def run(
         raise ScenarioError(f"{scenario.source}: [run] dt: must be positive, got {step!r}")
     if step >= t_end:
         raise ScenarioError(f"{scenario.source}: [run] dt: must be less than t_end ({t_end} s), got {step!r}")
+    n_sub, findings, refused = stability_check(scenario, scene, engine, step, integrator, substeps, dt)
+    if refused and not unsafe:
+        raise ScenarioError(refused)
+    if refused:
+        message = "unsafe run: " + refused
+        if on_warning is not None:
+            on_warning(message)
+        else:
+            warnings.warn(message, StabilityWarning, stacklevel=2)
+    engine_dt = step / n_sub
     steps = int(round(t_end / step))
     per_sample = max(1, int(round(scenario.sample_interval / step)))
     if scenario.sample_interval > t_end:
@@ -142,7 +199,7 @@ def run(
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    sim = make_engine(engine, scene, step, **engine_options(scenario, engine, integrator))
+    sim = make_engine(engine, scene, engine_dt, **engine_options(scenario, engine, integrator))
     sampler = _Sampler(scene, out_dir / "timeseries.csv" if out_dir else None)
 
     done, wall, reason = 0, 0.0, None
@@ -151,7 +208,7 @@ def run(
         while done < steps:
             chunk = min(per_sample, steps - done)
             t0 = time.perf_counter()
-            reason = sim.advance(chunk)
+            reason = sim.advance(chunk * n_sub)
             wall += time.perf_counter() - t0
             done += chunk
             sampler.take(done * step, sim.positions(), sim.velocities())
@@ -177,6 +234,8 @@ def run(
         "fluid": fl.name if fl else "none",
         "fluid_velocity": scene.fluid_velocity,
         "dt": step,
+        "substeps": n_sub,
+        "engine_dt": engine_dt,
         "t_end": t_end,
         "t_reached": done * step,
         "steps": done,
@@ -193,11 +252,19 @@ def run(
         "restitution_pair": scene.restitution_pair(),
         "restitution_wall": scene.restitution_wall(),
         "contact_duration": scene.contact_duration(),
-        "steps_per_contact": scene.contact_duration() / step,
+        "steps_per_contact": scene.contact_duration() / engine_dt,
         "relaxation_time": scene.relaxation_time(),
         "stokes_terminal_velocity": scene.terminal_velocity(),
         "bed_weight_pressure": scene.bed_weight_pressure(),
         "engine_info": sim.info(),
+        "stability": {
+            "ok": refused is None,
+            "unsafe": bool(refused) and unsafe,
+            "refusal": refused,
+            "largest_safe_dt": _finite(stability.largest_safe_dt(findings)),
+            "binding": (lambda f: f.name if f else None)(stability.binding(findings)),
+            "findings": [f.as_dict() for f in findings],
+        },
         "pymunkbed_version": __version__,
         "pymunk_version": _pymunk_version(),
     }
@@ -215,6 +282,10 @@ def _pymunk_version() -> str:
     import importlib.metadata
 
     return importlib.metadata.version("pymunk")
+
+
+def _finite(x: float) -> float | None:
+    return x if math.isfinite(x) else None
 
 
 def _json_default(x):

@@ -41,9 +41,10 @@ def test_works_from_any_folder_with_embedded_default(tmp_path):
 
 
 def test_escaped_particle_stops_keeps_results_and_says_why(tmp_path):
-    # At 1e5 m/s the particles cross a wall's full thickness in one step (tunnelling).
+    # At 1e5 m/s the particles cross a wall's full thickness in one step (tunnelling);
+    # the check refuses that, so --unsafe forces it to see the run stop and keep its data.
     out = tmp_path / "r"
-    res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "1", "--out", str(out)])
+    res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "1", "--unsafe", "--out", str(out)])
     assert res.exit_code == 1
     assert "FAILED" in res.output and "left the box" in res.output
     summary = json.loads((out / "summary.json").read_text())

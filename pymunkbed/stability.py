@@ -1,0 +1,417 @@
+"""Time scales of a scene and the time-step limits they set, as pure functions.
+
+:func:`check` lists one :class:`Finding` per limit: the value, the limit, whether
+it can refuse a run on this engine (``binding``), whether it passes, and the
+largest safe dt (or, for the contact stiffness, the smallest safe stiffness).
+:func:`time_scales` gives the same numbers as a flat dict. Nothing here imports
+an engine; everything is SI.
+
+The limits (see ``shared/PHYSICS.md``):
+
+- **Steps per contact** t_c/dt ≥ :data:`MIN_STEPS_PER_CONTACT` (spring-dashpot;
+  informative for pymunk, whose impulse contacts have no t_c).
+- **Explicit drag** (spring-dashpot ``"euler"`` only) needs dt ≤ τ_p, τ_p = m/6πμR:
+  the update overshoots above τ_p and diverges above 2τ_p. The pymunk engine and
+  the other integrators solve the linear drag exactly.
+- **Displacement per step** v_max·dt ≤ R, else particles pass through each other
+  (Chipmunk has no swept collision), and ≤ the wall: pymunk's walls are 2d thick,
+  spring-dashpot's are planes, past which a centre is lost after R.
+- **Stiffness** (spring-dashpot): the static overlap of the bed's bottom contact and
+  the impact overlap v_max·√(m/k) must stay under :data:`MAX_OVERLAP_FRACTION` of R.
+- **Restitution of the discrete contact**: the integrator's own amplification
+  over one contact, from the 2×2 step matrix of x'' + 2ζω x' + ω² x = 0. A contact
+  that gains energy (e_eff ≥ 1 where the model's e < 1) or grows without bound is
+  refused. For explicit Euler |λ| = √(1 − 2ζωdt + (ωdt)²) > 1 once ωdt > 2ζ,
+  that is dt > γ/k, whatever m*; semi-implicit Euler and Verlet are stable for
+  ω₀dt < 2 (and 2ζω₀dt < 2).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from . import contact
+from .forces import constant_force
+
+MIN_STEPS_PER_CONTACT = 10.0
+MAX_OVERLAP_FRACTION = 0.5  # of the radius R
+MAX_SUBSTEPS = 100_000
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One limit. ``value`` and ``limit`` are in ``unit``; ``ok`` is whether the
+    setting passes it; a ``binding`` finding that is not ``ok`` refuses the run.
+    ``safe_dt`` (s) is the largest dt that passes (None: no dt limit);
+    ``safe_stiffness`` (N/m) the smallest k that passes (stiffness findings)."""
+
+    name: str
+    label: str
+    value: float
+    limit: float | None
+    unit: str
+    binding: bool
+    ok: bool
+    safe_dt: float | None
+    note: str
+    parameter: str = "dt"
+    safe_stiffness: float | None = None
+    setting: float | None = None  # the parameter's current value: dt (s) or stiffness (N/m)
+
+    @property
+    def refuses(self) -> bool:
+        return self.binding and not self.ok
+
+    def line(self) -> str:
+        """One line for ``pymunkbed check``."""
+        status = ("REFUSED" if self.refuses else "ok") if self.binding else "info"
+        safe = ""
+        if self.safe_dt is not None and math.isfinite(self.safe_dt):
+            safe = f"; largest safe dt {self.safe_dt:.3g} s"
+        if self.safe_stiffness is not None:
+            safe = f"; smallest safe stiffness {self.safe_stiffness:.3g} N/m"
+        return f"{self.label:<28} {status:<8} {self.note}{safe}"
+
+    def as_dict(self) -> dict:
+        d = asdict(self)
+        return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in d.items()}
+
+
+# --- time scales ---------------------------------------------------------------
+
+
+def drag_terms(scene) -> tuple[np.ndarray, np.ndarray] | None:
+    """The drag as F = c (u − v) at rest: per particle c (kg/s, (N,)) and the fluid
+    target velocity u (m/s, (N, 2)); None without drag. Stokes drag has c = 6πμR and
+    u = v_f; a bed drag law (voidage and Reynolds dependent) is taken at the initial
+    positions with the particles at rest, where its slip, and so c, is largest."""
+    drag = scene.drag
+    if drag is None:
+        return None
+    if hasattr(drag, "coefficient"):
+        c = np.asarray(drag.coefficient, dtype=float)
+        return c, np.broadcast_to(np.asarray(drag.fluid_velocity, dtype=float), (len(c), 2))
+    c, target = drag.coefficients(scene.positions, np.zeros_like(scene.positions))
+    return np.asarray(c, dtype=float), np.asarray(target, dtype=float).reshape(-1, 2)
+
+
+def max_speed(scene) -> float:
+    """An upper bound on any particle's speed, m/s: the larger of the initial
+    speed and the speed reached crossing the box under the net body force at rest,
+    √(v₀² + 2aL) with a = |F_const + c v_f|/m and L the box's larger side; with drag
+    it is also bounded by the terminal speed |v_f + F_const/c| (or v₀ if faster)."""
+    n = scene.n
+    m = scene.mass
+    v0 = np.hypot(scene.velocities[:, 0], scene.velocities[:, 1])
+    f0 = constant_force(scene.forces, n)
+    drag = drag_terms(scene)
+    span = max(scene.width, scene.height)
+    if drag is None:
+        a = np.hypot(f0[:, 0], f0[:, 1]) / m
+        v = np.sqrt(v0**2 + 2 * a * span)
+    else:
+        c, vf = drag
+        rest = f0 + c[:, None] * vf
+        a = np.hypot(rest[:, 0], rest[:, 1]) / m
+        v_inf = np.hypot(*(vf + f0 / c[:, None]).T)
+        v = np.minimum(np.sqrt(v0**2 + 2 * a * span), np.maximum(v0, v_inf))
+    return float(v.max())
+
+
+def column_load(scene) -> float:
+    """Load on the bed's bottom (or, when the flow wins, top) contact, N: particles
+    per column × the largest net body force per particle at rest, |F_const + c v_f|."""
+    f = constant_force(scene.forces, scene.n)
+    drag = drag_terms(scene)
+    if drag is not None:
+        f = f + drag[0][:, None] * drag[1]
+    per_particle = float(np.hypot(f[:, 0], f[:, 1]).max())
+    per_row = max(1, int(scene.width // scene.diameter))
+    return math.ceil(scene.n / per_row) * per_particle
+
+
+def _omega_zeta(scene, m_eff: float) -> tuple[float, float]:
+    return math.sqrt(scene.stiffness / m_eff), contact.damping_ratio(scene.stiffness, scene.damping, m_eff)
+
+
+def _duration(scene, m_eff: float) -> float:
+    """t_c (s); for an over-damped contact the undamped half period π/ω₀."""
+    t_c = contact.contact_duration(scene.stiffness, scene.damping, m_eff)
+    return t_c if math.isfinite(t_c) else math.pi / math.sqrt(scene.stiffness / m_eff)
+
+
+def step_matrix(omega: float, zeta: float, dt: float, integrator: str) -> np.ndarray:
+    """The step (x, v) → A (x, v) of x'' + 2ζω x' + ω² x = 0 for one integrator."""
+    h, w2, d = dt, omega * omega, 2 * zeta * omega
+    if integrator == "euler":  # x and v both from time t (paper Eq. 12)
+        return np.array([[1.0, h], [-w2 * h, 1 - d * h]])
+    if integrator == "semi-implicit-euler":  # v first, then x with the new v
+        return np.array([[1 - w2 * h * h, h * (1 - d * h)], [-w2 * h, 1 - d * h]])
+    if integrator == "velocity-verlet":  # in (x, v_half): the dashpot sees the half-kicked v
+        return np.array([[1.0, h], [-w2 * h, 1 - w2 * h * h - d * h]])
+    raise ValueError(f"unknown integrator {integrator!r}")
+
+
+def discrete_restitution(omega: float, zeta: float, dt: float, integrator: str) -> float:
+    """Restitution of the discrete contact: |λ|^(π/θ) over the half turn that a
+    contact lasts, λ = |λ| e^(iθ) the step matrix's eigenvalue (math.inf when it
+    grows without bound, 0 when it does not turn back). Tends to the model's
+    e = exp(−ζπ/√(1−ζ²)) as dt → 0. For explicit Euler |λ|² = 1 − 2ζωdt + (ωdt)²
+    and tan θ = ωdt√(1−ζ²)/(1 − ζωdt)."""
+    lam = np.linalg.eigvals(step_matrix(omega, zeta, dt, integrator))
+    radius = float(np.abs(lam).max())
+    if radius > 1 + 1e-12 and abs(lam[0].imag) < 1e-15:
+        return math.inf
+    theta = float(abs(np.angle(lam[0])))
+    if theta < 1e-15:  # real positive eigenvalues: no rebound
+        return 0.0 if radius <= 1 else math.inf
+    return float(np.abs(lam[0])) ** (math.pi / theta)
+
+
+def _euler_ok(e_eff: float, e_model: float) -> bool:
+    return math.isfinite(e_eff) and (e_eff < 1 or e_eff <= e_model * (1 + 1e-9))
+
+
+def _largest(ok, dt: float) -> float:
+    """The largest step for which ``ok(step)`` holds, by bisection in log dt from
+    ``dt`` (math.inf when every step up to 2⁶⁰ dt passes, 0 when none down to 2⁻²⁰⁰ dt)."""
+    if ok(dt):
+        hi = dt
+        for _ in range(60):
+            hi *= 2
+            if not ok(hi):
+                break
+        else:
+            return math.inf
+        lo = hi / 2
+    else:
+        lo = dt
+        for _ in range(200):
+            lo /= 2
+            if ok(lo):
+                break
+        else:
+            return 0.0
+        hi = lo * 2
+    for _ in range(60):
+        mid = math.sqrt(lo * hi)
+        lo, hi = (mid, hi) if ok(mid) else (lo, mid)
+    return lo
+
+
+def time_scales(scene, engine: str, dt: float, integrator: str | None = None) -> dict:
+    """The scene's time scales and what dt makes of them, SI units, flat."""
+    m = float(scene.mass.min())
+    r = float(scene.radius.min())
+    out: dict = {"engine": engine, "integrator": integrator if engine == "spring-dashpot" else None, "dt": dt}
+    out["contact_duration_pair"] = _duration(scene, m / 2)
+    out["contact_duration_wall"] = _duration(scene, m)
+    out["steps_per_contact"] = out["contact_duration_pair"] / dt
+    out["omega0_dt_pair"] = math.sqrt(scene.stiffness / (m / 2)) * dt
+    out["omega0_dt_wall"] = math.sqrt(scene.stiffness / m) * dt
+    tau = scene.relaxation_time()
+    out["relaxation_time"] = tau
+    out["dt_over_relaxation_time"] = None if tau is None else dt / tau
+    v = max_speed(scene)
+    out["max_speed"] = v
+    out["max_displacement"] = v * dt
+    out["radius"] = r
+    out["wall_thickness"] = 2 * scene.diameter if engine == "pymunk" else 0.0
+    out["static_overlap"] = column_load(scene) / scene.stiffness
+    out["impact_overlap"] = v * math.sqrt(m / scene.stiffness)
+    out["restitution_pair"] = scene.restitution_pair()
+    out["restitution_wall"] = scene.restitution_wall()
+    if engine == "spring-dashpot":
+        for kind, m_eff in (("pair", m / 2), ("wall", m)):
+            w, z = _omega_zeta(scene, m_eff)
+            out[f"restitution_{kind}_discrete"] = discrete_restitution(w, z, dt, integrator or "semi-implicit-euler")
+    return out
+
+
+# --- the check ----------------------------------------------------------------
+
+
+def check(scene, engine: str, dt: float, integrator: str | None = None) -> list[Finding]:
+    """Every limit of ``scene`` on ``engine`` at step ``dt`` (s); for spring-dashpot,
+    ``integrator`` is one of ``"euler"``, ``"semi-implicit-euler"`` (default),
+    ``"velocity-verlet"``. A finding with ``refuses`` true makes the setting unsafe."""
+    sd = engine == "spring-dashpot"
+    integrator = (integrator or "semi-implicit-euler") if sd else None
+    ts = time_scales(scene, engine, dt, integrator)
+    m, r = float(scene.mass.min()), ts["radius"]
+    out: list[Finding] = []
+
+    # Contact duration and steps per contact.
+    t_c, t_w = ts["contact_duration_pair"], ts["contact_duration_wall"]
+    n = ts["steps_per_contact"]
+    safe = t_c / MIN_STEPS_PER_CONTACT
+    note = f"t_c {t_c:.3g} s pair (m*=m/2), {t_w:.3g} s wall (m*=m): {n:.3g} steps per contact"
+    if not sd:
+        note += " (pymunk's impulse contacts have no t_c limit)"
+    else:
+        note += f", at least {MIN_STEPS_PER_CONTACT:g} needed"
+    out.append(Finding("steps_per_contact", "contact duration", n, MIN_STEPS_PER_CONTACT, "steps", sd,
+                       n >= MIN_STEPS_PER_CONTACT * (1 - 1e-12), safe if sd else None, note))
+
+    # Drag relaxation time.
+    tau = ts["relaxation_time"]
+    if tau is None:
+        out.append(Finding("drag", "drag relaxation time", 0.0, None, "", False, True, None,
+                           "no fluid, no drag"))
+    else:
+        explicit = sd and integrator == "euler"
+        law = getattr(scene.drag, "law", None)
+        what = "m/6 pi mu R" if law is None else f"m/K ({law} drag, at rest)"
+        note = f"tau_p = {what} = {tau:.4g} s, dt/tau_p = {dt / tau:.3g}"
+        if explicit:
+            note += " (explicit drag: overshoots above 1, diverges above 2)"
+        else:
+            note += " (drag integrated exactly: any dt)"
+        out.append(Finding("drag", "drag relaxation time", dt / tau, 1.0 if explicit else None, "", explicit,
+                           (dt <= tau * (1 + 1e-12)) or not explicit, tau if explicit else None, note))
+
+    # Displacement per step.
+    v, disp = ts["max_speed"], ts["max_displacement"]
+    safe = r / v if v > 0 else math.inf
+    out.append(Finding("displacement_radius", "displacement per step", disp, r, "m", True, disp <= r * (1 + 1e-12),
+                       safe, f"v_max {v:.3g} m/s x dt = {_length(disp)} per step, radius {_length(r)}"))
+    wall = ts["wall_thickness"] if not sd else r
+    what = "wall thickness (2d)" if not sd else "wall plane (centre lost past R)"
+    out.append(Finding("displacement_wall", "displacement vs wall", disp, wall, "m", True,
+                       disp <= wall * (1 + 1e-12), wall / v if v > 0 else math.inf,
+                       f"{_length(disp)} per step, {what} {_length(wall)}"))
+
+    # Restitution of the discrete contact.
+    if not sd:
+        out.append(Finding("restitution", "contact restitution", ts["restitution_pair"], None, "", False, True, None,
+                           f"Chipmunk impulses give e = {ts['restitution_pair']:.4g} pair, "
+                           f"{ts['restitution_wall']:.4g} wall at any dt"))
+    else:
+        for kind, m_eff in (("pair", m / 2), ("wall", m)):
+            w, z = _omega_zeta(scene, m_eff)
+            e_model = ts[f"restitution_{kind}"]
+            e_eff = ts[f"restitution_{kind}_discrete"]
+
+            def ok(step, w=w, z=z, e_model=e_model):
+                return _euler_ok(discrete_restitution(w, z, step, integrator), e_model)
+
+            good = ok(dt)
+            note = (f"{integrator}: effective e {_e(e_eff)} vs model e {e_model:.4g} ({kind}), "
+                    f"omega0 dt = {w * dt:.3g}")
+            if not good:
+                note += " (the contact gains energy)" if math.isfinite(e_eff) else " (unstable)"
+            out.append(Finding(f"restitution_{kind}", f"discrete restitution {kind}", e_eff, e_model, "", True, good,
+                               _largest(ok, dt), note))
+
+    # Stiffness: static and impact overlap (spring-dashpot only).
+    k = scene.stiffness
+    limit = MAX_OVERLAP_FRACTION * r
+    load = column_load(scene)
+    static = load / k
+    k_static = load / limit
+    out.append(Finding("stiffness_static", "static overlap", static, limit, "m", sd, static <= limit, None,
+                       f"bed column load {load:.3g} N / k {k:g} N/m = {_length(static)}, "
+                       f"{static / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R)"
+                       + ("" if sd else "; pymunk has no overlap spring"),
+                       parameter="stiffness", safe_stiffness=k_static if sd and static > limit else None, setting=k))
+    impact = ts["impact_overlap"]
+    k_impact = m * v * v / (limit * limit)
+    out.append(Finding("stiffness_impact", "impact overlap", impact, limit, "m", sd, impact <= limit, None,
+                       f"v_max sqrt(m/k) = {_length(impact)}, {impact / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R)"
+                       + ("" if sd else "; pymunk has no overlap spring"),
+                       parameter="stiffness",
+                       safe_stiffness=max(k_impact, k_static) if sd and impact > limit else None, setting=k))
+    return out
+
+
+def largest_safe_dt(findings: list[Finding]) -> float:
+    """The largest dt (s) that passes every binding dt limit (math.inf if none)."""
+    values = [f.safe_dt for f in findings if f.binding and f.parameter == "dt" and f.safe_dt is not None]
+    return min(values, default=math.inf)
+
+
+def binding(findings: list[Finding]) -> Finding | None:
+    """The limit that binds: a refusing stiffness finding first, else the binding
+    dt limit with the smallest safe dt."""
+    stiff = [f for f in findings if f.refuses and f.parameter == "stiffness"]
+    if stiff:
+        return max(stiff, key=lambda f: f.safe_stiffness or 0.0)
+    dts = [f for f in findings if f.binding and f.parameter == "dt" and f.safe_dt is not None]
+    return min(dts, key=lambda f: f.safe_dt, default=None)
+
+
+def refusal(findings: list[Finding], source: str, dt_name: str, dt: float, substeps: int = 1) -> str | None:
+    """The one-line refusal for unsafe findings, or None when every limit passes.
+    ``dt_name`` is the parameter that set dt (e.g. ``"[run] dt"`` or ``"--dt"``)."""
+    bad = [f for f in findings if f.refuses]
+    if not bad:
+        return None
+    f = binding(findings)
+    if f.parameter == "stiffness":
+        return (f"{source}: [contact] stiffness: {f.setting:g} N/m is too soft: "
+                f"the {f.label} {_length(f.value)} is more than {MAX_OVERLAP_FRACTION:g} R "
+                f"(R = {_length(f.limit / MAX_OVERLAP_FRACTION)}), so particles pass through each other; smallest safe stiffness "
+                f"{f.safe_stiffness:.2g} N/m")
+    f = min(bad, key=lambda x: x.safe_dt if x.safe_dt is not None else math.inf)
+    step = f"{_num(dt)} s" if substeps == 1 else f"{_num(dt)} s with {substeps} substeps ({_num(dt / substeps)} s)"
+    safe = largest_safe_dt(findings)
+    what = _why(f)
+    return (f"{source}: {dt_name}: {step} {what}; largest safe dt {safe:.2g} s"
+            f" (or use --substeps auto)")
+
+
+def auto_substeps(scene, engine: str, dt: float, integrator: str | None = None) -> int | None:
+    """The smallest N for which steps of dt/N pass every dt limit, or None when no
+    N helps (a stiffness limit, or more than :data:`MAX_SUBSTEPS`)."""
+    findings = check(scene, engine, dt, integrator)
+    if any(f.refuses and f.parameter == "stiffness" for f in findings):
+        return None
+    safe = largest_safe_dt(findings)
+    if safe <= 0:
+        return None
+    n = max(1, math.ceil(dt / safe * (1 - 1e-9)))
+    while n <= MAX_SUBSTEPS:
+        if not any(f.refuses for f in check(scene, engine, dt / n, integrator)):
+            return n
+        n += 1
+    return None
+
+
+def _why(f: Finding) -> str:
+    if f.name == "displacement_radius":
+        return f"moves a particle up to {_length(f.value)} per step, more than its radius {_length(f.limit)}"
+    if f.name == "displacement_wall":
+        return f"moves a particle up to {_length(f.value)} per step, more than the wall ({_length(f.limit)})"
+    if f.name == "steps_per_contact":
+        return (f"gives {f.value:.3g} steps per contact (t_c {f.safe_dt * MIN_STEPS_PER_CONTACT:.3g} s), "
+                f"fewer than {MIN_STEPS_PER_CONTACT:g}")
+    if f.name == "drag":
+        return f"is {f.value:.3g} drag relaxation times; explicit drag (euler) needs dt <= tau_p"
+    if f.name.startswith("restitution"):
+        kind = f.name.split("_")[1]
+        e = "grows without bound" if not math.isfinite(f.value) else f"has effective e {f.value:.3g}"
+        return f"makes a {kind} contact gain energy: it {e} where the model's e is {f.limit:.3g}"
+    return f.note
+
+
+def _e(e: float) -> str:
+    return "inf (unstable)" if not math.isfinite(e) else f"{e:.4g}"
+
+
+def _num(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def _length(x: float) -> str:
+    """A length in m, printed in the unit that reads best."""
+    ax = abs(x)
+    if ax >= 1:
+        return f"{x:.3g} m"
+    if ax >= 1e-2:
+        return f"{x * 100:.2g} cm"
+    if ax >= 1e-3:
+        return f"{x * 1e3:.2g} mm"
+    return f"{x * 1e6:.3g} um"

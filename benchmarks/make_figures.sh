@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Makes figures/, the committed reproduction of the paper, at full settings
+# (Table 1: v_f = 0, 10, ..., 100 m/s, t_end = 100 s, dt = 1e-3 s, pymunk engine):
+#
+#     bash benchmarks/make_figures.sh
+#
+# - figures/{liquid,gas}/: bed_height.png, snapshots.png, pressure_drop.png,
+#   sweep.json, sweep.csv (the liquid u_mf refined with --refine)
+# - figures/fluids.png: both fluids' bed heights on one axis
+# - figures/gas_5000-7000/: the gas swept across its Stokes v_t = 5888 m/s
+# - figures/liquid.gif (60 m/s, first 5 s), figures/gas.gif (100 m/s, 100 s)
+#
+# Points are cached in $SWEEP_OUT (default runs/figures), so a rerun only
+# computes what changed. About 4-5 minutes on 2 cores from scratch.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PYMUNKBED=${PYMUNKBED:-.venv/bin/pymunkbed}
+OUT=${SWEEP_OUT:-runs/figures}
+FIG=figures
+
+"$PYMUNKBED" sweep --out "$OUT/paper" --refine
+"$PYMUNKBED" sweep --fluid gas --velocities 5000:7000:500 --refine --out "$OUT/gas-high"
+
+mkdir -p "$FIG/liquid" "$FIG/gas" "$FIG/gas_5000-7000"
+for fluid in liquid gas; do
+    cp "$OUT/paper/$fluid"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/$fluid/"
+done
+cp "$OUT/paper/fluids.png" "$FIG/"
+cp "$OUT/gas-high/gas"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/gas_5000-7000/"
+
+"$PYMUNKBED" animate --fluid liquid --velocity 60 --t-end 5 --out "$FIG/liquid.gif"
+"$PYMUNKBED" animate --fluid gas --velocity 100 --t-end 100 --out "$FIG/gas.gif"
+echo "wrote $FIG/"

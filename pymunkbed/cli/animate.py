@@ -1,0 +1,38 @@
+"""``pymunkbed animate``: a GIF of one run, to look at a scene."""
+
+from __future__ import annotations
+
+import click
+
+from ..animate import animate
+from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
+                      set_option, t_end_option)
+
+
+@click.command("animate")
+@scenario_argument
+@click.option("--fluid", help="Fluid name from the scenario, or 'none' (default: [flow] fluid).")
+@click.option("--velocity", type=float, help="Upward fluid velocity, m/s (default: [flow] velocity).")
+@t_end_option
+@dt_option
+@engine_option
+@click.option("--frames", type=click.IntRange(2, 500), default=80, show_default=True, help="Frames in the GIF.")
+@click.option("--out", type=click.Path(dir_okay=False), default="runs/animate.gif", show_default=True,
+              help="The GIF file to write.")
+@set_option
+def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, assignments):
+    """Write a GIF of one run of SCENARIO (default the paper's Table 1) at one fluid velocity."""
+    sc = load(scenario, assignments)
+    if t_end is not None and not t_end > 0:
+        raise BadInput(f"--t-end: must be positive, got {t_end!r}")
+    if not str(out).lower().endswith(".gif"):
+        raise BadInput(f"--out: must name a .gif file, got {out!r}")
+    update, close = progress_bar("frames")
+    with bad_input():
+        try:
+            info = animate(sc, fluid, velocity, t_end=t_end, dt=dt, engine=engine, frames=frames, out=out,
+                           progress=update)
+        finally:
+            close()
+    head = f"stopped early: {info['reason']} | " if info["reason"] else ""
+    click.echo(f"{head}wrote {out}: {info['frames']} frames, t = 0–{info['t_reached']:g} s")

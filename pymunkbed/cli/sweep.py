@@ -1,0 +1,63 @@
+"""``pymunkbed sweep``: a velocity sweep per fluid, u_mf and its figures."""
+
+from __future__ import annotations
+
+import click
+
+from ..sweep import parse_velocities, sweep, table
+from ..sweep_figures import comparison_text
+from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
+                      set_option, t_end_option)
+
+
+def _velocities(ctx, param, value):
+    if value is None:
+        return None
+    try:
+        return parse_velocities(value)
+    except ValueError as err:
+        raise BadInput(f"--velocities {value!r}: {err} (use a list 0,10,20 or a range 0:100:10)") from None
+
+
+@click.command("sweep")
+@scenario_argument
+@click.option("--fluid", "fluids", multiple=True, help="Fluid to sweep (repeatable; default: every fluid).")
+@click.option("--velocities", callback=_velocities, metavar="LIST|START:END:STEP",
+              help="Fluid velocities, m/s: 0,10,20 or 0:100:10, ends included (default: [flow] velocities).")
+@t_end_option
+@dt_option
+@engine_option
+@click.option("--workers", type=click.IntRange(min=1), help="Worker processes (default: every core).")
+@click.option("--out", type=click.Path(file_okay=False), default="runs/sweep", show_default=True,
+              help="Folder for the results, one subfolder per fluid; finished points there are reused.")
+@click.option("--refine", is_flag=True, help="Bisect the u_mf bracket until it is narrower than 0.1 %.")
+@click.option("--force", is_flag=True, help="Recompute points even when finished ones exist.")
+@set_option
+def sweep_command(scenario, fluids, velocities, t_end, dt, engine, workers, out, refine, force, assignments):
+    """Sweep the fluid velocity and find the minimum fluidization velocity u_mf.
+
+    Each velocity is one run (in its own worker process) of SCENARIO (a TOML file;
+    default the paper's Table 1). Writes OUT/FLUID/sweep.csv, sweep.json,
+    bed_height.png, snapshots.png and pressure_drop.png, and OUT/fluids.png for
+    several fluids.
+    """
+    sc = load(scenario, assignments)
+    if t_end is not None and not t_end > 0:
+        raise BadInput(f"--t-end: must be positive, got {t_end!r}")
+    if dt is not None and not dt > 0:
+        raise BadInput(f"--dt: must be positive, got {dt!r}")
+    update, close = progress_bar("sweep points")
+    with bad_input():
+        try:
+            results = sweep(sc, list(fluids) or None, velocities, t_end=t_end, dt=dt, engine=engine,
+                            workers=workers, out=out, refine=refine, force=force, progress=update)
+        finally:
+            close()
+    for res in results.values():
+        click.echo(table(res))
+        click.echo(f"wrote {res.folder}/sweep.csv, sweep.json, bed_height.png, snapshots.png, pressure_drop.png")
+    if len(results) > 1:
+        text = comparison_text(results)
+        if text:
+            click.echo(text)
+        click.echo(f"wrote {out}/fluids.png")

@@ -1,0 +1,181 @@
+"""Figures of a sweep, drawn from its results only (sweep.json data and the
+final positions saved per point). matplotlib, Agg.
+
+- ``bed_height.png``: mean and maximum bed height against velocity (the paper's Figs. 4, 6)
+- ``snapshots.png``: the final bed at every grid velocity (the paper's Figs. 3, 5)
+- ``pressure_drop.png``: ΔP against velocity with the bed-weight plateau
+- ``fluids.png``: several fluids' bed-height curves on one axis
+"""
+
+from __future__ import annotations
+
+import math
+import textwrap
+from pathlib import Path
+
+import numpy as np
+
+from .plotting import draw_bed, plt
+
+_COLORS = {"liquid": "#1f5fa8", "gas": "#c23b22"}
+
+
+def write_figures(results: dict, out: str | Path) -> list[Path]:
+    """Every figure for ``results`` (fluid → :class:`~pymunkbed.sweep.SweepResult`);
+    returns the paths written."""
+    paths = []
+    for res in results.values():
+        paths.append(bed_height_figure(res, res.folder / "bed_height.png"))
+        paths.append(snapshots_figure(res, res.folder / "snapshots.png"))
+        paths.append(pressure_drop_figure(res, res.folder / "pressure_drop.png"))
+    if len(results) > 1:
+        paths.append(fluids_figure(results, Path(out) / "fluids.png"))
+    return paths
+
+
+def _xy(points, key):
+    pts = [p for p in points if p[key] is not None and math.isfinite(p[key])]
+    return np.array([p["fluid_velocity"] for p in pts]), np.array([p[key] for p in pts])
+
+
+def _vline(ax, x, lo, hi, label, **kw):
+    """A vertical reference line if x lies in [lo, hi]; otherwise its label, for a note."""
+    if x is None or not math.isfinite(x):
+        return None
+    if lo <= x <= hi:
+        ax.axvline(x, label=label, **kw)
+        return None
+    return label
+
+
+def bed_height_figure(res, path) -> Path:
+    r = res.report
+    sc = res.scenario
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    v, mean = _xy(res.points, "mean_height")
+    _, top = _xy(res.points, "max_height")
+    ax.plot(v, mean, "o-", color="#1f5fa8", ms=4, label="average bed height (mean centre, last fifth)")
+    ax.plot(v, top, "s--", color="#c9742c", ms=4, label="maximum bed height (highest centre, last fifth)")
+    ax.axhline(r["packed_mean_height"], color="0.5", lw=0.8, ls=":", label="packed bed (mean centre)")
+    ax.axhline(r["fluidized_mean_height"], color="0.3", lw=0.8, ls="-.", label="fluidized threshold")
+    if sc is not None:
+        ax.axhline(sc.box.height, color="k", lw=0.8, label="box roof")
+    lo, hi = (float(v.min()), float(v.max())) if len(v) else (0.0, 1.0)
+    notes = []
+    paper = r["paper"] or {}
+    for x, label, kw in (
+        (r["u_mf"], f"u_mf = {r['u_mf']:.4g} m/s (this sweep)" if r["u_mf"] is not None else "", dict(color="g", lw=1.6)),
+        (r["stokes_terminal_velocity"], f"Stokes v_t = {r['stokes_terminal_velocity']:.4g} m/s",
+         dict(color="m", lw=1, ls="--")),
+        (paper.get("simulation"), f"paper, simulated: {paper.get('simulation')} m/s", dict(color="0.4", lw=1, ls=(0, (1, 2)))),
+        (r["wen_yu_u_mf"], f"Wen–Yu u_mf = {r['wen_yu_u_mf']:.3g} m/s", dict(color="c", lw=1, ls="--")),
+        (paper.get("experiment"), f"paper, experiment: {paper.get('experiment')} m/s", dict(color="y", lw=1, ls="--")),
+    ):
+        note = _vline(ax, x, lo, hi, label, **kw)
+        if note:
+            notes.append(note + " (off the axis)")
+    if r["u_mf"] is None:
+        notes.insert(0, f"u_mf: none — not fluidized in {lo:g}–{hi:g} m/s")
+    if notes:
+        ax.text(0.02, 0.97, "\n".join(notes), transform=ax.transAxes, va="top", fontsize=7,
+                bbox=dict(boxstyle="round", fc="w", ec="0.7"))
+    s = r["settings"]
+    ax.set_title(f"{res.fluid}: bed height vs fluid velocity\n({s['engine']}, t_end = {s['t_end']:g} s, "
+                 f"dt = {s['dt']:g} s)", fontsize=9)
+    ax.set_xlabel("fluid velocity v_f (m/s)")
+    ax.set_ylabel("height (m)")
+    ax.legend(fontsize=6.5, loc="center right")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def snapshots_figure(res, path) -> Path:
+    sc = res.scenario
+    pts = res.grid or res.points
+    n = len(pts)
+    cols = min(n, 11)
+    rows = math.ceil(n / cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(1.05 * cols + 0.3, 2.9 * rows + 0.5), squeeze=False)
+    for ax in axes.flat:
+        ax.axis("off")
+    for ax, p in zip(axes.flat, pts):
+        ax.axis("on")
+        ax.set_frame_on(False)
+        pos = np.load(p["positions_file"])
+        radius = np.full(len(pos), p["radius"])
+        tag = "" if p["fluidized"] is None else (" F" if p["fluidized"] else "")
+        draw_bed(ax, pos, radius, sc.box.width, sc.box.height, f"{p['fluid_velocity']:g} m/s{tag}")
+    s = res.report["settings"]
+    fig.suptitle(f"{res.fluid}: final bed at t = {s['t_end']:g} s (F = fluidized)", fontsize=9)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def pressure_drop_figure(res, path) -> Path:
+    r = res.report
+    sc = res.scenario
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    v, dp = _xy(res.points, "pressure_drop")
+    ax.plot(v, dp, "o-", color=_COLORS.get(res.fluid, "k"), ms=4, label="ΔP = vertical drag / (w·t), last fifth")
+    ax.axhline(r["bed_weight_pressure"], color="k", lw=1, ls="--",
+               label=f"bed weight N·m·(1−ρ_f/ρ_p)·g/(w·t) = {r['bed_weight_pressure']:.3g} Pa")
+    if sc is not None and len(v):
+        fl = sc.fluid(res.fluid)
+        p = sc.particles
+        c = 6 * math.pi * fl.viscosity * p.diameter / 2
+        xs = np.linspace(min(0.0, v.min()), v.max(), 50)
+        ax.plot(xs, p.count * c * xs / (sc.box.width * sc.box.thickness), color="0.6", lw=0.8, ls=":",
+                label="N·6πμR·v_f/(w·t): every particle at rest")
+    if r["u_mf"] is not None:
+        ax.axvline(r["u_mf"], color="g", lw=1.4, label=f"u_mf = {r['u_mf']:.4g} m/s")
+    ax.set_title(f"{res.fluid}: pressure drop vs fluid velocity\n(Stokes drag without voidage: a resting bed's "
+                 "ΔP grows with v_f, even when held at the roof)", fontsize=8.5)
+    ax.set_xlabel("fluid velocity v_f (m/s)")
+    ax.set_ylabel("ΔP (Pa)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
+def comparison_text(results: dict) -> str:
+    """The paper's conclusion (liquid u_mf < gas u_mf) stated as this sweep measured it."""
+    if "liquid" not in results or "gas" not in results:
+        return ""
+    lq, gs = results["liquid"].report, results["gas"].report
+    vmax = max(p["fluid_velocity"] for p in results["gas"].points)
+    if lq["u_mf"] is None:
+        return "liquid: not fluidized in the range, so the paper's conclusion is not tested"
+    if gs["u_mf"] is None:
+        return (f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s < {vmax:g} m/s < u_mf(gas) "
+                f"(the gas bed never fluidized up to {vmax:g} m/s; its Stokes v_t = "
+                f"{gs['stokes_terminal_velocity']:.4g} m/s): liquid lower, as the paper concludes")
+    verdict = "lower" if lq["u_mf"] < gs["u_mf"] else "not lower"
+    return (f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s, u_mf(gas) = {gs['u_mf']:.4g} m/s: "
+            f"liquid {verdict}" + (", as the paper concludes" if verdict == "lower" else ", unlike the paper"))
+
+
+def fluids_figure(results: dict, path) -> Path:
+    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    for name, res in results.items():
+        color = _COLORS.get(name)
+        v, mean = _xy(res.points, "mean_height")
+        _, top = _xy(res.points, "max_height")
+        ax.plot(v, mean, "o-", color=color, ms=4, label=f"{name}: average")
+        ax.plot(v, top, "s--", color=color, ms=3, alpha=0.6, label=f"{name}: maximum")
+        if res.u_mf is not None:
+            ax.axvline(res.u_mf, color=color, lw=1, ls=":", label=f"{name}: u_mf = {res.u_mf:.4g} m/s")
+    text = comparison_text(results)
+    ax.set_title("bed height vs fluid velocity\n" + textwrap.fill(text, 95), fontsize=7.5)
+    ax.set_xlabel("fluid velocity v_f (m/s)")
+    ax.set_ylabel("height (m)")
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)

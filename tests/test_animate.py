@@ -1,0 +1,32 @@
+"""`pymunkbed animate`: a GIF of one run."""
+
+from click.testing import CliRunner
+
+from pymunkbed import load_scenario
+from pymunkbed.animate import animate
+from pymunkbed.cli import main
+
+
+def test_animate_cli_writes_gif(tmp_path):
+    out = tmp_path / "bed.gif"
+    res = CliRunner().invoke(main, ["animate", "--fluid", "liquid", "--velocity", "60", "--t-end", "1",
+                                    "--frames", "6", "--out", str(out)])
+    assert res.exit_code == 0, res.output
+    assert out.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
+    assert "6 frames" in res.output
+
+
+def test_animate_api_frames_and_time(tmp_path):
+    info = animate(load_scenario(), "gas", 10.0, t_end=0.5, frames=4, out=tmp_path / "g.gif")
+    assert info == {"path": str(tmp_path / "g.gif"), "frames": 4, "t_reached": 0.5, "reason": None}
+    from PIL import Image
+
+    with Image.open(tmp_path / "g.gif") as im:
+        assert im.n_frames == 4
+
+
+def test_animate_bad_input(tmp_path):
+    for args in (["--out", str(tmp_path / "x.png")], ["--fluid", "water", "--out", str(tmp_path / "x.gif")],
+                 ["--t-end", "0", "--out", str(tmp_path / "x.gif")]):
+        res = CliRunner().invoke(main, ["animate", *args])
+        assert res.exit_code == 2, res.output

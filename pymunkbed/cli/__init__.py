@@ -5,7 +5,12 @@ from __future__ import annotations
 import click
 
 from .. import __version__
+from .bench import bench_command
 from .run import run_command
+from .validate import validate_command
+from .sweep import sweep_command
+from .animate import animate_command
+from .check import check_command
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -18,3 +23,8 @@ def main():
 
 
 main.add_command(run_command)
+main.add_command(bench_command)
+main.add_command(validate_command)
+main.add_command(sweep_command)
+main.add_command(animate_command)
+main.add_command(check_command)

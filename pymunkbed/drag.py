@@ -45,28 +45,50 @@ def voidage_3d(area_fraction, model: str = "monolayer"):
     return np.clip(eps, MIN_VOIDAGE, 1.0)
 
 
-def area_fraction_grid(positions, radius, width, height, cell):
-    """Area fraction of the particles in square-ish cells of about ``cell`` m.
-
-    Each disc's area is binned by its centre, which is accurate when the cell
-    spans several diameters. Returns (fraction (ny, nx), cell width, cell height).
-    """
+def _grid(width, height, cell):
     nx = max(1, int(round(width / cell)))
     ny = max(1, int(round(height / cell)))
-    dx, dy = width / nx, height / ny
-    ix = np.clip((positions[:, 0] / dx).astype(int), 0, nx - 1)
-    iy = np.clip((positions[:, 1] / dy).astype(int), 0, ny - 1)
-    area = np.bincount(iy * nx + ix, weights=math.pi * radius**2, minlength=nx * ny)
-    return area.reshape(ny, nx) / (dx * dy), dx, dy
+    return nx, ny, width / nx, height / ny
+
+
+def node_area_fraction(positions, radius, width, height, cell):
+    """Area fraction of the particles at the nodes of a grid of about ``cell`` m.
+
+    Cloud-in-cell: each disc's area goes to the four nodes around its centre
+    with bilinear weights, and each node divides by its own control area (a
+    half cell on a wall, a quarter in a corner). This keeps the estimate free of
+    the aliasing between cell size and lattice rows that binning by centre has.
+    Returns (fraction (ny+1, nx+1), dx, dy).
+    """
+    nx, ny, dx, dy = _grid(width, height, cell)
+    fx = np.clip(positions[:, 0] / dx, 0, nx)
+    fy = np.clip(positions[:, 1] / dy, 0, ny)
+    i0 = np.minimum(fx.astype(int), nx - 1)
+    j0 = np.minimum(fy.astype(int), ny - 1)
+    tx, ty = fx - i0, fy - j0
+    area = math.pi * radius**2
+    grid = np.zeros((ny + 1, nx + 1))
+    for di, wx in ((0, 1 - tx), (1, tx)):
+        for dj, wy in ((0, 1 - ty), (1, ty)):
+            np.add.at(grid, (j0 + dj, i0 + di), area * wx * wy)
+    control = np.full((ny + 1, nx + 1), dx * dy)
+    control[:, [0, -1]] /= 2
+    control[[0, -1], :] /= 2
+    return grid / control, dx, dy
 
 
 def particle_voidage(positions, radius, width, height, cell, model: str = "monolayer"):
-    """The 3D voidage ε around each particle: that of its grid cell."""
-    frac, dx, dy = area_fraction_grid(positions, radius, width, height, cell)
-    ny, nx = frac.shape
-    ix = np.clip((positions[:, 0] / dx).astype(int), 0, nx - 1)
-    iy = np.clip((positions[:, 1] / dy).astype(int), 0, ny - 1)
-    return voidage_3d(frac[iy, ix], model)
+    """The 3D voidage ε at each particle, interpolated bilinearly from the nodes."""
+    frac, dx, dy = node_area_fraction(positions, radius, width, height, cell)
+    ny, nx = frac.shape[0] - 1, frac.shape[1] - 1
+    fx = np.clip(positions[:, 0] / dx, 0, nx)
+    fy = np.clip(positions[:, 1] / dy, 0, ny)
+    i0 = np.minimum(fx.astype(int), nx - 1)
+    j0 = np.minimum(fy.astype(int), ny - 1)
+    tx, ty = fx - i0, fy - j0
+    phi = ((1 - tx) * (1 - ty) * frac[j0, i0] + tx * (1 - ty) * frac[j0, i0 + 1]
+           + (1 - tx) * ty * frac[j0 + 1, i0] + tx * ty * frac[j0 + 1, i0 + 1])
+    return voidage_3d(phi, model)
 
 
 def reynolds(density, viscosity, diameter, slip_speed, voidage=1.0):
@@ -203,16 +225,34 @@ def _cd_schiller_naumann(re):
 
 @njit(cache=True)
 def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model):
-    # One pass to bin the area fraction, one to evaluate the law per particle.
+    # Cloud-in-cell, as node_area_fraction: deposit, normalise, interpolate back.
     n = pos.shape[0]
     dx, dy = width / nx, height / ny
-    area = np.zeros(nx * ny)
-    cell = np.empty(n, np.int64)
+    grid = np.zeros((ny + 1, nx + 1))
+    i0 = np.empty(n, np.int64)
+    j0 = np.empty(n, np.int64)
+    tx = np.empty(n)
+    ty = np.empty(n)
     for i in range(n):
-        ix = min(max(int(pos[i, 0] / dx), 0), nx - 1)
-        iy = min(max(int(pos[i, 1] / dy), 0), ny - 1)
-        cell[i] = iy * nx + ix
-        area[cell[i]] += math.pi * 0.25 * d[i] * d[i]
+        fx = min(max(pos[i, 0] / dx, 0.0), float(nx))
+        fy = min(max(pos[i, 1] / dy, 0.0), float(ny))
+        i0[i] = min(int(fx), nx - 1)
+        j0[i] = min(int(fy), ny - 1)
+        tx[i] = fx - i0[i]
+        ty[i] = fy - j0[i]
+        disc = math.pi * 0.25 * d[i] * d[i]
+        grid[j0[i], i0[i]] += disc * (1.0 - tx[i]) * (1.0 - ty[i])
+        grid[j0[i], i0[i] + 1] += disc * tx[i] * (1.0 - ty[i])
+        grid[j0[i] + 1, i0[i]] += disc * (1.0 - tx[i]) * ty[i]
+        grid[j0[i] + 1, i0[i] + 1] += disc * tx[i] * ty[i]
+    for j in range(ny + 1):
+        for i in range(nx + 1):
+            c = dx * dy
+            if i == 0 or i == nx:
+                c *= 0.5
+            if j == 0 or j == ny:
+                c *= 0.5
+            grid[j, i] /= c
     phi_max = math.pi / (2.0 * math.sqrt(3.0))
     k = np.empty(n)
     target = np.empty((n, 2))
@@ -220,12 +260,15 @@ def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, 
         if law == 1:  # schiller-naumann: an isolated sphere, no voidage
             eps = 1.0
         else:
-            phi = min(max(area[cell[i]] / (dx * dy), 0.0), phi_max)
+            wx, wy, jj, ii = tx[i], ty[i], j0[i], i0[i]
+            phi = ((1 - wx) * (1 - wy) * grid[jj, ii] + wx * (1 - wy) * grid[jj, ii + 1]
+                   + (1 - wx) * wy * grid[jj + 1, ii] + wx * wy * grid[jj + 1, ii + 1])
+            phi = min(max(phi, 0.0), phi_max)
             eps = 1.0 - HOOMANS * phi**1.5 if model == 1 else 1.0 - 2.0 * phi / 3.0
             eps = min(max(eps, MIN_VOIDAGE), 1.0)
-        tx, ty = ux / eps, uy / eps
-        target[i, 0], target[i, 1] = tx, ty
-        speed = math.sqrt((tx - vel[i, 0]) ** 2 + (ty - vel[i, 1]) ** 2)
+        gx, gy = ux / eps, uy / eps
+        target[i, 0], target[i, 1] = gx, gy
+        speed = math.sqrt((gx - vel[i, 0]) ** 2 + (gy - vel[i, 1]) ** 2)
         re = max(eps * rho * d[i] * speed / mu, 1e-12)
         if law == 3:  # gidaspow
             solid = 1.0 - eps

@@ -129,9 +129,9 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         if scenario.drag == "stokes":
             forces.append(StokesDrag.for_particles(fl.viscosity, radius, (0.0, v_f)))
         else:
-            # Bed laws need a voidage grid a few diameters wide: fine enough to
-            # resolve the bed, coarse enough to hold several particles a cell.
-            cell = scenario.voidage_cell or min(4 * d, box.width)
+            # Bed laws need a voidage grid: 2 d cells resolve a bed a few rows deep,
+            # and cloud-in-cell weights spread each particle over 4 d.
+            cell = scenario.voidage_cell or min(2 * d, box.width)
             forces.append(BedDrag(scenario.drag, fl.density, fl.viscosity, 2 * radius, (0.0, v_f),
                                   (box.width, box.height), cell, scenario.voidage_model))
 

@@ -61,11 +61,30 @@ def test_voidage_conversion_end_points():
     assert drag.voidage_3d(np.array([phi_hex]), "monolayer")[0] == pytest.approx(1 - 2 * phi_hex / 3, rel=1e-12)
 
 
-def test_area_fraction_grid_conserves_area():
+def test_node_area_fraction_conserves_area():
     sc = load_scenario(overrides=["particles.packing=random"])
     scene = build_scene(sc)
-    frac, dx, dy = drag.area_fraction_grid(scene.positions, scene.radius, 0.15, 0.4, 0.04)
-    assert (frac * dx * dy).sum() == pytest.approx((math.pi * scene.radius**2).sum(), rel=1e-12)
+    frac, dx, dy = drag.node_area_fraction(scene.positions, scene.radius, 0.15, 0.4, 0.04)
+    control = np.full(frac.shape, dx * dy)
+    control[:, [0, -1]] /= 2
+    control[[0, -1], :] /= 2
+    assert (frac * control).sum() == pytest.approx((math.pi * scene.radius**2).sum(), rel=1e-12)
+
+
+@pytest.mark.parametrize("cells", [3.0, 4.0, 4.3, 5.0])
+def test_voidage_of_a_uniform_lattice_does_not_depend_on_cell_size(cells):
+    # A lattice filling a box: particles more than a cell from every wall must see the
+    # lattice's own area fraction, whatever the grid spacing (no aliasing with the rows).
+    from pymunkbed.packing import lattice_capacity, lattice_positions
+    w, h, d = 0.3, 0.2, 0.01
+    pos = lattice_positions(lattice_capacity(w, h, d), w, h, d)
+    # Locally the lattice is hexagonal at spacing d(1 + GAP); its slack sits by the right wall.
+    from pymunkbed.packing import GAP
+    phi = math.pi / (2 * math.sqrt(3)) / (1 + GAP) ** 2
+    cell = cells * d
+    eps = drag.particle_voidage(pos, np.full(len(pos), d / 2), w, h, cell)
+    inner = ((pos > 1.5 * cell) & (pos < np.array([w, h]) - 1.5 * cell)).all(axis=1)
+    assert np.abs(eps[inner] - (1 - 2 * phi / 3)).max() <= 0.03 * (1 - 2 * phi / 3)
 
 
 @pytest.mark.parametrize("model", ["monolayer", "hoomans"])

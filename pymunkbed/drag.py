@@ -286,3 +286,34 @@ def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, 
             ki = cd * math.pi * d[i] ** 2 / 8.0 * rho * speed
         k[i] = max(ki / eps, 3.0 * math.pi * mu * d[i] * 1e-6)
     return k, target
+
+
+def terminal_velocity(diameter, particle_density, fluid_density, viscosity, g=9.81):
+    """Settling velocity (m/s) of an isolated sphere with Schiller–Naumann drag,
+    by bisection between 0 and the Stokes value (drag only grows faster than Stokes)."""
+    weight = (particle_density - fluid_density) * math.pi * diameter**3 / 6 * g
+    lo, hi = 0.0, (particle_density - fluid_density) * g * diameter**2 / (18 * viscosity)
+    for _ in range(200):
+        mid = 0.5 * (lo + hi)
+        f = schiller_naumann(np.array([[0.0, mid]]), fluid_density, viscosity, diameter)[0, 1]
+        lo, hi = (mid, hi) if f < weight else (lo, mid)
+    return 0.5 * (lo + hi)
+
+
+def richardson_zaki_exponent(re_t):
+    """n of u/u_t = εⁿ, from the terminal Reynolds number (Rowe 1987)."""
+    x = re_t**0.75
+    return (4.7 + 0.41 * x) / (1 + 0.175 * x)
+
+
+def richardson_zaki_voidage(u, u_t, n):
+    """Bed voidage at superficial velocity u: ε = (u/u_t)^(1/n)."""
+    return (u / u_t) ** (1 / n)
+
+
+def bed_voidage(positions, radius, width, model="monolayer"):
+    """Mean 3D voidage of a bed resting on the floor: the particles' area over the
+    width times the bed height, taken as twice the mean centre height (a uniform bed)."""
+    height = 2 * float(positions[:, 1].mean())
+    phi = float((math.pi * radius**2).sum()) / (width * height)
+    return float(voidage_3d(np.array([phi]), model)[0])

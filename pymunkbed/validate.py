@@ -40,7 +40,11 @@ TOLERANCES = {
     "bed_height": {"pymunk": 0.03, "spring-dashpot": 0.03},  # vs the other engine
     "u_mf": {"pymunk": 0.01, "spring-dashpot": 0.01},  # vs Stokes v_t
     "euler_energy_gain": {"spring-dashpot": 0.10},  # vs PHYSICS.md's table, where one exists
+    "bed_drag_u_mf": {"pymunk": 0.25, "spring-dashpot": 0.25},  # vs Wen–Yu, bed drag laws (issue 6)
+    "bed_drag_plateau": {"pymunk": 0.10, "spring-dashpot": 0.10},  # vs bed weight / area
 }
+
+BED_LAWS = ("gidaspow", "di-felice")
 
 # PHYSICS.md: effective e of one floor bounce under explicit Euler, e set to 0.9.
 EULER_TABLE = {
@@ -54,7 +58,9 @@ FLUIDIZED_RISE = 0.5  # bed centroid rise, in diameters, that counts as fluidize
 
 
 def _record(case, engine, measured, expected, tolerance, units="", mode="relative", note="", passed=None):
-    if passed is None:
+    if mode == "compare":  # a comparison reported beside the checks, with no pass/fail of its own
+        passed = None
+    elif passed is None:
         if mode == "relative":
             passed = abs(measured - expected) <= tolerance * abs(expected)
         elif mode == "absolute":
@@ -62,7 +68,8 @@ def _record(case, engine, measured, expected, tolerance, units="", mode="relativ
         else:
             raise ValueError(mode)
     return {"case": case, "engine": engine, "measured": float(measured), "expected": float(expected),
-            "tolerance": float(tolerance), "mode": mode, "passed": bool(passed), "units": units, "note": note}
+            "tolerance": float(tolerance), "mode": mode, "passed": None if passed is None else bool(passed),
+            "units": units, "note": note}
 
 
 def _engine(name: str, scene: Scene, dt: float | None = None, integrator: str | None = None):
@@ -300,13 +307,94 @@ def case_euler(quick: bool, sweep: dict) -> list[dict]:
     return out
 
 
+def fluidization_curve(law: str, fluid: str, engine: str, factors, t_end: float) -> list[dict]:
+    """Runs of the paper's bed under a bed drag law at velocities factors × Wen–Yu u_mf.
+
+    The stability check bounds a particle's speed by U/ε, far above what a bed near
+    u_mf reaches, so these runs pass ``unsafe=True`` and record the overlap measured.
+    """
+    from .drag import wen_yu_u_mf
+    from .runner import run
+
+    sc = load_scenario(overrides=[f"flow.drag={law}"])
+    f, p = sc.fluids[fluid], sc.particles
+    u_wy = wen_yu_u_mf(p.diameter, p.density, f.density, f.viscosity, sc.gravity)
+    rows = []
+    for x in factors:
+        r = run(sc, fluid, x * u_wy, t_end=t_end, engine=engine, substeps="auto", unsafe=True,
+                on_warning=lambda *a: None)
+        s = r.summary
+        rows.append({"u": x * u_wy, "pressure_drop": s["pressure_drop"], "mean_height": s["mean_height"],
+                     "max_overlap": s["max_overlap"], "bed_weight_pressure": s["bed_weight_pressure"],
+                     "wen_yu": u_wy, "positions": r.positions, "radius": r.scene.radius, "width": r.scene.width})
+    return rows
+
+
+def case_bed_drag(quick: bool, curves: dict) -> list[dict]:
+    """Issue 6: u_mf from the pressure drop within 25 % of Wen–Yu, the plateau at the
+    bed weight, for the Gidaspow and Di Felice laws, liquid and gas."""
+    from .sweep import pressure_u_mf
+
+    factors = (0.5, 0.75, 1.0, 1.5, 2.0) if quick else (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
+    engines = ("pymunk",) if quick else ENGINE_NAMES
+    t_end = 1.5 if quick else 3.0
+    out = []
+    for law in BED_LAWS:
+        for fluid in ("liquid", "gas"):
+            for name in engines:
+                rows = fluidization_curve(law, fluid, name, factors, t_end)
+                curves[(law, fluid, name)] = rows
+                plateau = rows[0]["bed_weight_pressure"]
+                u = [r["u"] for r in rows]
+                dp = [r["pressure_drop"] for r in rows]
+                u_mf = pressure_u_mf(u, dp, plateau)
+                u_wy = rows[0]["wen_yu"]
+                worst = max(r["max_overlap"] for r in rows)
+                out.append(_record(f"u_mf, {law}, {fluid}", name, math.nan if u_mf is None else u_mf, u_wy,
+                                   TOLERANCES["bed_drag_u_mf"][name], units="m/s",
+                                   passed=None if u_mf is not None else False,
+                                   note=f"where the fixed-bed ΔP meets the plateau; {t_end} s runs at "
+                                        f"{', '.join(f'{x:g}' for x in factors)} × Wen–Yu; max overlap {100 * worst:.2f} % d"))
+                high = [r["pressure_drop"] for r in rows if r["u"] >= 1.5 * u_wy]
+                out.append(_record(f"ΔP plateau, {law}, {fluid}", name, float(np.mean(high)), plateau,
+                                   TOLERANCES["bed_drag_plateau"][name], units="Pa",
+                                   note="mean ΔP at ≥ 1.5 × Wen–Yu u_mf vs N m (1 − ρ_f/ρ_p) g / (w t)"))
+    return out
+
+
+def case_expansion(quick: bool, curves: dict) -> list[dict]:
+    """Issue 6: above u_mf the liquid bed expands, ε rising with u, compared with
+    Richardson–Zaki u/u_t = εⁿ (u_t from Schiller–Naumann, n from Rowe 1987)."""
+    from .drag import bed_voidage, richardson_zaki_exponent, richardson_zaki_voidage, terminal_velocity
+
+    sc = load_scenario()
+    f, p = sc.fluids["liquid"], sc.particles
+    u_t = terminal_velocity(p.diameter, p.density, f.density, f.viscosity, sc.gravity)
+    n = richardson_zaki_exponent(f.density * u_t * p.diameter / f.viscosity)
+    factors = (1.5, 3.0) if quick else (1.5, 2.5, 3.5, 5.0)
+    out = []
+    for name in ("pymunk",) if quick else ENGINE_NAMES:
+        rows = fluidization_curve("gidaspow", "liquid", name, factors, 2.0 if quick else 4.0)
+        eps = [bed_voidage(r["positions"], r["radius"], r["width"]) for r in rows]
+        curves[("expansion", name)] = [(r["u"], e, richardson_zaki_voidage(r["u"], u_t, n)) for r, e in zip(rows, eps)]
+        rising = all(b > a for a, b in zip(eps, eps[1:]))
+        out.append(_record("expansion: ε rises with u", name, eps[-1] - eps[0], 0.0, 0.0, mode="absolute",
+                           passed=rising, note="gidaspow, liquid: ε at " + ", ".join(f"{r['u']:.3g}" for r in rows)
+                           + " m/s = " + ", ".join(f"{e:.3f}" for e in eps)))
+        for r, e in zip(rows, eps):
+            out.append(_record(f"ε vs Richardson–Zaki at {r['u']:.3g} m/s", name, e,
+                               richardson_zaki_voidage(r["u"], u_t, n), 0.0, mode="compare",
+                               note=f"u_t = {u_t:.3g} m/s, n = {n:.2f}; ε from twice the mean centre height"))
+    return out
+
+
 # --- the suite -----------------------------------------------------------------
 
 
 def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
     """Run every case; with ``out``, write validate.md, validate.json and validate.png there.
     Returns the records; the suite passed if every ``record["passed"]``."""
-    curves, traces, sweep, records, timing = {}, {}, {}, [], {}
+    curves, traces, sweep, beds, records, timing = {}, {}, {}, {}, [], {}
     cases = (
         ("floor bounce", lambda: case_floor_bounce(quick)),
         ("pair", lambda: case_pair(quick)),
@@ -315,6 +403,8 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
         ("bed height", lambda: case_bed_height(quick)),
         ("u_mf", lambda: case_u_mf(quick, traces)),
         ("euler", lambda: case_euler(quick, sweep)),
+        ("bed drag", lambda: case_bed_drag(quick, beds)),
+        ("expansion", lambda: case_expansion(quick, beds)),
     )
     for label, fn in cases:
         t0 = time.perf_counter()
@@ -327,18 +417,21 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
                                                       indent=2) + "\n")
         (out / "validate.md").write_text(markdown(records, quick))
         figure(curves, traces, sweep, out / "validate.png")
+        bed_figure(beds, out / "validate_beds.png")
     return records
 
 
 def markdown(records: list[dict], quick: bool) -> str:
     lines = [f"# pymunkbed validate{' --quick' if quick else ''}", "",
-             f"{sum(r['passed'] for r in records)}/{len(records)} checks passed.", "",
+             f"{sum(r['passed'] is True for r in records)}/{sum(r['passed'] is not None for r in records)} "
+             "checks passed (rows marked 'compare' are comparisons with no tolerance of their own).", "",
              "| case | engine | measured | expected | tolerance | passed | note |",
              "|---|---|---|---|---|---|---|"]
     for r in records:
-        tol = f"{r['tolerance']:.3g}" + (" rel" if r["mode"] == "relative" else " abs")
+        tol = "—" if r["mode"] == "compare" else f"{r['tolerance']:.3g}" + (" rel" if r["mode"] == "relative" else " abs")
+        verdict = "compare" if r["passed"] is None else ("yes" if r["passed"] else "**NO**")
         lines.append(f"| {r['case']} | {r['engine']} | {r['measured']:.6g} {r['units']} | {r['expected']:.6g} "
-                     f"{r['units']} | {tol} | {'yes' if r['passed'] else '**NO**'} | {r['note']} |")
+                     f"{r['units']} | {tol} | {verdict} | {r['note']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -372,6 +465,35 @@ def figure(curves: dict, traces: dict, sweep: dict, path: Path) -> None:
     ax[2].axhline(1.0, color="r", lw=0.8, ls=":", label="energy gain above")
     ax[2].set(xscale="log", yscale="log", xlabel="dt (s)", ylabel="effective e, one floor bounce",
               title="Explicit Euler (paper Eq. 12) gains energy")
+    ax[2].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def bed_figure(beds: dict, path: Path) -> None:
+    """Fluidization curves under the bed drag laws, and the expansion against Richardson–Zaki."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
+    for i, fluid in enumerate(("liquid", "gas")):
+        for (law, fl, name), rows in ((k, v) for k, v in beds.items() if len(k) == 3 and k[1] == fluid):
+            u = [r["u"] / r["wen_yu"] for r in rows]
+            dp = [r["pressure_drop"] / r["bed_weight_pressure"] for r in rows]
+            ax[i].plot(u, dp, "o-" if name == "pymunk" else "s--", label=f"{law}, {name}", alpha=0.8)
+        ax[i].axhline(1.0, color="k", lw=0.8, label="bed weight / area")
+        ax[i].axvline(1.0, color="c", lw=0.8, ls="--", label="Wen–Yu u_mf")
+        ax[i].set(xlabel="u / u_mf (Wen–Yu)", ylabel="ΔP / (bed weight / area)", title=f"paper's bed, {fluid}")
+        ax[i].legend(fontsize=8)
+    for key, pts in beds.items():
+        if key[0] == "expansion":
+            u, e, rz = zip(*pts)
+            ax[2].plot(u, e, "o-", label=f"simulated, {key[1]}")
+            ax[2].plot(u, rz, "k:", label="Richardson–Zaki")
+    ax[2].set(xlabel="u (m/s)", ylabel="bed voidage ε", title="Liquid bed expansion (gidaspow)")
     ax[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

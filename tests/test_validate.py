@@ -13,14 +13,16 @@ FIELDS = {"case", "engine", "measured", "expected", "tolerance", "passed"}
 def test_validate_quick_passes_and_writes_files(tmp_path):
     result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
-    for name in ("validate.md", "validate.json", "validate.png"):
+    for name in ("validate.md", "validate.json", "validate.png", "validate_beds.png"):
         assert (tmp_path / name).stat().st_size > 0
     records = json.loads((tmp_path / "validate.json").read_text())["records"]
     assert all(FIELDS <= set(r) for r in records)
-    assert all(r["passed"] for r in records)
+    # Every check passes; comparisons (passed = None) carry no tolerance of their own.
+    assert all(r["passed"] is not False for r in records)
+    assert sum(r["passed"] is True for r in records) >= 20
     cases = {r["case"].split()[0] for r in records}
     assert {"floor_bounce_e", "pair_e", "pair_momentum", "resting_overlap", "stokes_rise", "bed_height",
-            "u_mf", "euler_energy_gain", "euler_gains_energy"} <= cases
+            "u_mf", "euler_energy_gain", "euler_gains_energy", "u_mf,", "ΔP", "expansion:"} <= cases
     engines = {(r["case"], r["engine"]) for r in records}
     for case in ("floor_bounce_e", "pair_e", "stokes_rise", "bed_height", "u_mf"):
         assert {(case, "pymunk"), (case, "spring-dashpot")} <= engines

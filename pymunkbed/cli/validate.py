@@ -16,12 +16,13 @@ def validate_command(quick, out):
     from ..validate import validate  # local import: numba compiles on first use
 
     records = validate(quick=quick, out=out)
-    failed = [r for r in records if not r["passed"]]
+    failed = [r for r in records if r["passed"] is False]
+    checks = [r for r in records if r["passed"] is not None]
     for r in records:
-        mark = "ok  " if r["passed"] else "FAIL"
+        mark = "info" if r["passed"] is None else ("ok  " if r["passed"] else "FAIL")
         click.echo(f"{mark} {r['case']:<36} {r['engine']:<15} measured {r['measured']:.6g} "
                    f"expected {r['expected']:.6g} ({r['mode']} tol {r['tolerance']:.3g})")
-    click.echo(f"{len(records) - len(failed)}/{len(records)} checks passed; wrote {out}/validate.md, "
-               f"validate.json, validate.png")
+    click.echo(f"{len(checks) - len(failed)}/{len(checks)} checks passed; wrote {out}/validate.md, "
+               f"validate.json, validate.png, validate_beds.png")
     if failed:
         sys.exit(1)

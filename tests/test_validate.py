@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from click.testing import CliRunner
 
 from pymunkbed import validate as validate_module
@@ -33,3 +35,11 @@ def test_validate_exits_1_when_a_check_fails(tmp_path, monkeypatch):
     result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
     assert result.exit_code == 1, result.output
     assert "FAIL" in result.output
+
+
+@pytest.mark.slow
+def test_full_validation_suite_passes(tmp_path):
+    # About a minute: every case on both engines, the bed drag laws included.
+    records = validate_module.validate(quick=False, out=tmp_path)
+    failed = [r for r in records if r["passed"] is False]
+    assert not failed, failed

@@ -3,7 +3,8 @@ final positions saved per point). matplotlib, Agg.
 
 - ``bed_height.png``: mean and maximum bed height against velocity (the paper's Figs. 4, 6)
 - ``snapshots.png``: the final bed at every grid velocity (the paper's Figs. 3, 5)
-- ``pressure_drop.png``: ΔP against velocity with the bed-weight plateau
+- ``pressure_drop.png``: ΔP against velocity with the bed-weight plateau, the fixed-bed
+  fit and the pressure-drop u_mf where they meet
 - ``fluids.png``: several fluids' bed-height curves on one axis
 """
 
@@ -118,25 +119,41 @@ def snapshots_figure(res, path) -> Path:
 def pressure_drop_figure(res, path) -> Path:
     r = res.report
     sc = res.scenario
+    stokes = sc is None or getattr(sc, "drag", "stokes") == "stokes"
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     v, dp = _xy(res.points, "pressure_drop")
     ax.plot(v, dp, "o-", color=_COLORS.get(res.fluid, "k"), ms=4, label="ΔP = vertical drag / (w·t), last fifth")
     ax.axhline(r["bed_weight_pressure"], color="k", lw=1, ls="--",
                label=f"bed weight N·m·(1−ρ_f/ρ_p)·g/(w·t) = {r['bed_weight_pressure']:.3g} Pa")
-    if sc is not None and len(v):
+    if stokes and sc is not None and len(v):
         fl = sc.fluid(res.fluid)
         p = sc.particles
         c = 6 * math.pi * fl.viscosity * p.diameter / 2
         xs = np.linspace(min(0.0, v.min()), v.max(), 50)
         ax.plot(xs, p.count * c * xs / (sc.box.width * sc.box.thickness), color="0.6", lw=0.8, ls=":",
                 label="N·6πμR·v_f/(w·t): every particle at rest")
+    fit = r.get("pressure_fit") or {}
+    u_p = r.get("u_mf_pressure")
+    if fit.get("a") is not None and len(v):
+        a, b = fit["a"], fit["b"]
+        top = max(v.max(), u_p or 0.0)
+        xs = np.linspace(0.0, u_p if u_p is not None else top, 80)
+        ax.plot(xs, a * xs + b * xs**2, color="tab:orange", lw=1.4,
+                label=f"fixed-bed fit ΔP = aU + bU² (a = {a:.3g}, b = {b:.3g}; {fit['rising_points']} points)")
+    measured = r.get("pressure_plateau_measured")
+    if measured is not None:
+        ax.axhline(measured, color="tab:orange", lw=1.2, ls="-.",
+                   label=f"plateau, measured: {measured:.3g} Pa ({fit.get('plateau_points')} points)")
+    if u_p is not None:
+        ax.axvline(u_p, color="tab:orange", lw=1.4, ls="--", label=f"u_mf from ΔP = {u_p:.4g} m/s")
     if r["u_mf"] is not None:
-        ax.axvline(r["u_mf"], color="g", lw=1.4, label=f"u_mf = {r['u_mf']:.4g} m/s")
-    ax.set_title(f"{res.fluid}: pressure drop vs fluid velocity\n(Stokes drag without voidage: a resting bed's "
-                 "ΔP grows with v_f, even when held at the roof)", fontsize=8.5)
+        ax.axvline(r["u_mf"], color="g", lw=1.4, label=f"u_mf from bed height = {r['u_mf']:.4g} m/s")
+    note = ("Stokes drag without voidage: a resting bed's ΔP grows with v_f, even when held at the roof"
+            if stokes else f"{sc.drag} drag: fixed-bed rise, then the bed-weight plateau")
+    ax.set_title(f"{res.fluid}: pressure drop vs fluid velocity\n({note})", fontsize=8.5)
     ax.set_xlabel("fluid velocity v_f (m/s)")
     ax.set_ylabel("ΔP (Pa)")
-    ax.legend(fontsize=7)
+    ax.legend(fontsize=6.5)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

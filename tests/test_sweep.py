@@ -1,15 +1,19 @@
-"""`pymunkbed sweep`: brackets, refinement, caching, gas, figures, bad input."""
+"""`pymunkbed sweep`: brackets, refinement, caching, gas, figures, the
+pressure-drop u_mf, sub-m/s ranges, --substeps/--unsafe, bad input."""
 
 import csv
 import json
 import math
+import sys
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pymunkbed import load_scenario
+from pymunkbed import load_scenario, sweep as sweep_module
 from pymunkbed.cli import main
-from pymunkbed.sweep import bracket, parse_velocities, point_key, wen_yu_u_mf
+from pymunkbed.drag import wen_yu_u_mf
+from pymunkbed.sweep import bracket, ergun_fit, parse_velocities, point_key, pressure_fit, pressure_u_mf
 
 PNG = b"\x89PNG\r\n\x1a\n"
 FIGURES = ("bed_height.png", "snapshots.png", "pressure_drop.png")
@@ -45,6 +49,19 @@ def test_liquid_bracket_50_60(liquid):
     assert rep["stokes_terminal_velocity"] == pytest.approx(stokes_v_t(load_scenario(), "liquid"))
     assert rep["wen_yu_u_mf"] == pytest.approx(0.0600, abs=5e-4)
     assert "liquid: u_mf = 60 m/s, bracket [50, 60]" in output
+
+
+def test_liquid_pressure_u_mf_is_stokes_terminal_velocity(liquid):
+    """Under Stokes drag ΔP = N·6πμR·U/(w·t) for a resting bed, which meets the bed
+    weight over area exactly at v_t: the lab's u_mf from ΔP is v_t."""
+    out, output = liquid
+    rep = json.loads((out / "liquid" / "sweep.json").read_text())
+    v_t = stokes_v_t(load_scenario(), "liquid")
+    assert abs(rep["u_mf_pressure"] - v_t) / v_t < 0.005
+    assert rep["pressure_plateau_measured"] is None  # no point leaves the Stokes line
+    assert rep["pressure_fit"]["plateau"] == pytest.approx(rep["bed_weight_pressure"])
+    assert rep["pressure_fit"]["rising_points"] == 4  # 10–40 m/s
+    assert f"from dP: u_mf = {rep['u_mf_pressure']:.4g} m/s" in output
 
 
 def test_csv_has_one_row_per_velocity(liquid):
@@ -103,6 +120,9 @@ def test_point_key_changes_with_inputs():
     assert base != point_key(sc, "liquid", 50.0, 4.0, 1e-3, "pymunk")
     assert base != point_key(sc, "liquid", 50.0, 3.0, 5e-4, "pymunk")
     assert base != point_key(sc, "liquid", 50.0, 3.0, 1e-3, "spring-dashpot")
+    assert base == point_key(sc, "liquid", 50.0, 3.0, 1e-3, "pymunk", 1, False)
+    assert base != point_key(sc, "liquid", 50.0, 3.0, 1e-3, "pymunk", 2)
+    assert base != point_key(sc, "liquid", 50.0, 3.0, 1e-3, "pymunk", unsafe=True)
 
 
 def test_refine_lands_on_stokes_terminal_velocity(tmp_path):
@@ -131,6 +151,8 @@ def test_gas_never_fluidizes_below_100(tmp_path):
     assert rep["wen_yu_u_mf"] == pytest.approx(2.57, abs=0.01)
     assert rep["paper"] == {"simulation": 70.0, "experiment": 0.05}
     assert "gas: u_mf = none" in res.output
+    assert rep["u_mf_pressure"] is None  # ΔP stays far below the bed weight
+    assert "from dP: u_mf = none" in res.output
     for name in FIGURES:
         assert (tmp_path / "gas" / name).read_bytes()[:8] == PNG, name
 
@@ -148,6 +170,127 @@ def test_several_fluids_write_fluids_png(tmp_path):
 def test_wen_yu_paper_particle():
     assert wen_yu_u_mf(0.01, 2000.0, 1000.0, 1.0016e-3) == pytest.approx(0.0600, abs=5e-4)
     assert wen_yu_u_mf(0.01, 2000.0, 1.1644, 1.85e-5) == pytest.approx(2.57, abs=0.01)
+    assert sweep_module.wen_yu_u_mf is wen_yu_u_mf  # one implementation, in drag.py
+
+
+# --- the pressure-drop u_mf on synthetic curves ------------------------------------
+
+A, B, W = 100.0, 2000.0, 500.0  # Pa·s/m, Pa·s²/m², Pa
+U_MF = (-A + math.sqrt(A * A + 4 * B * W)) / (2 * B)  # a·U + b·U² = W: 0.47562 m/s
+
+
+def ergun_curve(u, plateau=W):
+    return np.minimum(A * u + B * u * u, plateau)
+
+
+def test_pressure_u_mf_on_an_ergun_curve():
+    u = np.arange(1, 21) * 0.05
+    fit = pressure_fit(u, ergun_curve(u), W)
+    assert fit.a == pytest.approx(A, rel=1e-9) and fit.b == pytest.approx(B, rel=1e-9)
+    assert fit.u_mf == pytest.approx(U_MF, rel=1e-9)
+    assert fit.plateau_measured == pytest.approx(W)
+    assert fit.rising == 8  # ΔP < 0.8 W below U = 0.4 m/s
+    assert pressure_u_mf(u, ergun_curve(u), W) == fit.u_mf
+
+
+def test_pressure_u_mf_uses_the_measured_plateau():
+    """A plateau measured 4 % below the bed weight moves u_mf to where the rise meets it."""
+    u = np.arange(1, 21) * 0.05
+    measured = 0.96 * W
+    fit = pressure_fit(u, ergun_curve(u, measured), W)
+    assert fit.plateau_measured == pytest.approx(measured)
+    assert fit.u_mf == pytest.approx((-A + math.sqrt(A * A + 4 * B * measured)) / (2 * B), rel=1e-9)
+
+
+def test_pressure_u_mf_points_on_the_rise_are_not_plateau():
+    """A rising point inside the ±10 % band (ΔP = 0.92 W) is on the fit, not the plateau."""
+    u = np.array([0.1, 0.2, 0.3, 0.4, 0.4525, 0.6, 0.8])
+    fit = pressure_fit(u, ergun_curve(u), W)
+    assert fit.plateau_points == 2
+    assert fit.u_mf == pytest.approx(U_MF, rel=1e-9)
+
+
+def test_pressure_u_mf_line_fallback_and_stokes_line():
+    # Two fixed-bed points: a line through the origin.
+    assert ergun_fit([0.1, 0.2], [10.0, 20.0]) == (pytest.approx(100.0), 0.0)
+    # A straight line (Stokes) with no plateau point: the bed weight is the plateau.
+    u = np.arange(0, 11) * 10.0
+    fit = pressure_fit(u, 0.4 * u, 20.0)
+    assert fit.plateau_measured is None and fit.b == pytest.approx(0.0, abs=1e-12)
+    assert fit.u_mf == pytest.approx(50.0, rel=1e-9)
+
+
+def test_pressure_u_mf_none_when_the_plateau_is_not_reached():
+    u = np.arange(1, 8) * 0.05  # up to 0.35 m/s: ΔP ≤ 0.55 W
+    assert pressure_u_mf(u, ergun_curve(u), W) is None
+    assert pressure_u_mf([], [], W) is None
+    assert pressure_u_mf([0.0, 0.5], [0.0, W], W) is None  # no fixed-bed point to fit
+    assert "reaches" in pressure_fit(u, ergun_curve(u), W).why
+    assert "fixed-bed" in pressure_fit([0.0, 0.5], [0.0, W], W).why
+
+
+def test_ergun_fit_keeps_coefficients_non_negative():
+    u = np.array([0.1, 0.2, 0.3, 0.4])
+    a, b = ergun_fit(u, 50 * u - 20 * u * u)  # a concave curve: b would be negative
+    assert a > 0 and b == 0.0
+    a, b = ergun_fit(u, 3000 * u * u - 10 * u)  # a would be negative
+    assert a == 0.0 and b > 0
+
+
+def test_sub_m_s_sweep_with_bed_drag(tmp_path):
+    """A real fluidization curve (gidaspow): a sub-m/s range keeps every velocity
+    distinct, and ΔP rises to the bed-weight plateau, where u_mf from ΔP lies."""
+    res = invoke("--fluid", "liquid", "--velocities", "0.02:0.14:0.02", "--t-end", 4, "--workers", 2,
+                 "--set", "flow.drag=gidaspow", "--out", tmp_path)
+    assert res.exit_code == 0, res.output
+    expect = [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14]
+    rows = list(csv.DictReader((tmp_path / "liquid" / "sweep.csv").open()))
+    assert [r["fluid_velocity"] for r in rows] == [f"{v:g}" for v in expect]
+    folders = sorted(p.name.split("_")[0] for p in (tmp_path / "liquid" / "points").iterdir())
+    assert folders == sorted(f"v{v:g}" for v in expect)
+    rep = json.loads((tmp_path / "liquid" / "sweep.json").read_text())
+    assert 0.03 < rep["u_mf_pressure"] < 0.12
+    assert rep["pressure_plateau_measured"] == pytest.approx(rep["bed_weight_pressure"], rel=0.1)
+    assert rep["pressure_fit"]["b"] > 0
+    assert (tmp_path / "liquid" / "pressure_drop.png").read_bytes()[:8] == PNG
+
+
+# --- --substeps and --unsafe ---------------------------------------------------------
+
+EULER = ("--engine", "spring-dashpot", "--dt", "1e-3", "--set", "spring_dashpot.integrator=euler")
+
+
+def test_refused_settings_stop_the_sweep_before_any_point(tmp_path):
+    res = invoke("--fluid", "liquid", "--velocities", "50,60", "--t-end", 0.05, *EULER, "--out", tmp_path)
+    assert res.exit_code == 2, res.output
+    assert [line for line in res.output.splitlines() if line.startswith("Error")] == [res.output.strip()]
+    assert "largest safe dt" in res.output
+    assert not (tmp_path / "liquid").exists()  # refused in the parent, before any point
+
+
+def test_substeps_and_unsafe_reach_the_runs_and_the_keys(tmp_path):
+    res = invoke("--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--substeps", "auto",
+                 "--out", tmp_path)
+    assert res.exit_code == 0, res.output
+    point = json.loads(next((tmp_path / "liquid" / "points").glob("*/point.json")).read_text())
+    assert point["substeps"] > 1
+    assert json.loads((tmp_path / "liquid" / "sweep.json").read_text())["settings"]["substeps"] == "auto"
+
+    # The same N given explicitly is the same point; --unsafe is another.
+    res = invoke("--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--substeps",
+                 point["substeps"], "--out", tmp_path)
+    assert "(0 run, 1 reused)" in res.output, res.output
+    res = invoke("--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--unsafe", "--out", tmp_path)
+    assert res.exit_code == 0, res.output
+    assert "(1 run, 0 reused)" in res.output
+    assert "Warning: unsafe sweep" in res.output
+    unsafe = [json.loads(p.read_text()) for p in (tmp_path / "liquid" / "points").glob("*/point.json")]
+    assert sorted(p["substeps"] for p in unsafe) == [1, point["substeps"]]
+
+
+def test_bad_substeps_exits_2(tmp_path):
+    res = invoke("--substeps", "0", "--out", tmp_path)
+    assert res.exit_code == 2 and "--substeps" in res.output
 
 
 @pytest.mark.parametrize("text, expect", [
@@ -158,6 +301,9 @@ def test_wen_yu_paper_particle():
     ("20,0:10:10,10", (0.0, 10.0, 20.0)),
     ("5000:7000:500", (5000.0, 5500.0, 6000.0, 6500.0, 7000.0)),
     ("54.4", (54.4,)),
+    ("0.01:0.1:0.01", tuple(round(0.01 * i, 12) for i in range(1, 11))),
+    ("0:1e-5:1e-6", tuple(float(f"{i}e-6") for i in range(11))),
+    ("1e-7:3e-7:1e-7", (1e-7, 2e-7, 3e-7)),
 ])
 def test_parse_velocities(text, expect):
     assert parse_velocities(text) == expect
@@ -193,3 +339,12 @@ def test_bad_input_exits_2(tmp_path, args, needle):
     assert needle in res.output
     errors = [line for line in res.output.splitlines() if line.startswith("Error")]
     assert len(errors) == 1
+
+
+def test_scheduler_without_distributed_is_one_line_exit_2(tmp_path, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
+    res = invoke("--fluid", "liquid", "--velocities", "50", "--t-end", 1, "--scheduler", "tcp://127.0.0.1:8786",
+                 "--out", tmp_path)
+    assert res.exit_code == 2, res.output
+    assert res.output.strip().splitlines() == [res.output.strip()]
+    assert "pip install 'pymunkbed[dask]'" in res.output

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import click
 
-from ..sweep import parse_velocities, sweep, table
+from ..sweep import SchedulerError, parse_velocities, sweep, table
 from ..sweep_figures import comparison_text
 from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
                       set_option, t_end_option)
+from .run import substeps_option, unsafe_option
 
 
 def _velocities(ctx, param, value):
@@ -27,19 +28,28 @@ def _velocities(ctx, param, value):
 @t_end_option
 @dt_option
 @engine_option
-@click.option("--workers", type=click.IntRange(min=1), help="Worker processes (default: every core).")
+@substeps_option
+@unsafe_option
+@click.option("--workers", type=click.IntRange(min=1),
+              help="Worker processes (default: every core); with --scheduler, the points per --refine round "
+                   "(default: the cluster's threads).")
+@click.option("--scheduler", metavar="ADDRESS",
+              help="Run the points on this Dask distributed scheduler (e.g. tcp://host:8786) instead of local "
+                   "processes; needs pip install 'pymunkbed[dask]'.")
 @click.option("--out", type=click.Path(file_okay=False), default="runs/sweep", show_default=True,
               help="Folder for the results, one subfolder per fluid; finished points there are reused.")
 @click.option("--refine", is_flag=True, help="Bisect the u_mf bracket until it is narrower than 0.1 %.")
 @click.option("--force", is_flag=True, help="Recompute points even when finished ones exist.")
 @set_option
-def sweep_command(scenario, fluids, velocities, t_end, dt, engine, workers, out, refine, force, assignments):
+def sweep_command(scenario, fluids, velocities, t_end, dt, engine, substeps, unsafe, workers, scheduler, out,
+                  refine, force, assignments):
     """Sweep the fluid velocity and find the minimum fluidization velocity u_mf.
 
-    Each velocity is one run (in its own worker process) of SCENARIO (a TOML file;
-    default the paper's Table 1). Writes OUT/FLUID/sweep.csv, sweep.json,
-    bed_height.png, snapshots.png and pressure_drop.png, and OUT/fluids.png for
-    several fluids.
+    Each velocity is one run (in its own worker process, or on a Dask cluster with
+    --scheduler) of SCENARIO (a TOML file; default the paper's Table 1). u_mf is
+    found from the bed height and, as a laboratory does, from the pressure drop.
+    Writes OUT/FLUID/sweep.csv, sweep.json, bed_height.png, snapshots.png and
+    pressure_drop.png, and OUT/fluids.png for several fluids.
     """
     sc = load(scenario, assignments)
     if t_end is not None and not t_end > 0:
@@ -50,7 +60,11 @@ def sweep_command(scenario, fluids, velocities, t_end, dt, engine, workers, out,
     with bad_input():
         try:
             results = sweep(sc, list(fluids) or None, velocities, t_end=t_end, dt=dt, engine=engine,
-                            workers=workers, out=out, refine=refine, force=force, progress=update)
+                            substeps=substeps, unsafe=unsafe, workers=workers, scheduler=scheduler, out=out,
+                            refine=refine, force=force, progress=update,
+                            on_warning=lambda m: click.echo(f"Warning: {m}", err=True))
+        except SchedulerError as err:
+            raise BadInput(f"--scheduler {scheduler}: {err}") from None
         finally:
             close()
     for res in results.values():

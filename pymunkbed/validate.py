@@ -229,26 +229,35 @@ def case_bed_height(quick: bool) -> list[dict]:
     return out
 
 
-def minimum_fluidization(engine_name: str, v_t: float, t_end: float, iterations: int, trace: list | None = None) -> float:
+def bisect_fluidization(rise, v_t: float, iterations: int, trace: list | None = None) -> float:
     """Bisect the fluid velocity (m/s) between 0.9 v_t and 1.1 v_t.
 
-    Fluidized means: after ``t_end`` s the bed centroid has risen more than
-    :data:`FLUIDIZED_RISE` diameters above where it started (the packed lattice).
-    Returns the midpoint of the last bracket.
+    ``rise(velocity)`` gives the bed centroid's rise (in diameters) after the run;
+    fluidized means a rise of more than :data:`FLUIDIZED_RISE`. Returns the midpoint
+    of the last bracket.
     """
-    d = load_scenario().particles.diameter
     lo, hi = 0.9 * v_t, 1.1 * v_t
     for _ in range(iterations):
         mid = 0.5 * (lo + hi)
-        h, h0 = bed_rise(engine_name, mid, t_end)
-        rise = (h - h0) / d
+        r = rise(mid)
         if trace is not None:
-            trace.append((mid, rise))
-        if rise > FLUIDIZED_RISE:
+            trace.append((mid, r))
+        if r > FLUIDIZED_RISE:
             hi = mid
         else:
             lo = mid
     return 0.5 * (lo + hi)
+
+
+def minimum_fluidization(engine_name: str, v_t: float, t_end: float, iterations: int, trace: list | None = None) -> float:
+    """u_mf (m/s) of the paper's liquid bed on one engine, by :func:`bisect_fluidization`."""
+    d = load_scenario().particles.diameter
+
+    def rise(v):
+        h, h0 = bed_rise(engine_name, v, t_end)
+        return (h - h0) / d
+
+    return bisect_fluidization(rise, v_t, iterations, trace)
 
 
 def case_u_mf(quick: bool, traces: dict) -> list[dict]:

@@ -11,6 +11,7 @@ from .validate import validate_command
 from .sweep import sweep_command
 from .animate import animate_command
 from .check import check_command
+from .tradeoff import tradeoff_command
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -28,3 +29,4 @@ main.add_command(validate_command)
 main.add_command(sweep_command)
 main.add_command(animate_command)
 main.add_command(check_command)
+main.add_command(tradeoff_command)

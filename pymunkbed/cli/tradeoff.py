@@ -1,0 +1,34 @@
+"""``pymunkbed tradeoff``: wall time against error, per engine, integrator, dt and iterations."""
+
+from __future__ import annotations
+
+import click
+
+from .options import bad_input, load, progress_bar, scenario_argument, set_option
+
+
+@click.command("tradeoff")
+@scenario_argument
+@click.option("--quick", is_flag=True, help="A small grid and short runs (seconds, not minutes).")
+@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=0.02, show_default=True,
+              help="Relative error every observable must stay within for the recommended setting.")
+@click.option("--out", type=click.Path(file_okay=False), default="runs/tradeoff", show_default=True,
+              help="Folder for tradeoff.csv, tradeoff.json, tradeoff.md and tradeoff.png.")
+@set_option
+def tradeoff_command(scenario, quick, tolerance, out, assignments):
+    """Measure the wall time and the error of restitution, the Stokes rise, the bed height
+    and u_mf for every engine × integrator × dt (× iterations for pymunk), and print the
+    cheapest setting within the tolerance.
+    """
+    from ..tradeoff import table, tradeoff  # local import: numba compiles on first use
+
+    sc = load(scenario, assignments)
+    update, close = progress_bar("tradeoff")
+    try:
+        with bad_input():
+            result = tradeoff(sc, quick=quick, tolerance=tolerance, out=out, progress=update)
+    finally:
+        close()
+    click.echo(table(result))
+    click.echo(f"wrote {out}/tradeoff.csv, tradeoff.json, tradeoff.md, tradeoff.png "
+               f"({result['total_wall_s']:.1f} s)")

@@ -9,9 +9,12 @@
 # - figures/fluids.png: both fluids' bed heights on one axis
 # - figures/gas_5000-7000/: the gas swept across its Stokes v_t = 5888 m/s
 # - figures/liquid.gif (60 m/s, first 5 s), figures/gas.gif (100 m/s, 100 s)
+# - figures/experiment/{liquid,gas}/: the laboratory case (scenarios/experiment.toml,
+#   Gidaspow drag), and figures/experiment/fluids.png
+# - figures/validate/: `pymunkbed validate` (full), its report and figures
 #
 # Points are cached in $SWEEP_OUT (default runs/figures), so a rerun only
-# computes what changed. About 4-5 minutes on 2 cores from scratch.
+# computes what changed. About 8 minutes on 2 cores from scratch.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYMUNKBED=${PYMUNKBED:-.venv/bin/pymunkbed}
@@ -27,6 +30,15 @@ for fluid in liquid gas; do
 done
 cp "$OUT/paper/fluids.png" "$FIG/"
 cp "$OUT/gas-high/gas"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/gas_5000-7000/"
+
+"$PYMUNKBED" sweep experiment --out "$OUT/experiment"
+for fluid in liquid gas; do
+    mkdir -p "$FIG/experiment/$fluid"
+    cp "$OUT/experiment/$fluid"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/experiment/$fluid/"
+done
+cp "$OUT/experiment/fluids.png" "$FIG/experiment/"
+
+"$PYMUNKBED" validate --out "$FIG/validate"
 
 "$PYMUNKBED" animate --fluid liquid --velocity 60 --t-end 5 --out "$FIG/liquid.gif"
 "$PYMUNKBED" animate --fluid gas --velocity 100 --t-end 100 --out "$FIG/gas.gif"

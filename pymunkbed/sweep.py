@@ -472,7 +472,8 @@ class _Fluid:
             verdict = "no point finished: u_mf is null"
         elif hi is None:
             verdict = (f"the bed did not fluidize anywhere in {min(vs):g}–{max(vs):g} m/s: u_mf is null"
-                       + (f" (under Stokes drag the bed lifts only above v_t = {v_t:.4g} m/s)" if v_t else ""))
+                       + (f" (under Stokes drag the bed lifts only above v_t = {v_t:.4g} m/s)"
+                          if v_t and self.scenario.drag == "stokes" else ""))
         elif lo is None:
             verdict = f"the bed was already fluidized at the lowest velocity, {hi:g} m/s: u_mf <= {hi:g} m/s"
         else:

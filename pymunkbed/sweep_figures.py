@@ -39,6 +39,15 @@ def _xy(points, key):
     return np.array([p["fluid_velocity"] for p in pts]), np.array([p[key] for p in pts])
 
 
+def _velocity_axis(ax, v) -> None:
+    """Label the velocity axis; log scales when the grid spans two decades or more
+    (sub-m/s laboratory grids), where a linear axis hides the low velocities."""
+    ax.set_xlabel("fluid velocity v_f (m/s)")
+    pos = v[v > 0] if len(v) else v
+    if len(pos) >= 2 and pos.max() / pos.min() >= 100:
+        ax.set_xscale("log")
+
+
 def _vline(ax, x, lo, hi, label, **kw):
     """A vertical reference line if x lies in [lo, hi]; otherwise its label, for a note."""
     if x is None or not math.isfinite(x):
@@ -83,7 +92,7 @@ def bed_height_figure(res, path) -> Path:
     s = r["settings"]
     ax.set_title(f"{res.fluid}: bed height vs fluid velocity\n({s['engine']}, t_end = {s['t_end']:g} s, "
                  f"dt = {s['dt']:g} s)", fontsize=9)
-    ax.set_xlabel("fluid velocity v_f (m/s)")
+    _velocity_axis(ax, v)
     ax.set_ylabel("height (m)")
     ax.legend(fontsize=6.5, loc="center right")
     fig.tight_layout()
@@ -151,8 +160,13 @@ def pressure_drop_figure(res, path) -> Path:
     note = ("Stokes drag without voidage: a resting bed's ΔP grows with v_f, even when held at the roof"
             if stokes else f"{sc.drag} drag: fixed-bed rise, then the bed-weight plateau")
     ax.set_title(f"{res.fluid}: pressure drop vs fluid velocity\n({note})", fontsize=8.5)
-    ax.set_xlabel("fluid velocity v_f (m/s)")
+    _velocity_axis(ax, v)
     ax.set_ylabel("ΔP (Pa)")
+    pos = dp[dp > 0]
+    if ax.get_xscale() == "log" and len(pos) >= 2 and pos.max() / pos.min() >= 100:
+        # Entrained beds pinned at the roof dwarf the plateau: show both on log axes.
+        ax.set_yscale("log")
+        ax.set_xlim(v[v > 0].min() / 1.5, v.max() * 1.5)
     ax.legend(fontsize=6.5)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
@@ -165,6 +179,16 @@ def comparison_text(results: dict) -> str:
     if "liquid" not in results or "gas" not in results:
         return ""
     lq, gs = results["liquid"].report, results["gas"].report
+    sc = results["liquid"].scenario
+    if sc is not None and getattr(sc, "drag", "stokes") != "stokes":
+        # Bed drag laws: a gas bed of large particles bubbles rather than expands, so the
+        # lab's measure, the pressure drop, is the one to compare.
+        a, b = lq.get("u_mf_pressure"), gs.get("u_mf_pressure")
+        if a is None or b is None:
+            return "u_mf from ΔP: not reached for both fluids, so the paper's conclusion is not tested"
+        verdict = "lower" if a < b else "not lower"
+        return (f"measured from ΔP: u_mf(liquid) = {a:.4g} m/s, u_mf(gas) = {b:.4g} m/s: liquid {verdict}"
+                + (", as the paper concludes" if verdict == "lower" else ", unlike the paper"))
     vmax = max(p["fluid_velocity"] for p in results["gas"].points)
     if lq["u_mf"] is None:
         return "liquid: not fluidized in the range, so the paper's conclusion is not tested"
@@ -189,7 +213,7 @@ def fluids_figure(results: dict, path) -> Path:
             ax.axvline(res.u_mf, color=color, lw=1, ls=":", label=f"{name}: u_mf = {res.u_mf:.4g} m/s")
     text = comparison_text(results)
     ax.set_title("bed height vs fluid velocity\n" + textwrap.fill(text, 95), fontsize=7.5)
-    ax.set_xlabel("fluid velocity v_f (m/s)")
+    _velocity_axis(ax, v)
     ax.set_ylabel("height (m)")
     ax.legend(fontsize=7)
     fig.tight_layout()

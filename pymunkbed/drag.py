@@ -225,14 +225,22 @@ def _cd_schiller_naumann(re):
 
 @njit(cache=True)
 def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model):
+    n = pos.shape[0]
+    k, target = np.empty(n), np.empty((n, 2))
+    _bed_coefficients_into(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model,
+                           np.zeros((ny + 1, nx + 1)), np.empty(n, np.int64), np.empty(n, np.int64),
+                           np.empty(n), np.empty(n), k, target)
+    return k, target
+
+
+@njit(cache=True)
+def _bed_coefficients_into(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model,
+                           grid, i0, j0, tx, ty, k, target):
     # Cloud-in-cell, as node_area_fraction: deposit, normalise, interpolate back.
+    # The work arrays are the caller's, so a step loop allocates nothing.
     n = pos.shape[0]
     dx, dy = width / nx, height / ny
-    grid = np.zeros((ny + 1, nx + 1))
-    i0 = np.empty(n, np.int64)
-    j0 = np.empty(n, np.int64)
-    tx = np.empty(n)
-    ty = np.empty(n)
+    grid[:, :] = 0.0
     for i in range(n):
         fx = min(max(pos[i, 0] / dx, 0.0), float(nx))
         fy = min(max(pos[i, 1] / dy, 0.0), float(ny))
@@ -254,8 +262,6 @@ def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, 
                 c *= 0.5
             grid[j, i] /= c
     phi_max = math.pi / (2.0 * math.sqrt(3.0))
-    k = np.empty(n)
-    target = np.empty((n, 2))
     for i in range(n):
         if law == 1:  # schiller-naumann: an isolated sphere, no voidage
             eps = 1.0
@@ -285,7 +291,6 @@ def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, 
                 cd = (0.63 + 4.8 / math.sqrt(re)) ** 2 * eps ** (2.0 - chi)
             ki = cd * math.pi * d[i] ** 2 / 8.0 * rho * speed
         k[i] = max(ki / eps, 3.0 * math.pi * mu * d[i] * 1e-6)
-    return k, target
 
 
 def terminal_velocity(diameter, particle_density, fluid_density, viscosity, g=9.81):

@@ -36,7 +36,7 @@ import numpy as np
 from numba import njit
 
 from .. import contact
-from ..drag import DRAG_LAWS, VOIDAGE_MODELS, BedDrag, _bed_coefficients
+from ..drag import DRAG_LAWS, VOIDAGE_MODELS, BedDrag, _bed_coefficients_into
 from ..forces import constant_force
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
@@ -238,9 +238,14 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
                  cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model):
     """Steps under a bed drag law, re-linearised each step as F = K (u_t − v):
     K u_t joins the constant force, and the kernel's drag is −K v with v_f = 0."""
+    n = pos.shape[0]
     f0 = np.empty_like(f_body)
+    kd, target = np.empty(n), np.empty((n, 2))
+    grid, i0, j0 = np.zeros((vny + 1, vnx + 1)), np.empty(n, np.int64), np.empty(n, np.int64)
+    tx, ty = np.empty(n), np.empty(n)
     for _ in range(steps):
-        kd, target = _bed_coefficients(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model)
+        _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                               grid, i0, j0, tx, ty, kd, target)
         for i in range(pos.shape[0]):
             f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
             f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]

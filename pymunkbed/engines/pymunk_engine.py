@@ -79,8 +79,10 @@ class PymunkEngine:
         rows = len(ids)
         self._order = np.array([index_of.get(int(i), -1) for i in ids])
         self._live = np.flatnonzero(self._order >= 0)  # rows holding particles
+        if len(self._live) and self._live[-1] - self._live[0] + 1 == len(self._live):
+            self._live = slice(int(self._live[0]), int(self._live[-1]) + 1)  # a view, not a copy, per step
         self._particle_rows = np.empty(scene.n, dtype=int)
-        self._particle_rows[self._order[self._live]] = self._live
+        self._particle_rows[self._order[self._live]] = np.arange(len(self._order))[self._live]
 
         mass = np.ones(rows)
         mass[self._live] = scene.mass[self._order[self._live]]
@@ -162,7 +164,7 @@ class PymunkEngine:
     def _why(self, pos) -> str:
         bad = ~np.isfinite(pos).all(axis=1)
         if bad.any():
-            return f"non-finite position of particle {int(self._order[self._live][np.argmax(bad)])}"
+            return f"non-finite position of particle {int(self._order[self._live][int(np.argmax(bad))])}"
         out = ~((pos >= self._lo) & (pos <= self._hi)).all(axis=1)
         i = int(np.argmax(out))
         return (f"particle {int(self._order[self._live][i])} left the box at "

@@ -235,20 +235,22 @@ def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
 
 @njit(cache=True)
 def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model):
-    """Steps under a bed drag law, re-linearised each step as F = K (u_t − v):
-    K u_t joins the constant force, and the kernel's drag is −K v with v_f = 0."""
+                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model, refresh):
+    """Steps under a bed drag law, re-linearised every ``refresh`` steps as
+    F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
+    with v_f = 0. Between refreshes the linear drag is still integrated exactly."""
     n = pos.shape[0]
     f0 = np.empty_like(f_body)
     kd, target = np.empty(n), np.empty((n, 2))
     grid, i0, j0 = np.zeros((vny + 1, vnx + 1)), np.empty(n, np.int64), np.empty(n, np.int64)
     tx, ty = np.empty(n), np.empty(n)
-    for _ in range(steps):
-        _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
-                               grid, i0, j0, tx, ty, kd, target)
-        for i in range(pos.shape[0]):
-            f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
-            f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
+    for step in range(steps):
+        if step % refresh == 0:
+            _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                                   grid, i0, j0, tx, ty, kd, target)
+            for i in range(n):
+                f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
+                f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
         bad = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, 0.0, 0.0,
                        k, gamma, width, height, cell, nx, ny, head, nxt)
         if bad >= 0:
@@ -310,6 +312,12 @@ class SpringDashpotEngine:
         if self._bed is None:
             return self._advance(steps)
         b, s = self._bed, self.scene
+        # Re-linearise the drag every n steps, n·dt ≤ τ_p/100 (at most 10): K and u_t
+        # change on the particles' relaxation time, which is far longer than a contact step.
+        k_now, _ = b.coefficients(self._pos, self._vel)
+        tau = float((self._mass / k_now).min())
+        refresh = int(min(10, max(1, 0.01 * tau // self.dt)))
+        self.drag_refresh = refresh
         nx = max(1, int(round(b.box[0] / b.cell)))
         ny = max(1, int(round(b.box[1] / b.cell)))
         bad = _advance_bed(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
@@ -317,7 +325,7 @@ class SpringDashpotEngine:
                            self._cell, self._nx, self._ny, self._head, self._next,
                            b.diameter, DRAG_LAWS.index(b.law), b.density, b.viscosity,
                            float(b.fluid_velocity[0]), float(b.fluid_velocity[1]), nx, ny,
-                           VOIDAGE_MODELS.index(b.voidage_model))
+                           VOIDAGE_MODELS.index(b.voidage_model), refresh)
         return self._reason(bad)
 
     def _advance(self, steps: int) -> str | None:
@@ -359,7 +367,8 @@ class SpringDashpotEngine:
             "omega0_dt_wall": math.sqrt(s.stiffness / m) * self.dt,
             "dashpot_clipped": False,
             "drag": ("explicit" if self.integrator == "euler" else "exact")
-                    + (f", {self._bed.law} re-linearised every step" if self._bed is not None else ""),
+                    + (f", {self._bed.law} re-linearised every {getattr(self, 'drag_refresh', 1)} steps"
+                       if self._bed is not None else ""),
             "cell_size_m": self._cell,
             "cells": [self._nx, self._ny],
             "numba_version": numba.__version__,

@@ -303,4 +303,7 @@ def one_line(summary: dict) -> str:
         f"mean height {s['mean_height']:.4g} m, max {s['max_height']:.4g} m, "
         f"{s['n_in_box']}/{s['n_particles']} in box, max overlap {100 * s['max_overlap']:.2f}% d, "
         f"{s['steps']} steps in {s['wall_time_s']:.2f} s"
+        # The spring-dashpot engine resolves each contact in time: say how finely.
+        + (f", t_c {s['contact_duration']:.3g} s = {s['steps_per_contact']:.3g} steps per contact"
+           if s["engine"] == "spring-dashpot" else "")
     )

@@ -4,6 +4,8 @@ import csv
 import json
 import os
 
+import pytest
+
 from click.testing import CliRunner
 
 from pymunkbed.cli import main
@@ -57,3 +59,12 @@ def test_named_bundled_scenario_and_seed(tmp_path):
     res = CliRunner().invoke(main, ["run", "pair", "--out", str(tmp_path), "--seed", "3"])
     assert res.exit_code == 0, res.output
     assert json.loads((tmp_path / "summary.json").read_text())["seed"] == 3
+
+
+def test_spring_dashpot_run_reports_contact_time_and_steps_per_contact(tmp_path):
+    res = CliRunner().invoke(main, ["run", "pair", "--engine", "spring-dashpot", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    # Default dt is t_c / 50 (scenario [spring_dashpot] steps_per_contact).
+    assert summary["steps_per_contact"] == pytest.approx(50.0, rel=1e-9)
+    assert "steps per contact" in res.output and f"{summary['contact_duration']:.3g}" in res.output

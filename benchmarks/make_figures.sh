@@ -14,7 +14,7 @@
 # - figures/validate/: `pymunkbed validate` (full), its report and figures
 #
 # Points are cached in $SWEEP_OUT (default runs/figures), so a rerun only
-# computes what changed. About 8 minutes on 2 cores from scratch.
+# computes what changed. About 6 minutes on 2 cores from scratch.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PYMUNKBED=${PYMUNKBED:-.venv/bin/pymunkbed}
@@ -42,4 +42,6 @@ cp "$OUT/experiment/fluids.png" "$FIG/experiment/"
 
 "$PYMUNKBED" animate --fluid liquid --velocity 60 --t-end 5 --out "$FIG/liquid.gif"
 "$PYMUNKBED" animate --fluid gas --velocity 100 --t-end 100 --out "$FIG/gas.gif"
+# Committed results name scenarios relative to the repository, not this machine's path.
+find "$FIG" \( -name '*.json' -o -name '*.csv' -o -name '*.md' \) -exec sed -i "s#$PWD/##g" {} +
 echo "wrote $FIG/"

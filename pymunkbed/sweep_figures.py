@@ -39,6 +39,13 @@ def _xy(points, key):
     return np.array([p["fluid_velocity"] for p in pts]), np.array([p[key] for p in pts])
 
 
+def _save(fig, path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return Path(path)
+
+
 def _velocity_axis(ax, v) -> None:
     """Label the velocity axis; log scales when the grid spans two decades or more
     (sub-m/s laboratory grids), where a linear axis hides the low velocities."""
@@ -95,10 +102,7 @@ def bed_height_figure(res, path) -> Path:
     _velocity_axis(ax, v)
     ax.set_ylabel("height (m)")
     ax.legend(fontsize=6.5, loc="center right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def snapshots_figure(res, path) -> Path:
@@ -119,10 +123,7 @@ def snapshots_figure(res, path) -> Path:
         draw_bed(ax, pos, radius, sc.box.width, sc.box.height, f"{p['fluid_velocity']:g} m/s{tag}")
     s = res.report["settings"]
     fig.suptitle(f"{res.fluid}: final bed at t = {s['t_end']:g} s (F = fluidized)", fontsize=9)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def pressure_drop_figure(res, path) -> Path:
@@ -168,10 +169,7 @@ def pressure_drop_figure(res, path) -> Path:
         ax.set_yscale("log")
         ax.set_xlim(v[v > 0].min() / 1.5, v.max() * 1.5)
     ax.legend(fontsize=6.5)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)
 
 
 def comparison_text(results: dict) -> str:
@@ -216,7 +214,4 @@ def fluids_figure(results: dict, path) -> Path:
     _velocity_axis(ax, v)
     ax.set_ylabel("height (m)")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return Path(path)
+    return _save(fig, path)

@@ -9,7 +9,6 @@ compiles any kernels, then times ``advance`` alone.
 from __future__ import annotations
 
 import json
-import math
 import time
 from pathlib import Path
 

@@ -32,7 +32,6 @@ def _lattice_sites(width: float, height: float, diameter: float, limit: int | No
 
 def lattice_capacity(width: float, height: float, diameter: float) -> int:
     """How many discs of ``diameter`` fit in the box on the densest lattice."""
-    r = diameter / 2
     s = diameter * (1 + GAP)
     rows = int(math.floor((height - diameter) / (s * math.sqrt(3) / 2) + _EPS)) + 1
     per_even = int(math.floor((width - diameter) / s + _EPS)) + 1

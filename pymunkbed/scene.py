@@ -6,7 +6,6 @@ numpy arrays (SI units) and small force components.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np

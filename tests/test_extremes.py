@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pymunkbed import ScenarioError, build_scene, load_scenario, run
+from pymunkbed import ScenarioError, load_scenario, run
 from pymunkbed.cli import main
 from pymunkbed.packing import lattice_capacity
 from pymunkbed.runner import StabilityWarning

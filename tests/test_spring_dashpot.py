@@ -1,6 +1,5 @@
 """The spring-dashpot engine against analytic physics and its numpy reference."""
 
-import dataclasses
 import math
 
 import numpy as np

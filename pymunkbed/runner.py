@@ -202,7 +202,7 @@ def run(
     sim = make_engine(engine, scene, engine_dt, **engine_options(scenario, engine, integrator))
     sampler = _Sampler(scene, out_dir / "timeseries.csv" if out_dir else None)
 
-    done, wall, reason = 0, 0.0, None
+    done, taken, wall, reason = 0, 0, 0.0, None  # steps of dt, and engine steps of dt/substeps
     try:
         sampler.take(0.0, sim.positions(), sim.velocities())
         while done < steps:
@@ -210,8 +210,10 @@ def run(
             t0 = time.perf_counter()
             reason = sim.advance(chunk * n_sub)
             wall += time.perf_counter() - t0
-            done += chunk
-            sampler.take(done * step, sim.positions(), sim.velocities())
+            # A failed chunk stops where the engine stopped, not at the chunk's end.
+            taken += sim.steps_taken if reason else chunk * n_sub
+            done = taken // n_sub
+            sampler.take(taken * engine_dt, sim.positions(), sim.velocities())
             if progress:
                 progress(done, steps)
             if reason:
@@ -224,7 +226,7 @@ def run(
     ts = sampler.arrays()
     pos, vel = sim.positions(), sim.velocities()
     fl = scene.fluid
-    late = ts["t"] >= 0.8 * done * step - 1e-12
+    late = ts["t"] >= 0.8 * taken * engine_dt - 1e-12
     summary = {
         "status": "failed" if reason else "ok",
         "reason": reason,
@@ -237,7 +239,7 @@ def run(
         "substeps": n_sub,
         "engine_dt": engine_dt,
         "t_end": t_end,
-        "t_reached": done * step,
+        "t_reached": taken * engine_dt,
         "steps": done,
         "seed": scenario.particles.seed if seed is None else seed,
         "n_particles": scene.n,

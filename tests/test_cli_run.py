@@ -68,3 +68,22 @@ def test_spring_dashpot_run_reports_contact_time_and_steps_per_contact(tmp_path)
     # Default dt is t_c / 50 (scenario [spring_dashpot] steps_per_contact).
     assert summary["steps_per_contact"] == pytest.approx(50.0, rel=1e-9)
     assert "steps per contact" in res.output and f"{summary['contact_duration']:.3g}" in res.output
+
+
+@pytest.mark.parametrize("engine", ["pymunk", "spring-dashpot"])
+def test_failed_run_reports_the_step_it_failed_at_whatever_the_sampling(engine):
+    # The escape happens at one step; summary and last sample must say that step, not the
+    # end of the sampling chunk it fell in.
+    from pymunkbed import load_scenario, run
+
+    opts = dict(velocity=1e5, t_end=1.0, unsafe=True, engine=engine, on_warning=lambda m: None)
+    if engine == "spring-dashpot":
+        opts.update(fluid="gas", velocity=0.0, dt=1e-3, integrator="euler")
+    reached = set()
+    for sample in (1e-3, 0.1, 0.5):
+        sc = load_scenario(overrides=[f"run.sample_interval={sample}"])
+        res = run(sc, **opts)
+        assert not res.ok
+        assert res.timeseries["t"][-1] == pytest.approx(res.summary["t_reached"])
+        reached.add(round(res.summary["t_reached"], 9))
+    assert len(reached) == 1 and reached.pop() < 0.5

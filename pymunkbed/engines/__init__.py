@@ -6,6 +6,7 @@ Every engine has the same small interface:
 - ``advance(steps) -> str | None``: take ``steps`` steps of ``dt`` seconds;
   return ``None``, or a reason the moment a particle position is non-finite
   or outside the box (the state is then kept as it was at that step).
+  ``steps_taken`` then says how many of the steps were taken.
 - ``positions()``, ``velocities()``: (N, 2) arrays in particle order (m, m/s).
 - ``info() -> dict``: engine settings worth recording in a summary.
 

@@ -125,7 +125,8 @@ class PymunkEngine:
         rows = len(self._order)
         tmp = np.empty_like(force)
         clock = time.perf_counter
-        for _ in range(steps):
+        self.steps_taken = 0
+        for taken in range(steps):
             buf.clear()
             batch.get_space_bodies(space, _GET, buf)
             state = np.frombuffer(buf.float_buf()).reshape(rows, 4)
@@ -133,6 +134,7 @@ class PymunkEngine:
             # One comparison catches NaN too: NaN fails both bounds.
             if not ((pos >= lo) & (pos <= hi)).all():
                 self._state = state.copy()
+                self.steps_taken = taken
                 return self._why(pos)
             if drag_terms is not None:
                 gain, v_inf = drag_terms
@@ -147,6 +149,7 @@ class PymunkEngine:
         buf.clear()
         batch.get_space_bodies(space, _GET, buf)
         self._state = np.frombuffer(buf.float_buf()).reshape(rows, 4).copy()
+        self.steps_taken = steps
         pos = self._state[live, 0:2]
         if not ((pos >= lo) & (pos <= hi)).all():
             return self._why(pos)

@@ -176,11 +176,12 @@ def _phi(h):
 def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
              k, gamma, width, height, cell, nx, ny, head, nxt):
     """Take ``steps`` steps in place. ``fc`` holds the contact force at the current
-    state (needed by velocity Verlet; refreshed for all schemes). Returns −1, or the
-    index of the first particle found non-finite or outside the box (state kept)."""
+    state (needed by velocity Verlet; refreshed for all schemes). Returns (−1, steps),
+    or (index of the first particle found non-finite or outside the box, steps taken),
+    the state kept as it was at that step."""
     n = pos.shape[0]
     no_pairs = np.empty((0, 2), dtype=np.int64)
-    for _ in range(steps):
+    for taken in range(steps):
         if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
             contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
             for i in range(n):
@@ -229,8 +230,8 @@ def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
             x = pos[i, 0]
             y = pos[i, 1]
             if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
-                return i
-    return -1
+                return i, taken + 1
+    return -1, steps
 
 
 @njit(cache=True)
@@ -251,11 +252,11 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
             for i in range(n):
                 f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
                 f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
-        bad = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, 0.0, 0.0,
-                       k, gamma, width, height, cell, nx, ny, head, nxt)
+        bad, _ = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, 0.0, 0.0,
+                          k, gamma, width, height, cell, nx, ny, head, nxt)
         if bad >= 0:
-            return bad
-    return -1
+            return bad, step + 1
+    return -1, steps
 
 
 # --- the engine ---------------------------------------------------------------
@@ -320,7 +321,7 @@ class SpringDashpotEngine:
         self.drag_refresh = refresh
         nx = max(1, int(round(b.box[0] / b.cell)))
         ny = max(1, int(round(b.box[1] / b.cell)))
-        bad = _advance_bed(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
+        bad, self.steps_taken = _advance_bed(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
                            self._radius, self._mass, self._f0_body, self._k, self._gamma, s.width, s.height,
                            self._cell, self._nx, self._ny, self._head, self._next,
                            b.diameter, DRAG_LAWS.index(b.law), b.density, b.viscosity,
@@ -330,7 +331,7 @@ class SpringDashpotEngine:
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
-        bad = _advance(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
+        bad, self.steps_taken = _advance(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
                        self._radius, self._mass, self._f0, self._drag, self._vf[0], self._vf[1],
                        self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
                        self._head, self._next)

@@ -18,9 +18,8 @@ from matplotlib.animation import PillowWriter
 from . import metrics
 from .engines import make_engine
 from .plotting import draw_bed, plt
-from .runner import engine_options, resolve_dt
-from .scenario import Scenario, ScenarioError
-from .scene import build_scene
+from .runner import engine_options, prepare
+from .scenario import Scenario
 
 
 def animate(
@@ -36,20 +35,22 @@ def animate(
     dpi: int = 60,
     out: str | Path = "runs/animate.gif",
     progress: Callable[[int, int], None] | None = None,
+    substeps: int | str | None = None,
+    unsafe: bool = False,
+    on_warning: Callable[[str], None] | None = None,
 ) -> dict:
     """Write a GIF of ``frames`` evenly spaced states from t = 0 to ``t_end`` (s).
     Returns ``{"path", "frames", "t_reached", "reason"}``; ``reason`` is why the
     engine stopped early (a particle non-finite or outside the box), else None."""
     engine = engine or scenario.engine
-    t_end = scenario.t_end if t_end is None else float(t_end)
-    scene = build_scene(scenario, fluid, velocity)
-    step = resolve_dt(scenario, scene, engine, dt)
-    if not step > 0 or step >= t_end:
-        raise ScenarioError(f"{scenario.source}: [run] dt: must be positive and less than t_end ({t_end} s), "
-                            f"got {step!r}")
+    # The same input and stability checks as a run: an unstable scene is refused here too.
+    prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps,
+                   unsafe=unsafe, on_warning=on_warning)
+    scene, t_end, n_sub = prep.scene, prep.t_end, prep.substeps
+    step = prep.dt
     frames = max(2, int(frames))
     steps = int(round(t_end / step))
-    sim = make_engine(engine, scene, step, **engine_options(scenario, engine))
+    sim = make_engine(engine, scene, step / n_sub, **engine_options(scenario, engine))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
@@ -64,8 +65,8 @@ def animate(
         for i in range(frames):
             target = round(i * steps / (frames - 1))
             if target > done and not reason:
-                reason = sim.advance(target - done)
-                done = target
+                reason = sim.advance((target - done) * n_sub)
+                done = done + (sim.steps_taken // n_sub if reason else target - done)
             pos = sim.positions()
             discs.set_offsets(pos)
             h = metrics.mean_height(pos)

@@ -141,6 +141,66 @@ class _Sampler:
         return {c: data[:, i] for i, c in enumerate(COLUMNS)}
 
 
+MAX_SUBSTEPS = 10_000
+
+
+@dataclass
+class Prepared:
+    """A scene checked and ready to step: ``dt`` and ``t_end`` in s, the ``substeps``
+    per dt, the stability ``findings`` and the ``refused`` line (None when safe)."""
+
+    scene: Scene
+    dt: float
+    t_end: float
+    substeps: int
+    findings: list
+    refused: str | None
+
+
+def _check_number(name: str, value, positive: bool = False) -> None:
+    if value is None:
+        return
+    ok = isinstance(value, (int, float)) and math.isfinite(value) and (value > 0 or not positive)
+    if not ok:
+        raise ScenarioError(f"{name}: must be {'a positive' if positive else 'a finite'} number, got {value!r}")
+
+
+def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None = None, *,
+            t_end: float | None = None, dt: float | None = None, seed: int | None = None,
+            engine: str | None = None, integrator: str | None = None, substeps: int | str | None = None,
+            unsafe: bool = False, on_warning: Callable[[str], None] | None = None) -> Prepared:
+    """Check the run's own inputs, build the scene and make the stability check:
+    what :func:`run` and :func:`pymunkbed.animate.animate` do before they step."""
+    engine = engine or scenario.engine
+    _check_number("--velocity", velocity)
+    _check_number("--t-end", t_end, positive=True)
+    _check_number("--dt", dt, positive=True)
+    if seed is not None and (not isinstance(seed, int) or seed < 0):
+        raise ScenarioError(f"--seed: must be a non-negative integer, got {seed!r}")
+    t_end = scenario.t_end if t_end is None else float(t_end)
+    scene = build_scene(scenario, fluid, velocity, seed)
+    step = resolve_dt(scenario, scene, engine, dt)
+    if not step > 0:
+        raise ScenarioError(f"{scenario.source}: [run] dt: must be positive, got {step!r}")
+    if step >= t_end:
+        where = "--t-end" if t_end != scenario.t_end else f"{scenario.source}: [run] dt"
+        raise ScenarioError(f"{where}: dt ({step:g} s) must be less than t_end ({t_end:g} s)")
+    if isinstance(substeps, int) and substeps > MAX_SUBSTEPS:
+        raise ScenarioError(f"--substeps: at most {MAX_SUBSTEPS}, got {substeps}")
+    n_sub, findings, refused = stability_check(scenario, scene, engine, step, integrator, substeps, dt)
+    if n_sub > MAX_SUBSTEPS:
+        raise ScenarioError(f"--substeps: the step needs {n_sub} substeps, more than {MAX_SUBSTEPS}; lower dt")
+    if refused and not unsafe:
+        raise ScenarioError(refused)
+    if refused:
+        message = "unsafe run: " + refused
+        if on_warning is not None:
+            on_warning(message)
+        else:
+            warnings.warn(message, StabilityWarning, stacklevel=3)
+    return Prepared(scene, step, t_end, n_sub, findings, refused)
+
+
 def run(
     scenario: Scenario,
     fluid: str | None = None,
@@ -174,22 +234,10 @@ def run(
     (or ``on_warning(message)`` if given).
     """
     engine = engine or scenario.engine
-    t_end = scenario.t_end if t_end is None else float(t_end)
-    scene = build_scene(scenario, fluid, velocity, seed)
-    step = resolve_dt(scenario, scene, engine, dt)
-    if not step > 0:
-        raise ScenarioError(f"{scenario.source}: [run] dt: must be positive, got {step!r}")
-    if step >= t_end:
-        raise ScenarioError(f"{scenario.source}: [run] dt: must be less than t_end ({t_end} s), got {step!r}")
-    n_sub, findings, refused = stability_check(scenario, scene, engine, step, integrator, substeps, dt)
-    if refused and not unsafe:
-        raise ScenarioError(refused)
-    if refused:
-        message = "unsafe run: " + refused
-        if on_warning is not None:
-            on_warning(message)
-        else:
-            warnings.warn(message, StabilityWarning, stacklevel=2)
+    prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, integrator=integrator,
+                   substeps=substeps, unsafe=unsafe, on_warning=on_warning)
+    scene, step, t_end, n_sub, findings, refused = (prep.scene, prep.dt, prep.t_end, prep.substeps,
+                                                    prep.findings, prep.refused)
     engine_dt = step / n_sub
     steps = int(round(t_end / step))
     per_sample = max(1, int(round(scenario.sample_interval / step)))

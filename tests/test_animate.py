@@ -30,3 +30,16 @@ def test_animate_bad_input(tmp_path):
                  ["--t-end", "0", "--out", str(tmp_path / "x.gif")]):
         res = CliRunner().invoke(main, ["animate", *args])
         assert res.exit_code == 2, res.output
+
+
+def test_animate_makes_the_run_checks(tmp_path):
+    gif = str(tmp_path / "a.gif")
+    # An unstable scene is refused before any frame, as by `run`.
+    res = CliRunner().invoke(main, ["animate", "--velocity", "1e5", "--t-end", "0.1", "--out", gif])
+    assert res.exit_code == 2 and "largest safe dt" in res.output
+    res = CliRunner().invoke(main, ["animate", "--velocity", "nan", "--t-end", "0.1", "--out", gif])
+    assert res.exit_code == 2 and "--velocity: must be a finite number" in res.output
+    # Forced with --unsafe, the particles tunnel out: the GIF keeps the frames, exit status 1.
+    res = CliRunner().invoke(main, ["animate", "--velocity", "1e5", "--t-end", "0.1", "--unsafe", "--out", gif])
+    assert res.exit_code == 1 and "FAILED" in res.output and "left the box" in res.output
+    assert open(gif, "rb").read(6) in (b"GIF89a", b"GIF87a")

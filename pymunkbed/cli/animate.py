@@ -2,11 +2,14 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from ..animate import animate
 from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
                       set_option, t_end_option)
+from .run import substeps_option, unsafe_option
 
 
 @click.command("animate")
@@ -19,8 +22,10 @@ from .options import (BadInput, bad_input, dt_option, engine_option, load, progr
 @click.option("--frames", type=click.IntRange(2, 500), default=80, show_default=True, help="Frames in the GIF.")
 @click.option("--out", type=click.Path(dir_okay=False), default="runs/animate.gif", show_default=True,
               help="The GIF file to write.")
+@substeps_option
+@unsafe_option
 @set_option
-def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, assignments):
+def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, substeps, unsafe, assignments):
     """Write a GIF of one run of SCENARIO (default the paper's Table 1) at one fluid velocity."""
     sc = load(scenario, assignments)
     if t_end is not None and not t_end > 0:
@@ -31,8 +36,11 @@ def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, a
     with bad_input():
         try:
             info = animate(sc, fluid, velocity, t_end=t_end, dt=dt, engine=engine, frames=frames, out=out,
-                           progress=update)
+                           progress=update, substeps=substeps, unsafe=unsafe,
+                           on_warning=lambda m: click.echo(f"warning: {m}", err=True))
         finally:
             close()
-    head = f"stopped early: {info['reason']} | " if info["reason"] else ""
+    head = f"FAILED: stopped early: {info['reason']} | " if info["reason"] else ""
     click.echo(f"{head}wrote {out}: {info['frames']} frames, t = 0–{info['t_reached']:g} s")
+    if info["reason"]:
+        sys.exit(1)

@@ -461,7 +461,7 @@ class _Fluid:
         p = self.scenario.particles
         g = self.scenario.gravity
         v_t = self.scene.terminal_velocity()
-        vs = [q["fluid_velocity"] for q in pts]
+        vs = [q["fluid_velocity"] for q in pts if q["status"] == "ok"]  # failed points show nothing
         grid = [q["fluid_velocity"] for q in pts if q["kind"] == "grid"]
         monotonic = all(q["fluidized"] == (hi is not None and q["fluid_velocity"] >= hi)
                         for q in pts if q["fluidized"] is not None)
@@ -478,6 +478,13 @@ class _Fluid:
             verdict = f"the bed was already fluidized at the lowest velocity, {hi:g} m/s: u_mf <= {hi:g} m/s"
         else:
             verdict = f"u_mf = {hi:.6g} m/s: fixed at {lo:.6g} m/s, fluidized at {hi:.6g} m/s"
+        # A point whose run failed (a particle lost or non-finite) says nothing about
+        # fluidization: name it, so the verdict is read with it in mind.
+        failed = [{"fluid_velocity": q["fluid_velocity"], "reason": q.get("reason")}
+                  for q in pts if q["status"] != "ok"]
+        if failed:
+            verdict += (f"; {len(failed)} point(s) failed and are left out: "
+                        + ", ".join(f"{f['fluid_velocity']:g} m/s ({f['reason']})" for f in failed))
         return {
             "fluid": self.fluid,
             "u_mf": hi,
@@ -489,6 +496,7 @@ class _Fluid:
             "monotonic": monotonic,
             "refined": refined,
             "complete": complete,
+            "failed_points": failed,
             "u_mf_pressure": pf.u_mf,
             "pressure_plateau_measured": pf.plateau_measured,
             "pressure_fit": {
@@ -510,8 +518,9 @@ class _Fluid:
                 "t_end": self.t_end, "dt": self.step, "substeps": self.substeps, "unsafe": self.unsafe,
                 "pymunkbed_version": __version__, "velocities": grid,
             },
-            "points": [{k: q[k] for k in ("fluid_velocity", "kind", "mean_height", "max_height",
-                                          "pressure_drop", "fluidized", "status", "wall_time_s", "folder")}
+            "points": [{k: q.get(k) for k in ("fluid_velocity", "kind", "mean_height", "max_height",
+                                              "pressure_drop", "fluidized", "status", "reason", "wall_time_s",
+                                              "folder")}
                        for q in pts],
         }
 

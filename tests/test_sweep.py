@@ -348,3 +348,16 @@ def test_scheduler_without_distributed_is_one_line_exit_2(tmp_path, monkeypatch)
     assert res.exit_code == 2, res.output
     assert res.output.strip().splitlines() == [res.output.strip()]
     assert "pip install 'pymunkbed[dask]'" in res.output
+
+
+def test_a_failed_point_is_named_and_fails_the_sweep(tmp_path):
+    # 1e5 m/s tunnels through the roof (forced with --unsafe): that point is reported,
+    # left out of the verdict, and the sweep exits 1 after writing everything.
+    res = CliRunner().invoke(main, ["sweep", "--fluid", "liquid", "--velocities", "40,100000", "--t-end", "0.1",
+                                    "--unsafe", "--workers", "1", "--out", str(tmp_path)])
+    assert res.exit_code == 1, res.output
+    assert "FAILED point: liquid v_f=100000 m/s" in res.output and "left the box" in res.output
+    rep = json.loads((tmp_path / "liquid" / "sweep.json").read_text())
+    assert [f["fluid_velocity"] for f in rep["failed_points"]] == [100000.0]
+    assert "left the box" in rep["failed_points"][0]["reason"]
+    assert "in 40–40 m/s" in rep["verdict"] and "1 point(s) failed" in rep["verdict"]

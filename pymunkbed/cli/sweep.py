@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from ..sweep import SchedulerError, parse_velocities, sweep, table
@@ -75,3 +77,8 @@ def sweep_command(scenario, fluids, velocities, t_end, dt, engine, substeps, uns
         if text:
             click.echo(text)
         click.echo(f"wrote {out}/fluids.png")
+    failed = [(name, f) for name, res in results.items() for f in res.report["failed_points"]]
+    for name, f in failed:
+        click.echo(f"FAILED point: {name} v_f={f['fluid_velocity']:g} m/s: {f['reason']}", err=True)
+    if failed:
+        sys.exit(1)

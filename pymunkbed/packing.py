@@ -22,6 +22,8 @@ def _lattice_sites(width: float, height: float, diameter: float, limit: int | No
     while r + j * dy <= height - r + _EPS * diameter:
         offset = (s / 2) if j % 2 else 0.0
         n = int(math.floor((width - diameter - offset) / s + _EPS)) + 1
+        if limit is not None:
+            n = min(n, limit - len(sites))  # a row of a tiny-particle box can hold 1e8 sites
         y = r + j * dy
         sites.extend((r + offset + i * s, y) for i in range(max(n, 0)))
         if limit is not None and len(sites) >= limit:

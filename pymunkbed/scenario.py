@@ -208,10 +208,14 @@ def load_scenario(path: str | Path | None = None, overrides: tuple[str, ...] | l
     if not path.exists() and path.suffix == "" and str(path) in bundled_scenarios():
         path = bundled_scenarios()[str(path)]
     source = str(path)
+    if path.is_dir():
+        raise ScenarioError(f"{source}: is a folder, not a scenario file")
     try:
-        text = path.read_text()
+        text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not an error
     except OSError as err:
         raise ScenarioError(f"{source}: cannot read file ({err.strerror})") from None
+    except UnicodeDecodeError as err:
+        raise ScenarioError(f"{source}: not a text (UTF-8) file ({err.reason} at byte {err.start})") from None
     try:
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 import click
 
 from .. import __version__
@@ -14,7 +16,32 @@ from .check import check_command
 from .tradeoff import tradeoff_command
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class _OneLineErrors(click.Group):
+    """click prints usage errors on three lines; bad input here gets one, and exit 2."""
+
+    def main(self, *args, **kwargs):
+        kwargs.pop("standalone_mode", None)
+        try:
+            rv = super().main(*args, standalone_mode=False, **kwargs)
+        except getattr(click.exceptions, "NoArgsIsHelpError", ()) as err:
+            click.echo(err.format_message())  # a bare `pymunkbed`: the help, as click prints it
+            sys.exit(err.exit_code)
+        except click.UsageError as err:
+            where = err.ctx.command_path if err.ctx is not None else "pymunkbed"
+            click.echo(f"Error: {where}: {err.format_message()}", err=True)
+            sys.exit(err.exit_code)
+        except click.ClickException as err:
+            err.show()
+            sys.exit(err.exit_code)
+        except click.exceptions.Abort:
+            click.echo("Aborted!", err=True)
+            sys.exit(1)
+        if isinstance(rv, int):  # --help, --version: click's own exit code
+            sys.exit(rv)
+        return rv
+
+
+@click.group(cls=_OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="pymunkbed")
 def main():
     """Fluidization of a 2D bed of particles (pymunk and a spring-dashpot DEM engine).

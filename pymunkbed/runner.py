@@ -180,6 +180,8 @@ def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None
     t_end = scenario.t_end if t_end is None else float(t_end)
     scene = build_scene(scenario, fluid, velocity, seed)
     step = resolve_dt(scenario, scene, engine, dt)
+    if engine == "spring-dashpot" and dt is None and scenario.sd_dt == "auto" and 0 < step < t_end:
+        step = t_end / math.ceil(t_end / step)  # auto dt: the nearest below that lands on t_end
     if not step > 0:
         raise ScenarioError(f"{scenario.source}: [run] dt: must be positive, got {step!r}")
     if step >= t_end:

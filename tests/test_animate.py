@@ -38,7 +38,7 @@ def test_animate_makes_the_run_checks(tmp_path):
     res = CliRunner().invoke(main, ["animate", "--velocity", "1e5", "--t-end", "0.1", "--out", gif])
     assert res.exit_code == 2 and "largest safe dt" in res.output
     res = CliRunner().invoke(main, ["animate", "--velocity", "nan", "--t-end", "0.1", "--out", gif])
-    assert res.exit_code == 2 and "--velocity: must be a finite number" in res.output
+    assert res.exit_code == 2 and "--velocity" in res.output and "must be a finite number" in res.output
     # Forced with --unsafe, the particles tunnel out: the GIF keeps the frames, exit status 1.
     res = CliRunner().invoke(main, ["animate", "--velocity", "1e5", "--t-end", "0.1", "--unsafe", "--out", gif])
     assert res.exit_code == 1 and "FAILED" in res.output and "left the box" in res.output

@@ -65,8 +65,9 @@ def test_spring_dashpot_run_reports_contact_time_and_steps_per_contact(tmp_path)
     res = CliRunner().invoke(main, ["run", "pair", "--engine", "spring-dashpot", "--out", str(tmp_path)])
     assert res.exit_code == 0, res.output
     summary = json.loads((tmp_path / "summary.json").read_text())
-    # Default dt is t_c / 50 (scenario [spring_dashpot] steps_per_contact).
-    assert summary["steps_per_contact"] == pytest.approx(50.0, rel=1e-9)
+    # Default dt: the largest dt ≤ t_c/50 ([spring_dashpot] steps_per_contact) that divides t_end.
+    assert 50.0 <= summary["steps_per_contact"] < 50.0 * (1 + summary["dt"] / summary["t_end"]) + 1e-9
+    assert summary["t_reached"] == pytest.approx(summary["t_end"], rel=1e-12)
     assert "steps per contact" in res.output and f"{summary['contact_duration']:.3g}" in res.output
 
 

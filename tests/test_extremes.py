@@ -118,7 +118,8 @@ def test_very_stiff(engine):
     res = run(sc, "liquid", 0.0, t_end=0.02, engine=engine, snapshot=False)
     assert_stable(res)
     if engine == "spring-dashpot":
-        assert res.summary["dt"] == pytest.approx(res.scene.contact_duration() / 50)
+        t_c, t_end = res.scene.contact_duration(), res.summary["t_end"]
+        assert res.summary["dt"] == pytest.approx(t_end / math.ceil(t_end / (t_c / 50)))  # ≤ t_c/50, lands on t_end
         assert res.summary["dt"] < 2e-6
     else:
         assert res.summary["dt"] == 1e-3  # impulse contacts: the stiffness sets only e

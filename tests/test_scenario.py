@@ -103,3 +103,40 @@ def test_explicit_positions_checked(tmp_path):
         load_scenario("pair", ["particles.positions=[[0.05, 0.2], [0.055, 0.2]]"])
     with pytest.raises(ScenarioError, match="not inside the box"):
         load_scenario("drop", ["particles.positions=[[0.075, 0.9]]"])
+
+
+@pytest.mark.parametrize("args,message", [
+    (["run", "--velocity", "nan"], "--velocity"),
+    (["run", "--t-end", "inf"], "--t-end"),
+    (["run", "--t-end", "-1"], "--t-end"),
+    (["run", "--seed", "-1"], "--seed"),
+    (["check", "--dt", "-1"], "--dt"),
+    (["sweep", "--workers", "0"], "--workers"),
+    (["bench", "--seconds", "nan"], "--seconds"),
+    (["bench", "--n", "100000000000"], "--n"),
+    (["tradeoff", "--tolerance", "nan"], "--tolerance"),
+    (["animate", "--t-end", "inf"], "--t-end"),
+    (["run", "/"], "is a directory"),
+    (["run", "--t-end", "0.05", "--out", "/proc/pymunkbed-cannot-write"], "cannot write"),
+])
+def test_bad_options_one_line_exit_2(args, message):
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2, res.output
+    assert message in res.output and len(res.output.strip().splitlines()) == 1 and "Traceback" not in res.output
+
+
+def test_undecodable_and_bom_files(tmp_path):
+    binary = tmp_path / "binary.toml"
+    binary.write_bytes(b"\xff\xfe\x00bin")
+    res = CliRunner().invoke(main, ["check", str(binary)])
+    assert res.exit_code == 2 and "binary.toml: not a text (UTF-8) file" in res.output
+    bom = tmp_path / "bom.toml"
+    bom.write_bytes(b"\xef\xbb\xbf" + (default_scenario_path().parent / "pair.toml").read_bytes())
+    assert load_scenario(bom).particles.count == 2
+
+
+def test_tiny_particles_do_not_hang_the_lattice():
+    # A 1e-9 m particle in the paper's box: 1.5e8 sites a row; only the 90 needed are built.
+    sc = load_scenario(overrides=["particles.diameter=1e-9"])
+    from pymunkbed import build_scene
+    assert build_scene(sc).positions.shape == (90, 2)

@@ -171,8 +171,11 @@ def test_info_and_run_through_runner(tmp_path):
     assert res.ok
     info = res.summary["engine_info"]
     assert info["integrator"] == "velocity-verlet"
-    assert info["steps_per_contact"] == pytest.approx(50.0)
+    # Auto dt: the largest dt ≤ t_c/50 that divides t_end, so the run ends on t_end.
+    assert 50.0 <= info["steps_per_contact"] < 50.0 * (1 + res.summary["dt"] / res.summary["t_end"]) + 1e-9
     assert info["contact_duration"] == pytest.approx(res.scene.contact_duration())
-    assert res.summary["dt"] == pytest.approx(res.scene.contact_duration() / 50)
+    t_end = res.summary["t_end"]
+    assert res.summary["dt"] == pytest.approx(t_end / math.ceil(t_end / (res.scene.contact_duration() / 50)))
+    assert res.summary["t_reached"] == pytest.approx(t_end)
     with pytest.raises(ValueError):
         make_engine("spring-dashpot", res.scene, 1e-4, integrator="rk4")

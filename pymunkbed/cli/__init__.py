@@ -36,6 +36,9 @@ class _OneLineErrors(click.Group):
         except click.exceptions.Abort:
             click.echo("Aborted!", err=True)
             sys.exit(1)
+        except OSError as err:  # an --out folder that cannot be made, a full disk: say which file
+            click.echo(f"Error: {err.filename or ''}: cannot write ({err.strerror or err})", err=True)
+            sys.exit(2)
         if isinstance(rv, int):  # --help, --version: click's own exit code
             sys.exit(rv)
         return rv

@@ -8,14 +8,14 @@ import click
 
 from ..animate import animate
 from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
-                      set_option, t_end_option)
+                      set_option, t_end_option, velocity_option)
 from .run import substeps_option, unsafe_option
 
 
 @click.command("animate")
 @scenario_argument
 @click.option("--fluid", help="Fluid name from the scenario, or 'none' (default: [flow] fluid).")
-@click.option("--velocity", type=float, help="Upward fluid velocity, m/s (default: [flow] velocity).")
+@velocity_option
 @t_end_option
 @dt_option
 @engine_option

@@ -6,12 +6,13 @@ import click
 
 from ..bench import DEFAULT_NS, bench, table
 from ..scenario import ENGINES
+from .options import finite
 
 
 @click.command("bench")
 @click.option("--engine", "engines", multiple=True, type=click.Choice(ENGINES), help="Engine (repeatable; default both).")
-@click.option("--n", "ns", multiple=True, type=click.IntRange(min=1), help=f"Bed size (repeatable; default {', '.join(map(str, DEFAULT_NS))}).")
-@click.option("--seconds", type=click.FloatRange(min=0.01), default=2.0, show_default=True, help="Wall time per measurement.")
+@click.option("--n", "ns", multiple=True, type=click.IntRange(1, 1_000_000), help=f"Bed size (repeatable; default {', '.join(map(str, DEFAULT_NS))}).")
+@click.option("--seconds", type=click.FloatRange(0.01, 600), callback=finite, default=2.0, show_default=True, help="Wall time per measurement.")
 @click.option("--out", type=click.Path(file_okay=False), default="runs/bench", show_default=True, help="Folder for bench.json.")
 def bench_command(engines, ns, seconds, out):
     """Measure particle-steps per second on the paper's bed, widened to N particles."""

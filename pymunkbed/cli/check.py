@@ -10,14 +10,15 @@ import click
 from ..runner import resolve_dt, stability_check
 from ..scene import build_scene
 from ..stability import binding, largest_safe_dt
-from .options import bad_input, dt_option, engine_option, integrator_option, load, scenario_argument, set_option
+from .options import (bad_input, dt_option, engine_option, integrator_option, load, scenario_argument, set_option,
+                      velocity_option)
 from .run import substeps_option
 
 
 @click.command("check")
 @scenario_argument
 @click.option("--fluid", help="Fluid name from the scenario, or 'none' (default: [flow] fluid).")
-@click.option("--velocity", type=float, help="Upward fluid velocity, m/s (default: [flow] velocity).")
+@velocity_option
 @engine_option
 @integrator_option
 @dt_option

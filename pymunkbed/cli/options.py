@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 from contextlib import contextmanager
 
@@ -30,9 +31,28 @@ set_option = click.option(
     "--set", "assignments", multiple=True, metavar="SECTION.KEY=VALUE",
     help="Override a scenario key (repeatable); the value is TOML, or a bare word as a string.",
 )
-t_end_option = click.option("--t-end", type=float, help="End time, s (default: [run] t_end).")
-dt_option = click.option("--dt", type=float, help="Time step, s (default: the engine's, from the scenario).")
-seed_option = click.option("--seed", type=int, help="Seed of the random packing (default: [particles] seed).")
+def finite(ctx, param, value):
+    """A float option must be a finite number (click lets nan and inf through)."""
+    if value is not None and not math.isfinite(value):
+        raise click.BadParameter(f"must be a finite number, got {value!r}")
+    return value
+
+
+def positive(ctx, param, value):
+    """A float option that must be finite and positive (a time, a time step)."""
+    finite(ctx, param, value)
+    if value is not None and not value > 0:
+        raise click.BadParameter(f"must be positive, got {value!r}")
+    return value
+
+
+t_end_option = click.option("--t-end", type=float, callback=positive, help="End time, s (default: [run] t_end).")
+dt_option = click.option("--dt", type=float, callback=positive,
+                         help="Time step, s (default: the engine's, from the scenario).")
+velocity_option = click.option("--velocity", type=float, callback=finite,
+                               help="Upward fluid velocity, m/s (default: [flow] velocity).")
+seed_option = click.option("--seed", type=click.IntRange(min=0),
+                           help="Seed of the random packing (default: [particles] seed).")
 engine_option = click.option("--engine", type=click.Choice(ENGINES), help="Engine (default: [run] engine).")
 integrator_option = click.option(
     "--integrator", type=click.Choice(INTEGRATORS), help="spring-dashpot integrator (default: [spring_dashpot] integrator)."

@@ -8,7 +8,7 @@ import click
 
 from ..runner import one_line, run
 from .options import (bad_input, dt_option, engine_option, integrator_option, load, progress_bar,
-                      scenario_argument, seed_option, set_option, t_end_option)
+                      scenario_argument, seed_option, set_option, t_end_option, velocity_option)
 
 
 def _substeps(ctx, param, value):
@@ -36,7 +36,7 @@ unsafe_option = click.option(
 @click.command("run")
 @scenario_argument
 @click.option("--fluid", help="Fluid name from the scenario, or 'none' (default: [flow] fluid).")
-@click.option("--velocity", type=float, help="Upward fluid velocity, m/s (default: [flow] velocity).")
+@velocity_option
 @t_end_option
 @dt_option
 @seed_option

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import click
 
-from .options import bad_input, load, progress_bar, scenario_argument, set_option
+from .options import bad_input, finite, load, progress_bar, scenario_argument, set_option
 
 
 @click.command("tradeoff")
 @scenario_argument
 @click.option("--quick", is_flag=True, help="A small grid and short runs (seconds, not minutes).")
-@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), default=0.02, show_default=True,
+@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), callback=finite, default=0.02, show_default=True,
               help="Relative error every observable must stay within for the recommended setting.")
 @click.option("--out", type=click.Path(file_okay=False), default="runs/tradeoff", show_default=True,
               help="Folder for tradeoff.csv, tradeoff.json, tradeoff.md and tradeoff.png.")

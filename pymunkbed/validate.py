@@ -60,6 +60,8 @@ FLUIDIZED_RISE = 0.5  # bed centroid rise, in diameters, that counts as fluidize
 def _record(case, engine, measured, expected, tolerance, units="", mode="relative", note="", passed=None):
     if mode == "compare":  # a comparison reported beside the checks, with no pass/fail of its own
         passed = None
+    elif mode == "above":  # an inequality: measured must exceed expected (the caller may judge more)
+        passed = bool(measured > expected) if passed is None else passed
     elif passed is None:
         if mode == "relative":
             passed = abs(measured - expected) <= tolerance * abs(expected)
@@ -311,7 +313,7 @@ def case_euler(quick: bool, sweep: dict) -> list[dict]:
         # The paper's step gains energy at every bounce.
         e_paper = dict(sweep[(k, "euler")])[1e-3]
         out.append(_record(f"euler_gains_energy k={k:g} dt=0.001", "spring-dashpot", e_paper.min(), 1.0, 0.0,
-                           mode="absolute", passed=bool(e_paper.min() > 1.0),
+                           mode="above", passed=bool(e_paper.min() > 1.0),
                            note="smallest e_eff over the landing phases; passes when > 1 (energy gained)"))
     return out
 
@@ -387,7 +389,7 @@ def case_expansion(quick: bool, curves: dict) -> list[dict]:
         eps = [bed_voidage(r["positions"], r["radius"], r["width"]) for r in rows]
         curves[("expansion", name)] = [(r["u"], e, richardson_zaki_voidage(r["u"], u_t, n)) for r, e in zip(rows, eps)]
         rising = all(b > a for a, b in zip(eps, eps[1:]))
-        out.append(_record("expansion: ε rises with u", name, eps[-1] - eps[0], 0.0, 0.0, mode="absolute",
+        out.append(_record("expansion: ε rises with u", name, eps[-1] - eps[0], 0.0, 0.0, mode="above",
                            passed=rising, note="gidaspow, liquid: ε at " + ", ".join(f"{r['u']:.3g}" for r in rows)
                            + " m/s = " + ", ".join(f"{e:.3f}" for e in eps)))
         for r, e in zip(rows, eps):
@@ -437,7 +439,8 @@ def markdown(records: list[dict], quick: bool) -> str:
              "| case | engine | measured | expected | tolerance | passed | note |",
              "|---|---|---|---|---|---|---|"]
     for r in records:
-        tol = "—" if r["mode"] == "compare" else f"{r['tolerance']:.3g}" + (" rel" if r["mode"] == "relative" else " abs")
+        tol = {"compare": "—", "above": "must exceed"}.get(
+            r["mode"], f"{r['tolerance']:.3g}" + (" rel" if r["mode"] == "relative" else " abs"))
         verdict = "compare" if r["passed"] is None else ("yes" if r["passed"] else "**NO**")
         lines.append(f"| {r['case']} | {r['engine']} | {r['measured']:.6g} {r['units']} | {r['expected']:.6g} "
                      f"{r['units']} | {tol} | {verdict} | {r['note']} |")

@@ -20,8 +20,10 @@ def validate_command(quick, out):
     checks = [r for r in records if r["passed"] is not None]
     for r in records:
         mark = "info" if r["passed"] is None else ("ok  " if r["passed"] else "FAIL")
+        rule = {"above": "must exceed", "compare": "comparison, no tolerance"}.get(
+            r["mode"], f"{r['mode']} tol {r['tolerance']:.3g}")
         click.echo(f"{mark} {r['case']:<36} {r['engine']:<15} measured {r['measured']:.6g} "
-                   f"expected {r['expected']:.6g} ({r['mode']} tol {r['tolerance']:.3g})")
+                   f"expected {r['expected']:.6g} ({rule})")
     click.echo(f"{len(checks) - len(failed)}/{len(checks)} checks passed; wrote {out}/validate.md, "
                f"validate.json, validate.png, validate_beds.png")
     if failed:

@@ -142,9 +142,14 @@ def gidaspow(slip, voidage, density, viscosity, diameter):
     return (beta * vp / np.maximum(1 - voidage, 1e-12))[:, None] * slip
 
 
+def archimedes_number(diameter, particle_density, fluid_density, viscosity, g=9.81):
+    """Ar = d³ ρ_f (ρ_p − ρ_f) g / μ² (dimensionless); d in m, ρ in kg/m³, μ in Pa·s."""
+    return diameter**3 * fluid_density * (particle_density - fluid_density) * g / viscosity**2
+
+
 def wen_yu_u_mf(diameter, particle_density, fluid_density, viscosity, g=9.81):
     """Wen & Yu (1966): Re_mf = √(33.7² + 0.0408 Ar) − 33.7, u_mf = Re_mf μ / (ρ_f d), m/s."""
-    ar = diameter**3 * fluid_density * (particle_density - fluid_density) * g / viscosity**2
+    ar = archimedes_number(diameter, particle_density, fluid_density, viscosity, g)
     re_mf = math.sqrt(33.7**2 + 0.0408 * ar) - 33.7
     return re_mf * viscosity / (fluid_density * diameter)
 
@@ -209,11 +214,6 @@ class BedDrag:
         # At zero slip K → Stokes-like limit; keep it finite and positive.
         stokes = 3 * math.pi * self.viscosity * d
         return np.maximum(k, stokes * 1e-6), target
-
-    def force_at(self, positions, velocities):
-        """Total fluid force beyond buoyancy (N, (n, 2)) on each particle: drag/ε."""
-        k, target = self.coefficients(positions, velocities)
-        return k[:, None] * (target - velocities)
 
 
 @njit(cache=True)

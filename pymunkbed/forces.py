@@ -77,14 +77,16 @@ def constant_force(forces: list, n: int) -> np.ndarray:
     return total
 
 
-def exact_drag_velocity(velocity, constant, drag: StokesDrag, mass, dt):
-    """Velocity after dt under a constant force plus linear drag, solved exactly:
+def exact_drag_velocity(velocity, constant, k, target, mass, dt):
+    """Velocity after dt under a constant force plus a linear drag F = K (u_t − v),
+    solved exactly:
 
-        v ← v_∞ + (v − v_∞) e^(−dt/τ_p),  v_∞ = v_f + F_const / c,  τ_p = m / c.
+        v ← v_∞ + (v − v_∞) e^(−dt/τ),  v_∞ = u_t + F_const / K,  τ = m / K.
 
-    Stable for any dt/τ_p, where the explicit update needs dt < 2τ_p.
+    Stable for any dt/τ, where the explicit update needs dt < 2τ. ``k`` (kg/s) and
+    ``mass`` (kg) are (N,); ``velocity``, ``constant`` (N) and ``target`` are (N, 2).
     """
-    c = drag.coefficient[:, None]
-    v_inf = np.asarray(drag.fluid_velocity) + constant / c
-    decay = np.exp(-dt * drag.coefficient / mass)[:, None]
+    k = np.asarray(k)[:, None]
+    v_inf = target + constant / k
+    decay = np.exp(-dt * k / np.asarray(mass)[:, None])
     return v_inf + (velocity - v_inf) * decay

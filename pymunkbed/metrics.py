@@ -65,9 +65,8 @@ def vertical_drag(drag, velocities: np.ndarray, positions: np.ndarray | None = N
     depend on the local voidage, so they need the ``positions`` too."""
     if drag is None:
         return 0.0
-    if hasattr(drag, "force_at"):
-        return float(drag.force_at(positions, velocities)[:, 1].sum())
-    return float(drag.force(velocities)[:, 1].sum())
+    k, target = drag.coefficients(positions, velocities)  # every drag law: F = K (u_t − v)
+    return float((k * (target[:, 1] - velocities[:, 1])).sum())
 
 
 def pressure_drop(drag, velocities: np.ndarray, width: float, thickness: float,

@@ -322,7 +322,7 @@ def run(
     }
     result = RunResult(summary, ts, pos, vel, scene)
     if out_dir is not None:
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
         if snapshot:
             from .plotting import snapshot_figure
 
@@ -340,7 +340,8 @@ def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def _json_default(x):
+def json_default(x):
+    """numpy scalars in results, as JSON numbers."""
     if isinstance(x, (np.floating, np.integer)):
         return x.item()
     raise TypeError(type(x))

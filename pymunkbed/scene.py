@@ -74,14 +74,14 @@ class Scene:
         return contact.contact_duration(self.stiffness, self.damping, self._m() / 2)
 
     def relaxation_time(self) -> float | None:
-        """τ_p = m / 6πμR (s) of the fastest-relaxing particle, or None without drag."""
+        """τ_p = m / K (s) of the fastest-relaxing particle (m / 6πμR under Stokes
+        drag), or None without drag."""
         drag = self.drag
         if drag is None:
             return None
-        if isinstance(drag, BedDrag):
-            k, _ = drag.coefficients(self.positions, np.zeros_like(self.positions) + 0.0)
-            return float((self.mass / k).min())
-        return float((self.mass / drag.coefficient).min())
+        # Every law is F = K (u_t − v); a bed law is taken at rest in the initial bed.
+        k, _ = drag.coefficients(self.positions, np.zeros_like(self.positions))
+        return float((self.mass / k).min())
 
     def terminal_velocity(self) -> float | None:
         """Stokes settling velocity (ρ_p − ρ_f) g d² / 18μ (m/s) of the largest particle."""

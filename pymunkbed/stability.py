@@ -91,9 +91,6 @@ def drag_terms(scene) -> tuple[np.ndarray, np.ndarray] | None:
     drag = scene.drag
     if drag is None:
         return None
-    if hasattr(drag, "coefficient"):
-        c = np.asarray(drag.coefficient, dtype=float)
-        return c, np.broadcast_to(np.asarray(drag.fluid_velocity, dtype=float), (len(c), 2))
     c, target = drag.coefficients(scene.positions, np.zeros_like(scene.positions))
     return np.asarray(c, dtype=float), np.asarray(target, dtype=float).reshape(-1, 2)
 

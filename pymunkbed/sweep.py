@@ -46,8 +46,8 @@ from typing import Callable
 import numpy as np
 
 from . import __version__
-from .drag import wen_yu_u_mf
-from .runner import StabilityWarning, resolve_dt, run, stability_check
+from .drag import archimedes_number, wen_yu_u_mf
+from .runner import StabilityWarning, json_default, resolve_dt, run, stability_check
 from .scenario import Scenario, ScenarioError
 from .scene import build_scene, packed_mean_height
 
@@ -122,12 +122,6 @@ def _number(text: str) -> float:
     if not math.isfinite(value):
         raise ValueError(f"{text.strip()!r} is not finite")
     return value
-
-
-def archimedes_number(diameter: float, particle_density: float, fluid_density: float,
-                      viscosity: float, g: float = 9.81) -> float:
-    """Ar = d³ ρ_f (ρ_p − ρ_f) g / μ² (dimensionless); d in m, ρ in kg/m³, μ in Pa·s."""
-    return diameter**3 * fluid_density * (particle_density - fluid_density) * g / viscosity**2
 
 
 def fluidized_threshold(packed_height: float, diameter: float) -> float:
@@ -316,7 +310,7 @@ def _write_point(folder: Path, point: dict, files: dict[str, bytes]) -> dict:
     for name, data in files.items():
         (folder / name).write_bytes(data)
     tmp = folder / "point.json.tmp"
-    tmp.write_text(json.dumps(point, indent=2, default=_json_default) + "\n")
+    tmp.write_text(json.dumps(point, indent=2, default=json_default) + "\n")
     os.replace(tmp, folder / "point.json")  # atomic: the point is finished
     return point
 
@@ -331,12 +325,6 @@ def _pick(s: dict) -> dict:
             "t_reached", "dt", "substeps", "engine", "n_particles", "n_in_box", "stokes_terminal_velocity",
             "bed_weight_pressure", "digest", "max_overlap", "pymunkbed_version")
     return {k: s.get(k) for k in keys}
-
-
-def _json_default(x):
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    raise TypeError(type(x))
 
 
 # --- the sweep ------------------------------------------------------------------
@@ -527,7 +515,7 @@ class _Fluid:
     def write_report(self, refined: bool, complete: bool) -> dict:
         rep = self.report(refined, complete)
         tmp = self.folder / "sweep.json.tmp"
-        tmp.write_text(json.dumps(rep, indent=2, default=_json_default) + "\n")
+        tmp.write_text(json.dumps(rep, indent=2, default=json_default) + "\n")
         os.replace(tmp, self.folder / "sweep.json")
         return rep
 

@@ -20,7 +20,7 @@ import pymunk.batch as batch
 
 from .. import contact
 from ..drag import BedDrag
-from ..forces import constant_force
+from ..forces import constant_force, exact_drag_velocity
 
 _IDS = batch.BodyFields.BODY_ID
 _GET = batch.BodyFields.POSITION | batch.BodyFields.VELOCITY  # the order is fixed: no ids per step
@@ -159,10 +159,8 @@ class PymunkEngine:
         """The force that moves v exactly as F_const + K (u_t − v) would over dt."""
         law, mass, const = self._bed
         k, target = law.coefficients(pos, vel)
-        k = k[:, None]
-        v_inf = target + const / k
-        decay = np.exp(-self.dt * k / mass[:, None])
-        return mass[:, None] * (1 - decay) / self.dt * (v_inf - vel)
+        v_new = exact_drag_velocity(vel, const, k, target, mass, self.dt)
+        return mass[:, None] * (v_new - vel) / self.dt
 
     def _why(self, pos) -> str:
         bad = ~np.isfinite(pos).all(axis=1)

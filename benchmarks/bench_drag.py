@@ -4,7 +4,9 @@
 
 The paper's 90-particle liquid bed, at rest, on both engines: Stokes drag
 (the paper's, no voidage) against Gidaspow (cloud-in-cell voidage on a 2 d grid,
-re-linearised every step). Alternated in one process; medians compared.
+re-linearised every step on pymunk, every n ≤ 10 steps on spring-dashpot),
+stepped through :class:`pymunkbed.simulation.Simulation`. Alternated in one
+process; medians compared.
 """
 
 from __future__ import annotations
@@ -14,22 +16,24 @@ import statistics
 import time
 
 from pymunkbed import build_scene, load_scenario
-from pymunkbed.engines import make_engine
-from pymunkbed.runner import engine_options, resolve_dt
+from pymunkbed.runner import choose_engine
+from pymunkbed.simulation import Simulation
 
 
 def per_step(law: str, engine: str, seconds: float) -> float:
     sc = load_scenario(overrides=[f"flow.drag={law}"])
     # Below each law's u_mf, so the bed stays packed: 30 m/s (Stokes), 0.03 m/s (Gidaspow).
     scene = build_scene(sc, "liquid", 30.0 if law == "stokes" else 0.03)
-    dt = resolve_dt(sc, scene, engine)
-    sim = make_engine(engine, scene, dt, **engine_options(sc, engine))
-    sim.advance(int(0.05 / dt))  # settle into contact, compile
+    choice = choose_engine(sc, scene, engine)
+    dt = choice.dt
+    # Through the Simulation loop, as a run steps: its drag refresh is the engine's fused one.
+    sim = Simulation(scene, choice.build(scene))
+    sim.run(int(0.05 / dt))  # settle into contact, compile
     t0 = time.perf_counter()
-    sim.advance(100)
+    sim.run(100)
     steps = max(100, int(seconds / ((time.perf_counter() - t0) / 100)))
     t0 = time.perf_counter()
-    sim.advance(steps)
+    sim.run(steps)
     return (time.perf_counter() - t0) / steps
 
 

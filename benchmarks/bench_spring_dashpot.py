@@ -26,7 +26,7 @@ def bench(n: int, velocity: float, integrator: str, seconds: float) -> tuple[flo
     width = 0.15 * n / 90
     sc = load_scenario(overrides=[f"particles.count={n}", f"box.width={width!r}"])
     scene = build_scene(sc, "liquid", velocity)
-    dt = scene.contact_duration() / sc.sd_steps_per_contact
+    dt = scene.contact_duration() / sc.engine_options("spring-dashpot")["steps_per_contact"]
     t0 = time.perf_counter()
     eng = SpringDashpotEngine(scene, dt, integrator)
     eng.advance(1)

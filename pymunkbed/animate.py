@@ -16,10 +16,39 @@ from typing import Callable
 from matplotlib.animation import PillowWriter
 
 from . import metrics
-from .engines import make_engine
 from .plotting import draw_bed, plt
-from .runner import engine_options, prepare
+from .runner import prepare
 from .scenario import Scenario
+from .simulation import Reporter
+
+
+class Frames(Reporter):
+    """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer."""
+
+    def __init__(self, writer, discs, title, scene, step: float, steps: int, frames: int, progress=None):
+        self.writer, self.discs, self.title, self.scene, self.step = writer, discs, title, scene, step
+        self.steps, self.frames, self.progress = steps, frames, progress
+        self.targets = [round(i * steps / (frames - 1)) for i in range(frames)]
+        self.written = 0
+
+    def next_step(self, done: int, total: int) -> int:
+        return min((t for t in self.targets if t > done), default=total)
+
+    def report(self, sim) -> None:
+        # Every frame due by now (several when there are more frames than steps),
+        # or one last frame where the run stopped early.
+        due = sum(1 for t in self.targets[self.written:] if t <= sim.done) or (1 if sim.reason else 0)
+        name = self.scene.fluid.name if self.scene.fluid else "no fluid"
+        for _ in range(due):
+            pos = sim.positions()
+            self.discs.set_offsets(pos)
+            h = metrics.mean_height(pos)
+            self.title.set_text(f"{name}, v_f = {self.scene.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
+                                f"mean height {h:.3f} m")
+            self.writer.grab_frame()
+            self.written += 1
+            if self.progress:
+                self.progress(self.written, self.frames)
 
 
 def animate(
@@ -38,45 +67,30 @@ def animate(
     substeps: int | str | None = None,
     unsafe: bool = False,
     on_warning: Callable[[str], None] | None = None,
+    **options,
 ) -> dict:
     """Write a GIF of ``frames`` evenly spaced states from t = 0 to ``t_end`` (s).
     Returns ``{"path", "frames", "t_reached", "reason"}``; ``reason`` is why the
-    engine stopped early (a particle non-finite or outside the box), else None."""
-    engine = engine or scenario.engine
+    engine stopped early (a particle non-finite or outside the box), else None.
+    ``options`` are the engine's own, as for :func:`pymunkbed.runner.run`."""
     # The same input and stability checks as a run: an unstable scene is refused here too.
     prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps,
-                   unsafe=unsafe, on_warning=on_warning)
-    scene, t_end, n_sub = prep.scene, prep.t_end, prep.substeps
-    step = prep.dt
+                   unsafe=unsafe, on_warning=on_warning, **options)
+    scene, step = prep.scene, prep.dt
     frames = max(2, int(frames))
-    steps = int(round(t_end / step))
-    sim = make_engine(engine, scene, step / n_sub, **engine_options(scenario, engine))
+    steps = int(round(prep.t_end / step))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
-    name = scene.fluid.name if scene.fluid else "no fluid"
     fig, ax = plt.subplots(figsize=(2.4, 5.0))
-    draw_bed(ax, sim.positions(), scene.radius, scene.width, scene.height)
+    draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height)
     discs = ax.collections[-1]
     title = ax.set_title("", fontsize=8)
-    done, reason, written = 0, None, 0
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):
-        for i in range(frames):
-            target = round(i * steps / (frames - 1))
-            if target > done and not reason:
-                reason = sim.advance((target - done) * n_sub)
-                done = done + (sim.steps_taken // n_sub if reason else target - done)
-            pos = sim.positions()
-            discs.set_offsets(pos)
-            h = metrics.mean_height(pos)
-            title.set_text(f"{name}, v_f = {scene.fluid_velocity:g} m/s\nt = {done * step:6.2f} s, "
-                           f"mean height {h:.3f} m")
-            writer.grab_frame()
-            written += 1
-            if progress:
-                progress(i + 1, frames)
-            if reason:
-                break
+        grab = Frames(writer, discs, title, scene, step, steps, frames, progress)
+        sim = prep.simulation(reporters=[grab])
+        sim.run(steps)
+        sim.finish()
     plt.close(fig)
-    return {"path": str(out), "frames": written, "t_reached": done * step, "reason": reason}
+    return {"path": str(out), "frames": grab.written, "t_reached": sim.done * step, "reason": sim.reason}

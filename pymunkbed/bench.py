@@ -14,10 +14,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .engines import make_engine
-from .runner import engine_options, resolve_dt
-from .scenario import ENGINES, load_scenario
+from . import engines as registry
+from .runner import choose_engine
+from .scenario import load_scenario
 from .scene import build_scene
+from .simulation import Simulation
 
 DEFAULT_NS = (90, 1_000, 10_000, 100_000)
 
@@ -33,27 +34,29 @@ def measure(engine: str, n: int, seconds: float = 2.0, velocity: float = 30.0) -
     """Time one engine on an N-particle bed for about ``seconds`` of wall time."""
     sc = bed_scenario(n)
     scene = build_scene(sc, "liquid", velocity)
-    dt = resolve_dt(sc, scene, engine)
-    sim = make_engine(engine, scene, dt, **engine_options(sc, engine))
+    choice = choose_engine(sc, scene, engine)
+    dt = choice.dt
+    sim = Simulation(scene, choice.build(scene))
     # Settle into contact (the lattice starts with a hair of clearance) and warm up.
     t0 = time.perf_counter()
-    sim.advance(5)
+    sim.run(5)
     per_step = (time.perf_counter() - t0) / 5
-    sim.advance(max(5, min(int(0.5 / max(per_step, 1e-9)), int(0.02 / dt))))
+    sim.run(max(5, min(int(0.5 / max(per_step, 1e-9)), int(0.02 / dt))))
     t0 = time.perf_counter()
-    sim.advance(2)
+    sim.run(2)
     per_step = (time.perf_counter() - t0) / 2
     steps = max(3, int(seconds / max(per_step, 1e-9)))
-    inside0 = getattr(sim, "chipmunk_seconds", None)
+    # Time inside the engine's own library step, where the engine measures it (Chipmunk's).
+    inside0 = getattr(sim.engine, "chipmunk_seconds", None)
     t0 = time.perf_counter()
-    reason = sim.advance(steps)
+    reason = sim.run(steps)
     wall = time.perf_counter() - t0
     record = {
         "engine": engine, "n": n, "steps": steps, "dt": dt, "wall_time_s": wall,
         "particle_steps_per_s": n * steps / wall, "status": reason or "ok",
     }
     if inside0 is not None:
-        inside = sim.chipmunk_seconds - inside0
+        inside = sim.engine.chipmunk_seconds - inside0
         record["chipmunk_step_s"] = inside
         record["outside_chipmunk_fraction"] = max(0.0, 1 - inside / wall)
     return record
@@ -68,8 +71,10 @@ def scaling_exponent(records: list[dict], engine: str, n_min: int = 1000) -> flo
     return float(np.polyfit(x, y, 1)[0])
 
 
-def bench(engines=ENGINES, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | None = None, progress=None) -> dict:
-    """Measure every engine at every N; write ``bench.json`` into ``out``."""
+def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | None = None, progress=None) -> dict:
+    """Measure every engine (default: every one available) at every N; write
+    ``bench.json`` into ``out``."""
+    engines = tuple(engines or registry.available())
     records = []
     for engine in engines:
         for n in ns:

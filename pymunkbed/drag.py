@@ -165,7 +165,12 @@ class BedDrag:
     ``law`` is one of ``schiller-naumann`` (isolated sphere, u_t = U),
     ``di-felice`` or ``gidaspow`` (bed laws, u_t = U/ε). ``cell`` (m) is the
     voidage grid spacing; ``box`` is (width, height) in m.
+
+    ``varies_with_state`` says that K and u_t must be re-linearised as the bed
+    moves (:class:`pymunkbed.operations.DragRefresh`); Stokes drag's do not.
     """
+
+    varies_with_state = True
 
     def __init__(self, law, density, viscosity, diameter, fluid_velocity, box, cell, voidage_model="monolayer"):
         if law not in DRAG_LAWS[1:]:
@@ -176,6 +181,22 @@ class BedDrag:
         self.box, self.cell = box, float(cell)
         self.voidage_model = voidage_model
 
+    def reordered(self, index) -> "BedDrag":
+        """The same law for the particles taken in the order ``index``."""
+        return BedDrag(self.law, self.density, self.viscosity, self.diameter[index], self.fluid_velocity,
+                       self.box, self.cell, self.voidage_model)
+
+    def grid_shape(self) -> tuple[int, int]:
+        """(nx, ny): the voidage grid's cells across and up."""
+        return max(1, int(round(self.box[0] / self.cell))), max(1, int(round(self.box[1] / self.cell)))
+
+    def kernel_args(self) -> tuple:
+        """The law as plain numbers for the compiled kernels (:func:`_bed_coefficients_into`):
+        (law index, ρ_f, μ, U_x, U_y, nx, ny, voidage model index)."""
+        nx, ny = self.grid_shape()
+        return (DRAG_LAWS.index(self.law), self.density, self.viscosity, float(self.fluid_velocity[0]),
+                float(self.fluid_velocity[1]), nx, ny, VOIDAGE_MODELS.index(self.voidage_model))
+
     def voidage(self, positions):
         if self.law == "schiller-naumann":
             return np.ones(len(positions))
@@ -184,8 +205,7 @@ class BedDrag:
     def coefficients(self, positions, velocities):
         """(K (n,), u_t (n, 2)) such that F = K (u_t − v). Compiled; equal to
         :meth:`coefficients_reference` to rounding."""
-        nx = max(1, int(round(self.box[0] / self.cell)))
-        ny = max(1, int(round(self.box[1] / self.cell)))
+        nx, ny = self.grid_shape()
         return _bed_coefficients(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(velocities, dtype=float),
                                  self.diameter, DRAG_LAWS.index(self.law), self.density, self.viscosity,
                                  float(self.fluid_velocity[0]), float(self.fluid_velocity[1]),

@@ -55,6 +55,7 @@ class StokesDrag:
 
     coefficient: np.ndarray
     fluid_velocity: tuple[float, float]
+    varies_with_state = False  # K and u are fixed: no re-linearisation
 
     @classmethod
     def for_particles(cls, viscosity: float, radius: np.ndarray, fluid_velocity: tuple[float, float]) -> StokesDrag:

@@ -27,11 +27,12 @@ def draw_bed(ax, positions, radius, width, height, title=None):
         ax.set_title(title, fontsize=8)
 
 
-def snapshot_figure(result, path) -> None:
-    """The final bed, like one panel of the paper's Fig. 3."""
-    s, sc = result.summary, result.scene
+def snapshot_figure(summary: dict, scene, positions, path) -> None:
+    """The final bed (``positions`` in m, a run's ``summary`` for the title), like
+    one panel of the paper's Fig. 3."""
+    s, sc = summary, scene
     fig, ax = plt.subplots(figsize=(2.4, 5.2))
-    draw_bed(ax, result.positions, sc.radius, sc.width, sc.height,
+    draw_bed(ax, positions, sc.radius, sc.width, sc.height,
              f"{s['fluid']}, v_f = {s['fluid_velocity']:g} m/s\nt = {s['t_reached']:g} s ({s['engine']})")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

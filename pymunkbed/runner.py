@@ -10,10 +10,7 @@
 
 from __future__ import annotations
 
-import csv
-import json
 import math
-import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -21,12 +18,13 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__, metrics, stability
-from .engines import make_engine
+from . import __version__, engines, metrics, stability
+from .reporters import COLUMNS, Progress, Snapshot, Summary, Timeseries
+from .results import json_default  # noqa: F401  (kept importable from here)
 from .scenario import Scenario, ScenarioError
 from .scene import Scene, build_scene
-
-COLUMNS = ("t", "mean_height", "max_height", "kinetic_energy", "n_in_box", "pressure_drop", "max_overlap")
+from .simulation import Simulation
+from .stability import MAX_SUBSTEPS
 
 
 @dataclass
@@ -46,43 +44,58 @@ class RunResult:
         return self.summary["status"] == "ok"
 
 
-def resolve_dt(scenario: Scenario, scene: Scene, engine: str, dt: float | None = None) -> float:
-    """The time step (s): ``dt`` if given; for spring-dashpot, ``[spring_dashpot] dt``
-    or, when that is "auto", t_c / steps_per_contact; otherwise ``[run] dt``."""
-    if dt is not None:
-        return float(dt)
-    if engine == "spring-dashpot":
-        if scenario.sd_dt == "auto":
-            return scene.contact_duration() / scenario.sd_steps_per_contact
-        return float(scenario.sd_dt)
-    return scenario.dt
-
-
-def dt_name(scenario: Scenario, engine: str, dt: float | None = None) -> str:
-    """The parameter that set the time step, for error messages."""
-    own = scenario.dt if engine != "spring-dashpot" else scenario.sd_dt
-    if dt is not None and dt != own:  # a caller (e.g. the sweep) may pass the scenario's own dt
-        return "--dt"
-    if engine == "spring-dashpot":
-        return "[spring_dashpot] dt" + (" (auto: t_c/steps_per_contact)" if scenario.sd_dt == "auto" else "")
-    return "[run] dt"
-
-
 class StabilityWarning(UserWarning):
     """A run that the stability check refuses, run anyway with ``unsafe=True``."""
 
 
-def stability_check(scenario: Scenario, scene: Scene, engine: str, step: float, integrator: str | None = None,
-                    substeps: int | str | None = None, dt: float | None = None) -> tuple[int, list, str | None]:
-    """Check ``scene`` at step ``step`` (s) split into ``substeps`` (an int, ``"auto"``
+@dataclass(frozen=True)
+class EngineChoice:
+    """An engine picked for one scene: its ``name``, class ``cls``, resolved
+    ``options``, the step ``dt`` (s) and ``dt_source``, the key that set dt."""
+
+    name: str
+    cls: type
+    options: dict
+    dt: float
+    dt_source: str
+
+    def limits(self, scene):
+        return self.cls.stability_limits(scene, self.options)
+
+    def build(self, scene, substeps: int = 1):
+        """The engine for ``scene``, stepping dt/``substeps``."""
+        return self.cls(scene, self.dt / substeps, **self.cls.init_options(self.options))
+
+    @property
+    def label(self) -> str:
+        return self.cls.label(self.options)
+
+
+def choose_engine(scenario: Scenario, scene: Scene, engine: str | None = None, dt: float | None = None,
+                  t_end: float | None = None, options: dict | None = None) -> EngineChoice:
+    """Pick the engine (default ``[run] engine``), its options (its scenario section
+    with ``options`` on top) and dt: ``dt`` if given, else the engine's default for
+    the scene (landing on ``t_end`` where the engine's dt is automatic)."""
+    name = engine or scenario.engine
+    opts = scenario.engine_options(name, options)
+    cls = engines.get(name)
+    own, source = cls.default_dt(scene, opts, scenario.dt, t_end)
+    if dt is not None and dt != own:  # a caller (e.g. the sweep) may pass the scenario's own dt
+        own, source = float(dt), "--dt"
+    return EngineChoice(name, cls, opts, own, source)
+
+
+def stability_check(scenario: Scenario, scene: Scene, choice: EngineChoice,
+                    substeps: int | str | None = None) -> tuple[int, list, str | None]:
+    """Check ``scene`` at ``choice``'s step split into ``substeps`` (an int, ``"auto"``
     or None for 1). Returns ``(substeps, findings, refusal)``: the substeps used, the
     :mod:`pymunkbed.stability` findings at the engine's step, and the one-line refusal
-    (None when every limit passes). ``dt`` is the caller's explicit dt, if any."""
-    integ = (integrator or scenario.sd_integrator) if engine == "spring-dashpot" else None
+    (None when every limit passes)."""
+    limits, step = choice.limits(scene), choice.dt
     if substeps is None:
         n = 1
     elif substeps == "auto":
-        n = stability.auto_substeps(scene, engine, step, integ) or 1
+        n = stability.auto_substeps(scene, limits, step) or 1
     else:
         try:
             n = int(substeps)
@@ -90,71 +103,31 @@ def stability_check(scenario: Scenario, scene: Scene, engine: str, step: float, 
             n = 0
         if n < 1 or str(n) != str(substeps).strip():
             raise ScenarioError(f"--substeps: must be a positive integer or 'auto', got {substeps!r}")
-    findings = stability.check(scene, engine, step / n, integ)
-    return n, findings, stability.refusal(findings, scenario.source, dt_name(scenario, engine, dt), step, n)
-
-
-def engine_options(scenario: Scenario, engine: str, integrator: str | None = None) -> dict:
-    """The engine-specific settings a scenario carries."""
-    if engine == "pymunk":
-        return {"iterations": scenario.pymunk_iterations, "slop": scenario.pymunk_slop}
-    return {"integrator": integrator or scenario.sd_integrator}
-
-
-class _Sampler:
-    """Takes one sample of every observable, and streams it to CSV if asked."""
-
-    def __init__(self, scene: Scene, path: Path | None):
-        self.scene = scene
-        self.rows: list[tuple] = []
-        self._file = None
-        if path is not None:
-            self._file = open(path, "w", newline="")
-            self._csv = csv.writer(self._file)
-            self._csv.writerow(COLUMNS)
-
-    def take(self, t: float, pos: np.ndarray, vel: np.ndarray) -> None:
-        s = self.scene
-        inside = metrics.in_box(pos, s.width, s.height)
-        finite = np.isfinite(pos).all(axis=1)
-        p = pos[finite]
-        row = (
-            t,
-            metrics.mean_height(p) if len(p) else math.nan,
-            metrics.max_height(p) if len(p) else math.nan,
-            metrics.kinetic_energy(s.mass, vel),
-            int(inside.sum()),
-            metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos),
-            metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
-        )
-        self.rows.append(row)
-        if self._file:
-            self._csv.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
-            self._file.flush()
-
-    def close(self) -> None:
-        if self._file:
-            self._file.close()
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        data = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
-        return {c: data[:, i] for i, c in enumerate(COLUMNS)}
-
-
-MAX_SUBSTEPS = 10_000
+    findings = stability.check(scene, limits, step / n)
+    return n, findings, stability.refusal(findings, scenario.source, choice.dt_source, step, n)
 
 
 @dataclass
 class Prepared:
-    """A scene checked and ready to step: ``dt`` and ``t_end`` in s, the ``substeps``
-    per dt, the stability ``findings`` and the ``refused`` line (None when safe)."""
+    """A scene checked and ready to step: the engine ``choice`` (with ``dt`` in s),
+    ``t_end`` in s, the ``substeps`` per dt, the stability ``findings`` and the
+    ``refused`` line (None when safe)."""
 
     scene: Scene
-    dt: float
+    choice: EngineChoice
     t_end: float
     substeps: int
     findings: list
     refused: str | None
+
+    @property
+    def dt(self) -> float:
+        return self.choice.dt
+
+    def simulation(self, operations=(), reporters=()) -> Simulation:
+        """A :class:`~pymunkbed.simulation.Simulation` of this scene on its engine."""
+        engine = self.choice.build(self.scene, self.substeps)
+        return Simulation(self.scene, engine, substeps=self.substeps, operations=operations, reporters=reporters)
 
 
 def _check_number(name: str, value, positive: bool = False) -> None:
@@ -165,31 +138,35 @@ def _check_number(name: str, value, positive: bool = False) -> None:
         raise ScenarioError(f"{name}: must be {'a positive' if positive else 'a finite'} number, got {value!r}")
 
 
-def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None = None, *,
-            t_end: float | None = None, dt: float | None = None, seed: int | None = None,
-            engine: str | None = None, integrator: str | None = None, substeps: int | str | None = None,
-            unsafe: bool = False, on_warning: Callable[[str], None] | None = None) -> Prepared:
-    """Check the run's own inputs, build the scene and make the stability check:
-    what :func:`run` and :func:`pymunkbed.animate.animate` do before they step."""
-    engine = engine or scenario.engine
+def _check_inputs(velocity, t_end, dt, seed) -> None:
     _check_number("--velocity", velocity)
     _check_number("--t-end", t_end, positive=True)
     _check_number("--dt", dt, positive=True)
     if seed is not None and (not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f"--seed: must be a non-negative integer, got {seed!r}")
+
+
+def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None = None, *,
+            t_end: float | None = None, dt: float | None = None, seed: int | None = None,
+            engine: str | None = None, substeps: int | str | None = None, unsafe: bool = False,
+            on_warning: Callable[[str], None] | None = None, **options) -> Prepared:
+    """Check the run's own inputs, build the scene, choose the engine and its dt,
+    and make the stability check: what :func:`run` and
+    :func:`pymunkbed.animate.animate` do before they step. ``options`` are the
+    engine's own (e.g. ``integrator="euler"``), on top of its scenario section."""
+    _check_inputs(velocity, t_end, dt, seed)
     t_end = scenario.t_end if t_end is None else float(t_end)
     scene = build_scene(scenario, fluid, velocity, seed)
-    step = resolve_dt(scenario, scene, engine, dt)
-    if engine == "spring-dashpot" and dt is None and scenario.sd_dt == "auto" and 0 < step < t_end:
-        step = t_end / math.ceil(t_end / step)  # auto dt: the nearest below that lands on t_end
+    choice = choose_engine(scenario, scene, engine, dt, t_end, options)
+    step = choice.dt
     if not step > 0:
-        raise ScenarioError(f"{scenario.source}: [run] dt: must be positive, got {step!r}")
+        raise ScenarioError(f"{scenario.source}: {choice.dt_source}: must be positive, got {step!r}")
     if step >= t_end:
         where = "--t-end" if t_end != scenario.t_end else f"{scenario.source}: [run] dt"
         raise ScenarioError(f"{where}: dt ({step:g} s) must be less than t_end ({t_end:g} s)")
     if isinstance(substeps, int) and substeps > MAX_SUBSTEPS:
         raise ScenarioError(f"--substeps: at most {MAX_SUBSTEPS}, got {substeps}")
-    n_sub, findings, refused = stability_check(scenario, scene, engine, step, integrator, substeps, dt)
+    n_sub, findings, refused = stability_check(scenario, scene, choice, substeps)
     if n_sub > MAX_SUBSTEPS:
         raise ScenarioError(f"--substeps: the step needs {n_sub} substeps, more than {MAX_SUBSTEPS}; lower dt")
     if refused and not unsafe:
@@ -200,7 +177,7 @@ def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None
             on_warning(message)
         else:
             warnings.warn(message, StabilityWarning, stacklevel=3)
-    return Prepared(scene, step, t_end, n_sub, findings, refused)
+    return Prepared(scene, choice, t_end, n_sub, findings, refused)
 
 
 def run(
@@ -212,18 +189,20 @@ def run(
     dt: float | None = None,
     seed: int | None = None,
     engine: str | None = None,
-    integrator: str | None = None,
     out: str | Path | None = None,
     snapshot: bool = True,
     progress: Callable[[int, int], None] | None = None,
     substeps: int | str | None = None,
     unsafe: bool = False,
     on_warning: Callable[[str], None] | None = None,
+    **options,
 ) -> RunResult:
     """Run one scene and return its :class:`RunResult`.
 
     ``fluid`` by name (``"none"`` for none), ``velocity`` the upward fluid
-    velocity in m/s, ``t_end`` and ``dt`` in s. With ``out``, writes
+    velocity in m/s, ``t_end`` and ``dt`` in s. ``engine`` by name (default
+    ``[run] engine``); ``options`` are that engine's own, on top of its scenario
+    section (``integrator="euler"`` for spring-dashpot). With ``out``, writes
     ``timeseries.csv`` as it goes, then ``summary.json`` and ``snapshot.png``.
     A run that hits a non-finite or escaped particle stops there, keeps what it
     has, and reports ``status = "failed"`` with the reason.
@@ -235,62 +214,53 @@ def run(
     of dt/N per dt. ``unsafe=True`` runs anyway, with a :class:`StabilityWarning`
     (or ``on_warning(message)`` if given).
     """
-    engine = engine or scenario.engine
-    prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, integrator=integrator,
-                   substeps=substeps, unsafe=unsafe, on_warning=on_warning)
-    scene, step, t_end, n_sub, findings, refused = (prep.scene, prep.dt, prep.t_end, prep.substeps,
-                                                    prep.findings, prep.refused)
-    engine_dt = step / n_sub
-    steps = int(round(t_end / step))
-    per_sample = max(1, int(round(scenario.sample_interval / step)))
-    if scenario.sample_interval > t_end:
+    prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, substeps=substeps,
+                   unsafe=unsafe, on_warning=on_warning, **options)
+    steps = int(round(prep.t_end / prep.dt))
+    per_sample = max(1, int(round(scenario.sample_interval / prep.dt)))
+    if scenario.sample_interval > prep.t_end:
         per_sample = steps
 
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-    sim = make_engine(engine, scene, engine_dt, **engine_options(scenario, engine, integrator))
-    sampler = _Sampler(scene, out_dir / "timeseries.csv" if out_dir else None)
-
-    done, taken, wall, reason = 0, 0, 0.0, None  # steps of dt, and engine steps of dt/substeps
+    series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
+    summary = Summary(lambda sim: _summary(scenario, prep, sim, series.arrays(), seed, unsafe),
+                      out_dir / "summary.json" if out_dir else None)
+    reporters = [series] + ([Progress(progress, per_sample, steps)] if progress else []) + [summary]
+    if out_dir is not None and snapshot:
+        reporters.append(Snapshot(out_dir / "snapshot.png", summary))
+    sim = prep.simulation(reporters=reporters)
     try:
-        sampler.take(0.0, sim.positions(), sim.velocities())
-        while done < steps:
-            chunk = min(per_sample, steps - done)
-            t0 = time.perf_counter()
-            reason = sim.advance(chunk * n_sub)
-            wall += time.perf_counter() - t0
-            # A failed chunk stops where the engine stopped, not at the chunk's end.
-            taken += sim.steps_taken if reason else chunk * n_sub
-            done = taken // n_sub
-            sampler.take(taken * engine_dt, sim.positions(), sim.velocities())
-            if progress:
-                progress(done, steps)
-            if reason:
-                break
-    except KeyboardInterrupt:
-        reason = "interrupted"
+        sim.run(steps)
     finally:
-        sampler.close()
+        series.close()
+    sim.finish()
+    return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene)
 
-    ts = sampler.arrays()
-    pos, vel = sim.positions(), sim.velocities()
+
+def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed, unsafe: bool) -> dict:
+    """What ``summary.json`` holds: the run's settings, its status and the averages
+    of the last fifth of the run (SI)."""
+    scene, choice, findings, refused = prep.scene, prep.choice, prep.findings, prep.refused
+    pos = sim.positions()
+    engine_dt = sim.engine.dt
     fl = scene.fluid
-    late = ts["t"] >= 0.8 * taken * engine_dt - 1e-12
-    summary = {
-        "status": "failed" if reason else "ok",
-        "reason": reason,
+    late = ts["t"] >= 0.8 * sim.t - 1e-12
+    return {
+        "status": "failed" if sim.reason else "ok",
+        "reason": sim.reason,
         "scenario": scenario.source,
         "digest": scenario.digest(),
-        "engine": engine,
+        "engine": choice.name,
         "fluid": fl.name if fl else "none",
         "fluid_velocity": scene.fluid_velocity,
-        "dt": step,
-        "substeps": n_sub,
+        "dt": choice.dt,
+        "substeps": prep.substeps,
         "engine_dt": engine_dt,
-        "t_end": t_end,
-        "t_reached": taken * engine_dt,
-        "steps": done,
+        "t_end": prep.t_end,
+        "t_reached": sim.t,
+        "steps": sim.done,
         "seed": scenario.particles.seed if seed is None else seed,
         "n_particles": scene.n,
         "n_in_box": int(metrics.in_box(pos, scene.width, scene.height).sum()),
@@ -298,7 +268,7 @@ def run(
         "max_height": float(np.mean(ts["max_height"][late])),
         "pressure_drop": float(np.mean(ts["pressure_drop"][late])),
         "max_overlap": float(np.nanmax(ts["max_overlap"])),
-        "wall_time_s": wall,
+        "wall_time_s": sim.wall,
         "stiffness": scene.stiffness,
         "damping": scene.damping,
         "restitution_pair": scene.restitution_pair(),
@@ -308,7 +278,7 @@ def run(
         "relaxation_time": scene.relaxation_time(),
         "stokes_terminal_velocity": scene.terminal_velocity(),
         "bed_weight_pressure": scene.bed_weight_pressure(),
-        "engine_info": sim.info(),
+        "engine_info": sim.engine.info(),
         "stability": {
             "ok": refused is None,
             "unsafe": bool(refused) and unsafe,
@@ -320,14 +290,6 @@ def run(
         "pymunkbed_version": __version__,
         "pymunk_version": _pymunk_version(),
     }
-    result = RunResult(summary, ts, pos, vel, scene)
-    if out_dir is not None:
-        (out_dir / "summary.json").write_text(json.dumps(summary, indent=2, default=json_default) + "\n")
-        if snapshot:
-            from .plotting import snapshot_figure
-
-            snapshot_figure(result, out_dir / "snapshot.png")
-    return result
 
 
 def _pymunk_version() -> str:
@@ -340,13 +302,6 @@ def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
-def json_default(x):
-    """numpy scalars in results, as JSON numbers."""
-    if isinstance(x, (np.floating, np.integer)):
-        return x.item()
-    raise TypeError(type(x))
-
-
 def one_line(summary: dict) -> str:
     """The line ``pymunkbed run`` prints at the end."""
     s = summary
@@ -356,7 +311,5 @@ def one_line(summary: dict) -> str:
         f"mean height {s['mean_height']:.4g} m, max {s['max_height']:.4g} m, "
         f"{s['n_in_box']}/{s['n_particles']} in box, max overlap {100 * s['max_overlap']:.2f}% d, "
         f"{s['steps']} steps in {s['wall_time_s']:.2f} s"
-        # The spring-dashpot engine resolves each contact in time: say how finely.
-        + (f", t_c {s['contact_duration']:.3g} s = {s['steps_per_contact']:.3g} steps per contact"
-           if s["engine"] == "spring-dashpot" else "")
+        + engines.get(s["engine"]).summary_note(s)
     )

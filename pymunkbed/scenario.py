@@ -17,9 +17,7 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-ENGINES = ("pymunk", "spring-dashpot")
 PACKINGS = ("lattice", "random", "explicit")
-INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
 NO_FLUID = "none"
 
 
@@ -29,8 +27,9 @@ class ScenarioError(ValueError):
 
 # --- schema -----------------------------------------------------------------
 # Each key: (kind, required, default). Kinds: "pos" positive float, "nonneg",
-# "float", "posint", "nonnegint", "str", "floatlist", "dt_or_auto", or a tuple
-# of allowed strings.
+# "float", "posint", "nonnegint", "str", "floatlist", "dt_or_auto", "engine" (a
+# registered engine's name), or a tuple of allowed strings. Each engine's own
+# section comes from the engine (pymunkbed.engines), see _schema().
 
 _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
     "box": {
@@ -67,18 +66,21 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "dt": ("pos", True, None),
         "t_end": ("pos", True, None),
         "sample_interval": ("pos", False, None),
-        "engine": (ENGINES, False, "pymunk"),
-    },
-    "pymunk": {
-        "iterations": ("posint", False, 10),
-        "slop": ("nonneg", False, 1e-3),
-    },
-    "spring_dashpot": {
-        "dt": ("dt_or_auto", False, "auto"),
-        "integrator": (INTEGRATORS, False, "semi-implicit-euler"),
-        "steps_per_contact": ("pos", False, 50.0),
+        "engine": ("engine", False, None),  # None: pymunkbed.engines.DEFAULT
     },
 }
+
+
+def _schema() -> dict[str, dict[str, tuple[Any, bool, Any]]]:
+    """The sections above and, after them, one per registered engine, as it declares it."""
+    from . import engines  # the registry: engines declare their own sections
+
+    out = dict(_SCHEMA)
+    for section, cls in engines.sections().items():
+        out[section] = {o.key: (o.kind, False, o.default) for o in cls.options}
+    return out
+
+
 _FLUID_SCHEMA = {"density": ("nonneg", True, None), "viscosity": ("pos", True, None)}
 _REQUIRED_SECTIONS = ("box", "particles", "contact", "run")
 
@@ -148,11 +150,7 @@ class Scenario:
     t_end: float
     sample_interval: float
     engine: str
-    pymunk_iterations: int
-    pymunk_slop: float
-    sd_dt: float | str
-    sd_integrator: str
-    sd_steps_per_contact: float
+    engine_sections: dict[str, dict] = dataclasses.field(repr=False, compare=False, default_factory=dict)
     raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
 
     def fluid(self, name: str | None) -> Fluid | None:
@@ -165,6 +163,19 @@ class Scenario:
             known = ", ".join(list(self.fluids) + [NO_FLUID])
             raise ScenarioError(f"{self.source}: fluid {name!r} is not defined (known: {known})")
         return self.fluids[name]
+
+    def engine_options(self, engine: str | None = None, overrides: dict | None = None) -> dict:
+        """The options of ``engine`` (default ``[run] engine``): its own section's
+        values, its defaults where absent, and ``overrides`` on top. Raises
+        ScenarioError for an unknown engine or option."""
+        from . import engines
+
+        name = engine or self.engine
+        try:
+            cls = engines.get(name)
+            return cls.resolve_options(self.engine_sections.get(cls.section), overrides)
+        except ValueError as err:
+            raise ScenarioError(f"{self.source}: {err}") from None
 
     def digest(self) -> str:
         """A short hash of the resolved inputs, to key cached results."""
@@ -253,7 +264,8 @@ def apply_assignment(raw: dict, text: str) -> None:
     if len(parts) != 2 or not all(parts):
         raise ScenarioError(f"--set {text}: expected section.key=value")
     section, key = parts
-    if section not in _SCHEMA or key not in _SCHEMA[section]:
+    schema = _schema()
+    if section not in schema or key not in schema[section]:
         raise ScenarioError(f"--set {text}: unknown key {section}.{key}")
     raw.setdefault(section, {})[key] = parse_value(value)
 
@@ -263,6 +275,12 @@ def _check(source: str, where: str, kind: Any, value: Any) -> Any:
         return ScenarioError(f"{source}: {where}: {msg}, got {value!r}")
 
     is_number = isinstance(value, (int, float)) and not isinstance(value, bool)
+    if kind == "engine":
+        from . import engines
+
+        if value not in engines.available():
+            raise bad("must be one of " + ", ".join(repr(k) for k in engines.available()))
+        return value
     if isinstance(kind, tuple):
         if value not in kind:
             raise bad("must be one of " + ", ".join(repr(k) for k in kind))
@@ -310,34 +328,77 @@ def _check(source: str, where: str, kind: Any, value: Any) -> Any:
 def _build(raw: dict, source: str) -> Scenario:
     if not isinstance(raw, dict):
         raise ScenarioError(f"{source}: not a table")
+    schema = _schema()
     for section in raw:
-        if section not in _SCHEMA and section != "fluids":
+        if section not in schema and section != "fluids":
             raise ScenarioError(f"{source}: unknown section [{section}]")
     for section in _REQUIRED_SECTIONS:
         if section not in raw:
             raise ScenarioError(f"{source}: missing section [{section}]")
 
-    values: dict[str, dict[str, Any]] = {}
-    resolved: dict[str, Any] = {}
-    for section, keys in _SCHEMA.items():
-        table = raw.get(section, {})
-        if not isinstance(table, dict):
-            raise ScenarioError(f"{source}: [{section}] must be a table")
-        for key in table:
-            if key not in keys:
-                raise ScenarioError(f"{source}: [{section}] unknown key {key!r}")
-        out = {}
-        for key, (kind, required, default) in keys.items():
-            where = f"[{section}] {key}"
-            if key in table:
-                out[key] = _check(source, where, kind, table[key])
-            elif required:
-                raise ScenarioError(f"{source}: {where}: missing")
-            else:
-                out[key] = default
-        values[section] = out
-        resolved[section] = out
+    values = {section: _read_section(raw, source, section, keys) for section, keys in schema.items()}
+    resolved: dict[str, Any] = dict(values)
+    fluids = _read_fluids(raw, source)
+    resolved["fluids"] = {n: {"density": f.density, "viscosity": f.viscosity} for n, f in fluids.items()}
 
+    contact = values["contact"]
+    if (contact["damping"] is None) == (contact["restitution"] is None):
+        raise ScenarioError(f"{source}: [contact]: give exactly one of damping or restitution")
+    run = values["run"]
+    run["sample_interval"] = _sample_interval(source, run)
+    if run["engine"] is None:
+        from .engines import DEFAULT
+
+        run["engine"] = DEFAULT
+    flow = values["flow"]
+    if flow["fluid"] is not None and flow["fluid"] != NO_FLUID and flow["fluid"] not in fluids:
+        raise ScenarioError(f"{source}: [flow] fluid: {flow['fluid']!r} is not a defined fluid")
+    p, box = values["particles"], values["box"]
+    _check_fits(source, p, box)
+    _check_explicit(source, p, box)
+    return Scenario(
+        source=source,
+        box=Box(**box),
+        particles=Particles(**p),
+        contact=Contact(**contact),
+        gravity=values["gravity"]["acceleration"],
+        fluids=fluids,
+        velocities=tuple(flow["velocities"]),
+        default_fluid=flow["fluid"],
+        default_velocity=flow["velocity"],
+        drag=flow["drag"],
+        voidage_cell=flow["voidage_cell"],
+        voidage_model=flow["voidage_model"],
+        dt=run["dt"],
+        t_end=run["t_end"],
+        sample_interval=run["sample_interval"],
+        engine=run["engine"],
+        engine_sections={section: values[section] for section in schema if section not in _SCHEMA},
+        raw=resolved,
+    )
+
+
+def _read_section(raw: dict, source: str, section: str, keys: dict) -> dict:
+    """One section's values, checked, with defaults for the keys not given."""
+    table = raw.get(section, {})
+    if not isinstance(table, dict):
+        raise ScenarioError(f"{source}: [{section}] must be a table")
+    for key in table:
+        if key not in keys:
+            raise ScenarioError(f"{source}: [{section}] unknown key {key!r}")
+    out = {}
+    for key, (kind, required, default) in keys.items():
+        where = f"[{section}] {key}"
+        if key in table:
+            out[key] = _check(source, where, kind, table[key])
+        elif required:
+            raise ScenarioError(f"{source}: {where}: missing")
+        else:
+            out[key] = default
+    return out
+
+
+def _read_fluids(raw: dict, source: str) -> dict[str, Fluid]:
     fluids: dict[str, Fluid] = {}
     fluid_tables = raw.get("fluids", {})
     if not isinstance(fluid_tables, dict):
@@ -356,26 +417,21 @@ def _build(raw: dict, source: str) -> Scenario:
                 raise ScenarioError(f"{source}: [fluids.{name}] {key}: missing")
             kw[key] = _check(source, f"[fluids.{name}] {key}", kind, table[key])
         fluids[name] = Fluid(name=name, **kw)
-    resolved["fluids"] = {n: {"density": f.density, "viscosity": f.viscosity} for n, f in fluids.items()}
+    return fluids
 
-    contact = values["contact"]
-    if (contact["damping"] is None) == (contact["restitution"] is None):
-        raise ScenarioError(f"{source}: [contact]: give exactly one of damping or restitution")
 
-    run = values["run"]
+def _sample_interval(source: str, run: dict) -> float:
+    """``[run] sample_interval``, or t_end/200 (at least dt) when not given."""
     if run["dt"] >= run["t_end"]:
         raise ScenarioError(f"{source}: [run] dt: must be less than t_end ({run['t_end']} s), got {run['dt']!r}")
     sample = run["sample_interval"] if run["sample_interval"] is not None else max(run["dt"], run["t_end"] / 200)
     if sample < run["dt"] or sample > run["t_end"]:
         raise ScenarioError(f"{source}: [run] sample_interval: must lie between dt and t_end, got {sample!r}")
-    resolved["run"]["sample_interval"] = sample
+    return sample
 
-    flow = values["flow"]
-    if flow["fluid"] is not None and flow["fluid"] != NO_FLUID and flow["fluid"] not in fluids:
-        raise ScenarioError(f"{source}: [flow] fluid: {flow['fluid']!r} is not a defined fluid")
 
-    p = values["particles"]
-    box = values["box"]
+def _check_fits(source: str, p: dict, box: dict) -> None:
+    """The particles are smaller than the box, and as many fit in it."""
     if p["diameter"] >= min(box["width"], box["height"]):
         raise ScenarioError(f"{source}: [particles] diameter: must be smaller than the box, got {p['diameter']!r}")
     from .packing import lattice_capacity  # local import: packing needs no scenario
@@ -386,33 +442,6 @@ def _build(raw: dict, source: str) -> Scenario:
             f"{source}: [particles] count: {p['count']} particles do not fit in the box "
             f"(at most {capacity} on the densest lattice)"
         )
-
-    _check_explicit(source, p, box)
-    sd = values["spring_dashpot"]
-    return Scenario(
-        source=source,
-        box=Box(**box),
-        particles=Particles(**p),
-        contact=Contact(**contact),
-        gravity=values["gravity"]["acceleration"],
-        fluids=fluids,
-        velocities=tuple(flow["velocities"]),
-        default_fluid=flow["fluid"],
-        default_velocity=flow["velocity"],
-        drag=flow["drag"],
-        voidage_cell=flow["voidage_cell"],
-        voidage_model=flow["voidage_model"],
-        dt=run["dt"],
-        t_end=run["t_end"],
-        sample_interval=sample,
-        engine=run["engine"],
-        pymunk_iterations=values["pymunk"]["iterations"],
-        pymunk_slop=values["pymunk"]["slop"],
-        sd_dt=sd["dt"],
-        sd_integrator=sd["integrator"],
-        sd_steps_per_contact=sd["steps_per_contact"],
-        raw=resolved,
-    )
 
 
 def _check_explicit(source: str, p: dict, box: dict) -> None:

@@ -54,8 +54,9 @@ class Scene:
 
     @property
     def drag(self):
-        """The scene's drag (StokesDrag or BedDrag), or None without a fluid."""
-        return next((f for f in self.forces if isinstance(f, (StokesDrag, BedDrag))), None)
+        """The scene's drag, or None without a fluid: the force that can be written as
+        F = K (u − v), i.e. the one with ``coefficients(positions, velocities)``."""
+        return next((f for f in self.forces if hasattr(f, "coefficients")), None)
 
     # --- contact time scales (engine-independent physics) ---
     def _m(self) -> float:

@@ -3,23 +3,26 @@
 :func:`check` lists one :class:`Finding` per limit: the value, the limit, whether
 it can refuse a run on this engine (``binding``), whether it passes, and the
 largest safe dt (or, for the contact stiffness, the smallest safe stiffness).
-:func:`time_scales` gives the same numbers as a flat dict. Nothing here imports
-an engine; everything is SI.
+:func:`time_scales` gives the same numbers as a flat dict. Nothing here names an
+engine: each engine declares its :class:`Limits` (its walls, whether it resolves
+a contact in time, the step matrix of its integrator), and the limits below are
+taken against them. Everything is SI.
 
 The limits (see ``shared/PHYSICS.md``):
 
-- **Steps per contact** t_c/dt ≥ :data:`MIN_STEPS_PER_CONTACT` (spring-dashpot;
-  informative for pymunk, whose impulse contacts have no t_c).
-- **Explicit drag** (spring-dashpot ``"euler"`` only) needs dt ≤ τ_p, τ_p = m/6πμR:
-  the update overshoots above τ_p and diverges above 2τ_p. The pymunk engine and
-  the other integrators solve the linear drag exactly.
+- **Steps per contact** t_c/dt ≥ :data:`MIN_STEPS_PER_CONTACT` (engines that
+  resolve a contact in time; informative for impulse engines, which have no t_c).
+- **Explicit drag** (an engine that integrates drag explicitly) needs dt ≤ τ_p,
+  τ_p = m/6πμR: the update overshoots above τ_p and diverges above 2τ_p. Engines
+  that solve the linear drag exactly have no such limit.
 - **Displacement per step** v_max·dt ≤ R, else particles pass through each other
-  (Chipmunk has no swept collision), and ≤ the wall: pymunk's walls are 2d thick,
-  spring-dashpot's are planes, past which a centre is lost after R.
-- **Stiffness** (spring-dashpot): the static overlap of the bed's bottom contact and
-  the impact overlap v_max·√(m/k) must stay under :data:`MAX_OVERLAP_FRACTION` of R.
+  (an engine without swept collision), and ≤ the wall: the engine's wall
+  thickness, or R for planes, past which a centre is lost.
+- **Stiffness** (engines with a contact spring): the static overlap of the bed's
+  bottom contact and the impact overlap v_max·√(m/k) must stay under
+  :data:`MAX_OVERLAP_FRACTION` of R.
 - **Restitution of the discrete contact**: the integrator's own amplification
-  over one contact, from the 2×2 step matrix of x'' + 2ζω x' + ω² x = 0. A contact
+  over one contact, from its 2×2 step matrix of x'' + 2ζω x' + ω² x = 0. A contact
   that gains energy (e_eff ≥ 1 where the model's e < 1) or grows without bound is
   refused. For explicit Euler |λ| = √(1 − 2ζωdt + (ωdt)²) > 1 once ωdt > 2ζ,
   that is dt > γ/k, whatever m*; semi-implicit Euler and Verlet are stable for
@@ -30,6 +33,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -38,7 +42,48 @@ from .forces import constant_force
 
 MIN_STEPS_PER_CONTACT = 10.0
 MAX_OVERLAP_FRACTION = 0.5  # of the radius R
-MAX_SUBSTEPS = 100_000
+MAX_SUBSTEPS = 10_000  # per dt: beyond this a run would crawl, so lower dt instead
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What an engine is, as far as the time-step limits go (each engine builds its own).
+
+    ``engine``: its name; ``integrator``: its integrator's name, where it has a choice.
+    ``wall_thickness`` (m): its walls' thickness (0 for planes); ``wall_reach`` (m):
+    how far a particle may move in one step before it is lost through a wall, and
+    ``wall_label`` says why. ``resolves_contacts``: a spring contact resolved in
+    time, so steps per contact and the overlap of the spring bind.
+    ``contact_step(omega, zeta, dt)``: the 2×2 step matrix of the damped contact
+    oscillator under its integrator (None: impulse contacts, whose restitution is
+    exact at any dt). ``explicit_drag``: drag integrated explicitly, so dt ≤ τ_p
+    binds. ``notes``: what a non-binding limit says about this engine, by finding
+    name (``"steps_per_contact"``, ``"restitution"`` with ``{pair}`` and ``{wall}``
+    fields, ``"stiffness"``)."""
+
+    engine: str
+    wall_thickness: float
+    wall_reach: float
+    wall_label: str
+    resolves_contacts: bool
+    contact_step: Callable[[float, float, float], np.ndarray] | None = None
+    explicit_drag: bool = False
+    integrator: str | None = None
+    notes: tuple[tuple[str, str], ...] = ()
+
+    def note(self, name: str) -> str:
+        return dict(self.notes).get(name, "")
+
+
+def limits_of(scene, engine, options: dict | None = None) -> Limits:
+    """The :class:`Limits` of ``engine`` for ``scene``: a Limits is returned as it is;
+    an engine name or class is asked for them with ``options`` (its defaults if None)."""
+    if isinstance(engine, Limits):
+        return engine
+    from . import engines  # the registry; no engine module is named here
+
+    cls = engines.get(engine) if isinstance(engine, str) else engine
+    return cls.stability_limits(scene, cls.resolve_options(None, options))
 
 
 @dataclass(frozen=True)
@@ -140,25 +185,14 @@ def _duration(scene, m_eff: float) -> float:
     return t_c if math.isfinite(t_c) else math.pi / math.sqrt(scene.stiffness / m_eff)
 
 
-def step_matrix(omega: float, zeta: float, dt: float, integrator: str) -> np.ndarray:
-    """The step (x, v) → A (x, v) of x'' + 2ζω x' + ω² x = 0 for one integrator."""
-    h, w2, d = dt, omega * omega, 2 * zeta * omega
-    if integrator == "euler":  # x and v both from time t (paper Eq. 12)
-        return np.array([[1.0, h], [-w2 * h, 1 - d * h]])
-    if integrator == "semi-implicit-euler":  # v first, then x with the new v
-        return np.array([[1 - w2 * h * h, h * (1 - d * h)], [-w2 * h, 1 - d * h]])
-    if integrator == "velocity-verlet":  # in (x, v_half): the dashpot sees the half-kicked v
-        return np.array([[1.0, h], [-w2 * h, 1 - w2 * h * h - d * h]])
-    raise ValueError(f"unknown integrator {integrator!r}")
-
-
-def discrete_restitution(omega: float, zeta: float, dt: float, integrator: str) -> float:
-    """Restitution of the discrete contact: |λ|^(π/θ) over the half turn that a
-    contact lasts, λ = |λ| e^(iθ) the step matrix's eigenvalue (math.inf when it
+def discrete_restitution(step: np.ndarray) -> float:
+    """Restitution of the discrete contact whose one-step matrix (x, v) → A (x, v)
+    is ``step`` (an engine's :attr:`Limits.contact_step`): |λ|^(π/θ) over the half
+    turn that a contact lasts, λ = |λ| e^(iθ) its eigenvalue (math.inf when it
     grows without bound, 0 when it does not turn back). Tends to the model's
     e = exp(−ζπ/√(1−ζ²)) as dt → 0. For explicit Euler |λ|² = 1 − 2ζωdt + (ωdt)²
     and tan θ = ωdt√(1−ζ²)/(1 − ζωdt)."""
-    lam = np.linalg.eigvals(step_matrix(omega, zeta, dt, integrator))
+    lam = np.linalg.eigvals(step)
     radius = float(np.abs(lam).max())
     if radius > 1 + 1e-12 and abs(lam[0].imag) < 1e-15:
         return math.inf
@@ -199,11 +233,13 @@ def _largest(ok, dt: float) -> float:
     return lo
 
 
-def time_scales(scene, engine: str, dt: float, integrator: str | None = None) -> dict:
-    """The scene's time scales and what dt makes of them, SI units, flat."""
+def time_scales(scene, engine, dt: float, options: dict | None = None) -> dict:
+    """The scene's time scales and what dt makes of them, SI units, flat.
+    ``engine`` is an engine name, class or :class:`Limits` (see :func:`limits_of`)."""
+    lim = limits_of(scene, engine, options)
     m = float(scene.mass.min())
     r = float(scene.radius.min())
-    out: dict = {"engine": engine, "integrator": integrator if engine == "spring-dashpot" else None, "dt": dt}
+    out: dict = {"engine": lim.engine, "integrator": lim.integrator, "dt": dt}
     out["contact_duration_pair"] = _duration(scene, m / 2)
     out["contact_duration_wall"] = _duration(scene, m)
     out["steps_per_contact"] = out["contact_duration_pair"] / dt
@@ -216,112 +252,119 @@ def time_scales(scene, engine: str, dt: float, integrator: str | None = None) ->
     out["max_speed"] = v
     out["max_displacement"] = v * dt
     out["radius"] = r
-    out["wall_thickness"] = 2 * scene.diameter if engine == "pymunk" else 0.0
+    out["wall_thickness"] = lim.wall_thickness
     out["static_overlap"] = column_load(scene) / scene.stiffness
     out["impact_overlap"] = v * math.sqrt(m / scene.stiffness)
     out["restitution_pair"] = scene.restitution_pair()
     out["restitution_wall"] = scene.restitution_wall()
-    if engine == "spring-dashpot":
+    if lim.contact_step is not None:
         for kind, m_eff in (("pair", m / 2), ("wall", m)):
             w, z = _omega_zeta(scene, m_eff)
-            out[f"restitution_{kind}_discrete"] = discrete_restitution(w, z, dt, integrator or "semi-implicit-euler")
+            out[f"restitution_{kind}_discrete"] = discrete_restitution(lim.contact_step(w, z, dt))
     return out
 
 
 # --- the check ----------------------------------------------------------------
 
 
-def check(scene, engine: str, dt: float, integrator: str | None = None) -> list[Finding]:
-    """Every limit of ``scene`` on ``engine`` at step ``dt`` (s); for spring-dashpot,
-    ``integrator`` is one of ``"euler"``, ``"semi-implicit-euler"`` (default),
-    ``"velocity-verlet"``. A finding with ``refuses`` true makes the setting unsafe."""
-    sd = engine == "spring-dashpot"
-    integrator = (integrator or "semi-implicit-euler") if sd else None
-    ts = time_scales(scene, engine, dt, integrator)
-    m, r = float(scene.mass.min()), ts["radius"]
-    out: list[Finding] = []
+def check(scene, engine, dt: float, options: dict | None = None) -> list[Finding]:
+    """Every limit of ``scene`` on ``engine`` at step ``dt`` (s). ``engine`` is an
+    engine name or class with its ``options`` (e.g. ``{"integrator": "euler"}``),
+    or the engine's :class:`Limits`. A finding with ``refuses`` true makes the
+    setting unsafe."""
+    lim = limits_of(scene, engine, options)
+    ts = time_scales(scene, lim, dt)
+    return (_contact_duration(ts, lim) + _drag(scene, ts, lim, dt) + _displacement(ts, lim)
+            + _restitution(scene, ts, lim, dt) + _stiffness(scene, ts, lim))
 
-    # Contact duration and steps per contact.
+
+def _contact_duration(ts: dict, lim: Limits) -> list[Finding]:
     t_c, t_w = ts["contact_duration_pair"], ts["contact_duration_wall"]
     n = ts["steps_per_contact"]
-    safe = t_c / MIN_STEPS_PER_CONTACT
+    binds = lim.resolves_contacts
     note = f"t_c {t_c:.3g} s pair (m*=m/2), {t_w:.3g} s wall (m*=m): {n:.3g} steps per contact"
-    if not sd:
-        note += " (pymunk's impulse contacts have no t_c limit)"
-    else:
-        note += f", at least {MIN_STEPS_PER_CONTACT:g} needed"
-    out.append(Finding("steps_per_contact", "contact duration", n, MIN_STEPS_PER_CONTACT, "steps", sd,
-                       n >= MIN_STEPS_PER_CONTACT * (1 - 1e-12), safe if sd else None, note))
+    note += f", at least {MIN_STEPS_PER_CONTACT:g} needed" if binds else lim.note("steps_per_contact")
+    return [Finding("steps_per_contact", "contact duration", n, MIN_STEPS_PER_CONTACT, "steps", binds,
+                    n >= MIN_STEPS_PER_CONTACT * (1 - 1e-12), t_c / MIN_STEPS_PER_CONTACT if binds else None, note)]
 
-    # Drag relaxation time.
+
+def _drag(scene, ts: dict, lim: Limits, dt: float) -> list[Finding]:
     tau = ts["relaxation_time"]
     if tau is None:
-        out.append(Finding("drag", "drag relaxation time", 0.0, None, "", False, True, None,
-                           "no fluid, no drag"))
+        return [Finding("drag", "drag relaxation time", 0.0, None, "", False, True, None, "no fluid, no drag")]
+    explicit = lim.explicit_drag
+    law = getattr(scene.drag, "law", None)
+    what = "m/6 pi mu R" if law is None else f"m/K ({law} drag, at rest)"
+    note = f"tau_p = {what} = {tau:.4g} s, dt/tau_p = {dt / tau:.3g}"
+    if explicit:
+        note += " (explicit drag: overshoots above 1, diverges above 2)"
     else:
-        explicit = sd and integrator == "euler"
-        law = getattr(scene.drag, "law", None)
-        what = "m/6 pi mu R" if law is None else f"m/K ({law} drag, at rest)"
-        note = f"tau_p = {what} = {tau:.4g} s, dt/tau_p = {dt / tau:.3g}"
-        if explicit:
-            note += " (explicit drag: overshoots above 1, diverges above 2)"
-        else:
-            note += " (drag integrated exactly: any dt)"
-        out.append(Finding("drag", "drag relaxation time", dt / tau, 1.0 if explicit else None, "", explicit,
-                           (dt <= tau * (1 + 1e-12)) or not explicit, tau if explicit else None, note))
+        note += " (drag integrated exactly: any dt)"
+    return [Finding("drag", "drag relaxation time", dt / tau, 1.0 if explicit else None, "", explicit,
+                    (dt <= tau * (1 + 1e-12)) or not explicit, tau if explicit else None, note)]
 
-    # Displacement per step.
-    v, disp = ts["max_speed"], ts["max_displacement"]
-    safe = r / v if v > 0 else math.inf
-    out.append(Finding("displacement_radius", "displacement per step", disp, r, "m", True, disp <= r * (1 + 1e-12),
-                       safe, f"v_max {v:.3g} m/s x dt = {_length(disp)} per step, radius {_length(r)}"))
-    wall = ts["wall_thickness"] if not sd else r
-    what = "wall thickness (2d)" if not sd else "wall plane (centre lost past R)"
-    out.append(Finding("displacement_wall", "displacement vs wall", disp, wall, "m", True,
-                       disp <= wall * (1 + 1e-12), wall / v if v > 0 else math.inf,
-                       f"{_length(disp)} per step, {what} {_length(wall)}"))
 
-    # Restitution of the discrete contact.
-    if not sd:
-        out.append(Finding("restitution", "contact restitution", ts["restitution_pair"], None, "", False, True, None,
-                           f"Chipmunk impulses give e = {ts['restitution_pair']:.4g} pair, "
-                           f"{ts['restitution_wall']:.4g} wall at any dt"))
-    else:
-        for kind, m_eff in (("pair", m / 2), ("wall", m)):
-            w, z = _omega_zeta(scene, m_eff)
-            e_model = ts[f"restitution_{kind}"]
-            e_eff = ts[f"restitution_{kind}_discrete"]
+def _displacement(ts: dict, lim: Limits) -> list[Finding]:
+    v, disp, r = ts["max_speed"], ts["max_displacement"], ts["radius"]
+    wall = lim.wall_reach
+    return [
+        Finding("displacement_radius", "displacement per step", disp, r, "m", True, disp <= r * (1 + 1e-12),
+                r / v if v > 0 else math.inf,
+                f"v_max {v:.3g} m/s x dt = {_length(disp)} per step, radius {_length(r)}"),
+        Finding("displacement_wall", "displacement vs wall", disp, wall, "m", True,
+                disp <= wall * (1 + 1e-12), wall / v if v > 0 else math.inf,
+                f"{_length(disp)} per step, {lim.wall_label} {_length(wall)}"),
+    ]
 
-            def ok(step, w=w, z=z, e_model=e_model):
-                return _euler_ok(discrete_restitution(w, z, step, integrator), e_model)
 
-            good = ok(dt)
-            note = (f"{integrator}: effective e {_e(e_eff)} vs model e {e_model:.4g} ({kind}), "
-                    f"omega0 dt = {w * dt:.3g}")
-            if not good:
-                note += " (the contact gains energy)" if math.isfinite(e_eff) else " (unstable)"
-            out.append(Finding(f"restitution_{kind}", f"discrete restitution {kind}", e_eff, e_model, "", True, good,
-                               _largest(ok, dt), note))
+def _restitution(scene, ts: dict, lim: Limits, dt: float) -> list[Finding]:
+    if lim.contact_step is None:
+        note = lim.note("restitution").format(pair=f"{ts['restitution_pair']:.4g}",
+                                              wall=f"{ts['restitution_wall']:.4g}")
+        return [Finding("restitution", "contact restitution", ts["restitution_pair"], None, "", False, True, None,
+                        note)]
+    out = []
+    m = float(scene.mass.min())
+    for kind, m_eff in (("pair", m / 2), ("wall", m)):
+        w, z = _omega_zeta(scene, m_eff)
+        e_model = ts[f"restitution_{kind}"]
+        e_eff = ts[f"restitution_{kind}_discrete"]
 
-    # Stiffness: static and impact overlap (spring-dashpot only).
-    k = scene.stiffness
+        def ok(step, w=w, z=z, e_model=e_model):
+            return _euler_ok(discrete_restitution(lim.contact_step(w, z, step)), e_model)
+
+        good = ok(dt)
+        note = (f"{lim.integrator}: effective e {_e(e_eff)} vs model e {e_model:.4g} ({kind}), "
+                f"omega0 dt = {w * dt:.3g}")
+        if not good:
+            note += " (the contact gains energy)" if math.isfinite(e_eff) else " (unstable)"
+        out.append(Finding(f"restitution_{kind}", f"discrete restitution {kind}", e_eff, e_model, "", True, good,
+                           _largest(ok, dt), note))
+    return out
+
+
+def _stiffness(scene, ts: dict, lim: Limits) -> list[Finding]:
+    """Static and impact overlap: they bind only where the contact is a spring."""
+    spring = lim.resolves_contacts
+    k, r, m = scene.stiffness, ts["radius"], float(scene.mass.min())
+    v = ts["max_speed"]
     limit = MAX_OVERLAP_FRACTION * r
     load = column_load(scene)
     static = load / k
     k_static = load / limit
-    out.append(Finding("stiffness_static", "static overlap", static, limit, "m", sd, static <= limit, None,
-                       f"bed column load {load:.3g} N / k {k:g} N/m = {_length(static)}, "
-                       f"{static / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R)"
-                       + ("" if sd else "; pymunk has no overlap spring"),
-                       parameter="stiffness", safe_stiffness=k_static if sd and static > limit else None, setting=k))
+    aside = "" if spring else lim.note("stiffness")
     impact = ts["impact_overlap"]
     k_impact = m * v * v / (limit * limit)
-    out.append(Finding("stiffness_impact", "impact overlap", impact, limit, "m", sd, impact <= limit, None,
-                       f"v_max sqrt(m/k) = {_length(impact)}, {impact / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R)"
-                       + ("" if sd else "; pymunk has no overlap spring"),
-                       parameter="stiffness",
-                       safe_stiffness=max(k_impact, k_static) if sd and impact > limit else None, setting=k))
-    return out
+    return [
+        Finding("stiffness_static", "static overlap", static, limit, "m", spring, static <= limit, None,
+                f"bed column load {load:.3g} N / k {k:g} N/m = {_length(static)}, "
+                f"{static / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
+                parameter="stiffness", safe_stiffness=k_static if spring and static > limit else None, setting=k),
+        Finding("stiffness_impact", "impact overlap", impact, limit, "m", spring, impact <= limit, None,
+                f"v_max sqrt(m/k) = {_length(impact)}, {impact / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
+                parameter="stiffness",
+                safe_stiffness=max(k_impact, k_static) if spring and impact > limit else None, setting=k),
+    ]
 
 
 def largest_safe_dt(findings: list[Finding]) -> float:
@@ -360,10 +403,12 @@ def refusal(findings: list[Finding], source: str, dt_name: str, dt: float, subst
             f" (or use --substeps auto)")
 
 
-def auto_substeps(scene, engine: str, dt: float, integrator: str | None = None) -> int | None:
+def auto_substeps(scene, engine, dt: float, options: dict | None = None) -> int | None:
     """The smallest N for which steps of dt/N pass every dt limit, or None when no
-    N helps (a stiffness limit, or more than :data:`MAX_SUBSTEPS`)."""
-    findings = check(scene, engine, dt, integrator)
+    N helps (a stiffness limit). Above :data:`MAX_SUBSTEPS` it returns the estimate
+    dt / largest safe dt unchecked, so that the caller can say how many it needs."""
+    lim = limits_of(scene, engine, options)
+    findings = check(scene, lim, dt)
     if any(f.refuses and f.parameter == "stiffness" for f in findings):
         return None
     safe = largest_safe_dt(findings)
@@ -371,10 +416,10 @@ def auto_substeps(scene, engine: str, dt: float, integrator: str | None = None) 
         return None
     n = max(1, math.ceil(dt / safe * (1 - 1e-9)))
     while n <= MAX_SUBSTEPS:
-        if not any(f.refuses for f in check(scene, engine, dt / n, integrator)):
+        if not any(f.refuses for f in check(scene, lim, dt / n)):
             return n
         n += 1
-    return None
+    return n
 
 
 def _why(f: Finding) -> str:

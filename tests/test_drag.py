@@ -107,15 +107,16 @@ def test_stokes_scene_keeps_the_paper_drag():
 def test_settling_sphere_reaches_schiller_naumann_terminal_velocity(engine):
     # One sphere released near the roof in still water, drag re-linearised as F = K(u_t − v):
     # it must settle at the u_t where Schiller–Naumann drag balances its apparent weight.
-    from pymunkbed.engines import make_engine
-    from pymunkbed.runner import resolve_dt
+    from pymunkbed.runner import choose_engine
+    from pymunkbed.simulation import Simulation
 
     sc = load_scenario("drop", ["flow.drag=schiller-naumann", "fluids.water.density=1000",
                                 "fluids.water.viscosity=1.0016e-3", "particles.positions=[[0.075, 0.39]]"])
     scene = build_scene(sc, "water", 0.0)
     u_t = drag.terminal_velocity(0.01, 2000, 1000, 1.0016e-3, sc.gravity)
-    dt = 1e-3 if engine == "pymunk" else resolve_dt(sc, scene, engine)
-    sim = make_engine(engine, scene, dt)
-    assert sim.advance(int(0.5 / dt)) is None  # about 4 relaxation times, still in mid-water
+    choice = choose_engine(sc, scene, engine, dt=1e-3 if engine == "pymunk" else None)
+    dt = choice.dt
+    sim = Simulation(scene, choice.build(scene))
+    assert sim.run(int(0.5 / dt)) is None  # about 4 relaxation times, still in mid-water
     assert sim.positions()[0, 1] > 0.05
     assert -sim.velocities()[0, 1] == pytest.approx(u_t, rel=5e-3)

@@ -71,7 +71,7 @@ def test_tiny_particles_spring_dashpot_exact_drag():
     v_t = res.scene.terminal_velocity()
     assert res.velocities[0, 1] == pytest.approx(0.01 - v_t, rel=1e-3)
     # The paper's explicit Euler is refused there, naming the drag.
-    f = {x.name: x for x in check(res.scene, "spring-dashpot", 3e-3, "euler")}
+    f = {x.name: x for x in check(res.scene, "spring-dashpot", 3e-3, {"integrator": "euler"})}
     assert f["drag"].refuses and f["drag"].safe_dt == pytest.approx(1.109e-3, rel=1e-3)
 
 

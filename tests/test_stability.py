@@ -10,6 +10,7 @@ from click.testing import CliRunner
 from pymunkbed import ScenarioError, build_scene, contact, load_scenario, run
 from pymunkbed.cli import main
 from pymunkbed.runner import StabilityWarning
+from pymunkbed.engines.spring_dashpot import step_matrix
 from pymunkbed.stability import (auto_substeps, check, discrete_restitution, largest_safe_dt, max_speed,
                                  time_scales)
 
@@ -37,7 +38,7 @@ def test_relaxation_time_is_m_over_6_pi_mu_r(fluid, tau):
 
 def test_contact_durations_match_contact_module():
     scene = build_scene(paper(), "liquid", 0.0)
-    ts = time_scales(scene, "spring-dashpot", 1e-4, "euler")
+    ts = time_scales(scene, "spring-dashpot", 1e-4, {"integrator": "euler"})
     k, g = scene.stiffness, scene.damping
     assert ts["contact_duration_pair"] == pytest.approx(contact.contact_duration(k, g, M / 2), rel=1e-9)
     assert ts["contact_duration_wall"] == pytest.approx(contact.contact_duration(k, g, M), rel=1e-9)
@@ -64,7 +65,7 @@ def test_max_speed_bounds():
                                              (10000, 1e-4, 1.46), (1000, 1e-5, 0.91)])
 def test_explicit_euler_restitution_matches_measured_table(k, dt, measured):
     # PHYSICS.md's single floor bounce (m* = m, e set to 0.9).
-    e = discrete_restitution(math.sqrt(k / M), E09_ZETA, dt, "euler")
+    e = discrete_restitution(step_matrix(math.sqrt(k / M), E09_ZETA, dt, "euler"))
     assert e == pytest.approx(measured, rel=0.03)
 
 
@@ -75,18 +76,18 @@ def test_explicit_euler_growth_factor_and_limit_dt_to_zero():
     growth = math.sqrt(1 - 2 * zeta * w * 1e-3 + (w * 1e-3) ** 2)  # |λ| per step
     assert growth > 1
     e_wall = scene.restitution_wall()
-    assert discrete_restitution(w, zeta, 1e-3, "euler") > 1
-    assert discrete_restitution(w, zeta, 1e-8, "euler") == pytest.approx(e_wall, rel=1e-4)
+    assert discrete_restitution(step_matrix(w, zeta, 1e-3, "euler")) > 1
+    assert discrete_restitution(step_matrix(w, zeta, 1e-8, "euler")) == pytest.approx(e_wall, rel=1e-4)
     for integ in ("semi-implicit-euler", "velocity-verlet"):
-        assert discrete_restitution(w, zeta, 1e-8, integ) == pytest.approx(e_wall, rel=1e-4)
-        assert discrete_restitution(w, zeta, 1.0 / w, integ) == pytest.approx(e_wall, abs=0.02)  # ω dt = 1
-        assert discrete_restitution(w, zeta, 2.1 / w, integ) == math.inf  # ω dt > 2
+        assert discrete_restitution(step_matrix(w, zeta, 1e-8, integ)) == pytest.approx(e_wall, rel=1e-4)
+        assert discrete_restitution(step_matrix(w, zeta, 1.0 / w, integ)) == pytest.approx(e_wall, abs=0.02)  # ω dt = 1
+        assert discrete_restitution(step_matrix(w, zeta, 2.1 / w, integ)) == math.inf  # ω dt > 2
 
 
 def test_explicit_euler_gains_energy_above_gamma_over_k():
     # |λ| > 1 exactly when ω dt > 2ζ, i.e. dt > γ/k, for pairs and walls alike.
     scene = build_scene(paper(), "none", 0.0)
-    f = by_name(check(scene, "spring-dashpot", 1e-3, "euler"))
+    f = by_name(check(scene, "spring-dashpot", 1e-3, {"integrator": "euler"}))
     limit = scene.damping / scene.stiffness
     assert f["restitution_pair"].safe_dt == pytest.approx(limit, rel=0.02)
     assert f["restitution_wall"].safe_dt == pytest.approx(limit, rel=0.02)
@@ -99,7 +100,7 @@ def test_explicit_euler_gains_energy_above_gamma_over_k():
 def test_paper_scene_is_safe_on_both_engines():
     scene = build_scene(paper(), "liquid", 60.0)
     assert not any(f.refuses for f in check(scene, "pymunk", 1e-3))
-    sd = check(scene, "spring-dashpot", scene.contact_duration() / 50, "semi-implicit-euler")
+    sd = check(scene, "spring-dashpot", scene.contact_duration() / 50, {"integrator": "semi-implicit-euler"})
     assert not any(f.refuses for f in sd)
     # pymunk: the contact duration is informative only (1.6 steps per contact at dt = 1e-3).
     f = by_name(check(scene, "pymunk", 1e-3))["steps_per_contact"]
@@ -122,10 +123,10 @@ def test_explicit_drag_binds_only_for_euler():
     scene = build_scene(sc, "liquid", 0.0)
     assert scene.relaxation_time() == pytest.approx(1.109e-3, rel=1e-3)
     dt = 3e-3  # > 2 τ_p
-    assert by_name(check(scene, "spring-dashpot", dt, "euler"))["drag"].refuses
-    for engine, integ in (("pymunk", None), ("spring-dashpot", "semi-implicit-euler"),
-                          ("spring-dashpot", "velocity-verlet")):
-        f = by_name(check(scene, engine, dt, integ))["drag"]
+    assert by_name(check(scene, "spring-dashpot", dt, {"integrator": "euler"}))["drag"].refuses
+    for engine, opts in (("pymunk", None), ("spring-dashpot", {"integrator": "semi-implicit-euler"}),
+                         ("spring-dashpot", {"integrator": "velocity-verlet"})):
+        f = by_name(check(scene, engine, dt, opts))["drag"]
         assert not f.binding and f.ok
 
 

@@ -7,11 +7,11 @@ import sys
 
 import click
 
-from ..runner import resolve_dt, stability_check
+from ..runner import choose_engine, stability_check
 from ..scene import build_scene
 from ..stability import binding, largest_safe_dt
-from .options import (bad_input, dt_option, engine_option, integrator_option, load, scenario_argument, set_option,
-                      velocity_option)
+from .options import (bad_input, dt_option, engine_flags, engine_option, load, own_options, scenario_argument,
+                      set_option, velocity_option)
 from .run import substeps_option
 
 
@@ -20,25 +20,25 @@ from .run import substeps_option
 @click.option("--fluid", help="Fluid name from the scenario, or 'none' (default: [flow] fluid).")
 @velocity_option
 @engine_option
-@integrator_option
+@engine_flags
 @dt_option
 @substeps_option
 @set_option
-def check_command(scenario, fluid, velocity, engine, integrator, dt, substeps, assignments):
+def check_command(scenario, fluid, velocity, engine, engine_options, dt, substeps, assignments):
     """Print SCENARIO's time scales, one per line, and the limit that binds.
 
     Exit status 0 if `pymunkbed run` would accept the settings, 2 if it would refuse them.
     """
     sc = load(scenario, assignments)
-    engine = engine or sc.engine
+    options = own_options(engine_options, engine or sc.engine)
     with bad_input():
         scene = build_scene(sc, fluid, velocity)
-        step = resolve_dt(sc, scene, engine, dt)
-        n, findings, refused = stability_check(sc, scene, engine, step, integrator, substeps, dt)
+        choice = choose_engine(sc, scene, engine, dt, options=options)
+        n, findings, refused = stability_check(sc, scene, choice, substeps)
     fl = scene.fluid
-    integ = f" {integrator or sc.sd_integrator}" if engine == "spring-dashpot" else ""
+    step = choice.dt
     sub = f", {n} substeps of {step / n:.3g} s" if n > 1 else ""
-    click.echo(f"{sc.source}: {engine}{integ}, {fl.name if fl else 'no fluid'} v_f={scene.fluid_velocity:g} m/s, "
+    click.echo(f"{sc.source}: {choice.label}, {fl.name if fl else 'no fluid'} v_f={scene.fluid_velocity:g} m/s, "
                f"dt {step:.3g} s{sub}")
     for f in findings:
         click.echo(f.line())

@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+import functools
 import math
 import sys
 from contextlib import contextmanager
 
 import click
 
-from ..scenario import ENGINES, INTEGRATORS, ScenarioError, load_scenario
+from .. import engines
+from ..scenario import ScenarioError, load_scenario
 
 
 class BadInput(click.ClickException):
@@ -53,10 +55,65 @@ velocity_option = click.option("--velocity", type=float, callback=finite,
                                help="Upward fluid velocity, m/s (default: [flow] velocity).")
 seed_option = click.option("--seed", type=click.IntRange(min=0),
                            help="Seed of the random packing (default: [particles] seed).")
-engine_option = click.option("--engine", type=click.Choice(ENGINES), help="Engine (default: [run] engine).")
-integrator_option = click.option(
-    "--integrator", type=click.Choice(INTEGRATORS), help="spring-dashpot integrator (default: [spring_dashpot] integrator)."
-)
+class EngineName(click.ParamType):
+    """An engine's name, checked against the registry when the command runs (so an
+    engine registered after import, or through an entry point, is accepted)."""
+
+    name = "engine"
+
+    def get_metavar(self, param, *args, **kwargs) -> str:
+        return "[" + "|".join(engines.available()) + "]"
+
+    def convert(self, value, param, ctx):
+        if value not in engines.available():
+            self.fail(f"{value!r} is not one of {', '.join(map(repr, engines.available()))}", param, ctx)
+        return value
+
+
+engine_option = click.option("--engine", type=EngineName(), help="Engine (default: [run] engine).")
+
+
+def _flag_type(kind):
+    if isinstance(kind, tuple):
+        return click.Choice(kind)
+    if kind in ("posint", "nonnegint"):
+        return click.IntRange(min=1 if kind == "posint" else 0)
+    return float
+
+
+def engine_flags(command):
+    """The command-line flags that engines declare (``Option.flag``), e.g.
+    ``--integrator``. The command gets them as one dict, ``engine_options`` (flags
+    not given left out); :func:`own_options` checks them against the engine run."""
+    flags: dict[str, tuple] = {}
+    for name in engines.available():
+        for opt in engines.get(name).options:
+            if opt.flag:
+                owners = flags.get(opt.flag, (opt, []))[1]
+                flags[opt.flag] = (opt, owners + [name])
+    params = {flag: flag.lstrip("-").replace("-", "_") for flag in flags}
+
+    @functools.wraps(command)
+    def wrapper(*args, **kwargs):
+        given = {flag: kwargs.pop(params[flag]) for flag in flags}
+        chosen = {flag: (flags[flag][0].key, value, flags[flag][1]) for flag, value in given.items()
+                  if value is not None}
+        return command(*args, engine_options=chosen, **kwargs)
+
+    for flag, (opt, owners) in reversed(list(flags.items())):
+        wrapper = click.option(flag, params[flag], type=_flag_type(opt.kind), help=opt.help.rstrip(".") + ".")(wrapper)
+    return wrapper
+
+
+def own_options(engine_options: dict, engine: str) -> dict:
+    """The flags of :func:`engine_flags` as the options of ``engine``; a flag that
+    belongs to another engine is bad input (one line, exit 2)."""
+    out = {}
+    for flag, (key, value, owners) in engine_options.items():
+        if engine not in owners:
+            raise BadInput(f"{flag}: not an option of engine {engine!r} (it is {', '.join(owners)}'s)")
+        out[key] = value
+    return out
 
 
 def load(scenario: str | None, assignments: tuple[str, ...]):

@@ -7,7 +7,7 @@ import sys
 import click
 
 from ..runner import one_line, run
-from .options import (bad_input, dt_option, engine_option, integrator_option, load, progress_bar,
+from .options import (bad_input, dt_option, engine_flags, engine_option, load, own_options, progress_bar,
                       scenario_argument, seed_option, set_option, t_end_option, velocity_option)
 
 
@@ -41,26 +41,28 @@ unsafe_option = click.option(
 @dt_option
 @seed_option
 @engine_option
-@integrator_option
+@engine_flags
 @substeps_option
 @unsafe_option
 @click.option("--out", type=click.Path(file_okay=False), default="runs/run", show_default=True,
               help="Folder for summary.json, timeseries.csv and snapshot.png.")
 @set_option
-def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, integrator, substeps, unsafe, out, assignments):
+def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, engine_options, substeps, unsafe, out,
+                assignments):
     """Run one scene: SCENARIO (a TOML file; default the paper's Table 1) at one fluid velocity.
 
     Settings that would be unstable or tunnel are refused (exit status 2) unless
     --substeps or --unsafe is given; `pymunkbed check` shows the limits."""
     sc = load(scenario, assignments)
+    options = own_options(engine_options, engine or sc.engine)
     t = sc.t_end if t_end is None else t_end
     v = sc.default_velocity if velocity is None else velocity
     update, close = progress_bar(f"{fluid or sc.default_fluid} v_f={v:g} m/s")
     with bad_input():
         try:
-            result = run(sc, fluid, velocity, t_end=t, dt=dt, seed=seed, engine=engine,
-                         integrator=integrator, out=out, progress=update, substeps=substeps,
-                         unsafe=unsafe, on_warning=lambda m: click.echo(f"Warning: {m}", err=True))
+            result = run(sc, fluid, velocity, t_end=t, dt=dt, seed=seed, engine=engine, out=out,
+                         progress=update, substeps=substeps, unsafe=unsafe,
+                         on_warning=lambda m: click.echo(f"Warning: {m}", err=True), **options)
         finally:
             close()
     click.echo(one_line(result.summary))

@@ -1,31 +1,91 @@
 """Engines: interchangeable platforms that advance a :class:`~pymunkbed.scene.Scene`.
 
-Every engine has the same small interface:
+Each engine is one class, a subclass of :class:`~pymunkbed.engines.base.Engine`,
+that declares its own options, default dt and stability limits. Engines are
+registered by name::
 
-- ``Engine(scene, dt, **options)``
-- ``advance(steps) -> str | None``: take ``steps`` steps of ``dt`` seconds;
-  return ``None``, or a reason the moment a particle position is non-finite
-  or outside the box (the state is then kept as it was at that step).
-  ``steps_taken`` then says how many of the steps were taken.
-- ``positions()``, ``velocities()``: (N, 2) arrays in particle order (m, m/s).
-- ``info() -> dict``: engine settings worth recording in a summary.
+    from pymunkbed import engines
+    engines.register("my-engine", MyEngine)
+    engines.available()          # ('pymunk', 'spring-dashpot', 'my-engine')
 
-Only engine modules import pymunk.
+Packages register theirs through the entry-point group ``pymunkbed.engines``
+(``my-engine = "mypkg.engine:MyEngine"``). Only engine modules import pymunk;
+nothing outside this package names an engine.
 """
 
 from __future__ import annotations
 
-from ..scenario import ENGINES
+from importlib import import_module, metadata
+
+from .base import Engine, Option
+
+ENTRY_POINT_GROUP = "pymunkbed.engines"
+DEFAULT = "pymunk"  # a scenario's [run] engine when it names none: the paper's scene on Chipmunk
+
+_REGISTRY: dict[str, type[Engine]] = {}
+_BUILTIN = ("pymunkbed.engines.pymunk_engine", "pymunkbed.engines.spring_dashpot")
+_loaded = False
 
 
-def make_engine(name: str, scene, dt: float, **options):
-    """Build engine ``name`` (one of :data:`~pymunkbed.scenario.ENGINES`)."""
-    if name == "pymunk":
-        from .pymunk_engine import PymunkEngine
+def register(name: str, cls: type[Engine]) -> type[Engine]:
+    """Make ``cls`` available as engine ``name`` (``cls.name`` is set to it).
+    Returns ``cls``, so it can be used as ``register("x", X)`` at a module's end."""
+    if not (isinstance(cls, type) and issubclass(cls, Engine)):
+        raise TypeError(f"engine {name!r}: {cls!r} is not a subclass of pymunkbed.engines.Engine")
+    if not cls.section:
+        raise TypeError(f"engine {name!r}: declares no scenario section")
+    for other, known in _REGISTRY.items():
+        if other != name and known.section == cls.section:
+            raise ValueError(f"engine {name!r}: section [{cls.section}] is already engine {other!r}'s")
+    cls.name = name
+    _REGISTRY[name] = cls
+    return cls
 
-        return PymunkEngine(scene, dt, **options)
-    if name == "spring-dashpot":
-        from .spring_dashpot import SpringDashpotEngine
 
-        return SpringDashpotEngine(scene, dt, **options)
-    raise ValueError(f"unknown engine {name!r}; known: {', '.join(ENGINES)}")
+def unregister(name: str) -> None:
+    """Remove engine ``name`` (a test's or a notebook's); unknown names are ignored."""
+    _REGISTRY.pop(name, None)
+
+
+def _load() -> None:
+    """Import the built-in engines and the entry points, once."""
+    global _loaded
+    if _loaded:
+        return
+    _loaded = True
+    for module in _BUILTIN:
+        import_module(module)  # each registers itself
+    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
+        if ep.name not in _REGISTRY:
+            register(ep.name, ep.load())
+
+
+def available() -> tuple[str, ...]:
+    """The names of every engine that can run, in registration order."""
+    _load()
+    return tuple(_REGISTRY)
+
+
+def get(name: str) -> type[Engine]:
+    """The engine class registered as ``name``; ValueError for an unknown one."""
+    _load()
+    try:
+        return _REGISTRY[name]
+    except KeyError:
+        raise ValueError(f"unknown engine {name!r}; known: {', '.join(_REGISTRY)}") from None
+
+
+def make_engine(name: str, scene, dt: float, **options) -> Engine:
+    """Build engine ``name`` for ``scene`` at step ``dt`` (s), with ``options``
+    (the engine's own; defaults for those not given)."""
+    cls = get(name)
+    return cls(scene, dt, **cls.init_options(cls.resolve_options(None, options)))
+
+
+def sections() -> dict[str, type[Engine]]:
+    """Every engine by the scenario section it owns."""
+    _load()
+    return {cls.section: cls for cls in _REGISTRY.values()}
+
+
+__all__ = ["Engine", "Option", "DEFAULT", "register", "unregister", "available", "get", "make_engine", "sections", "ENTRY_POINT_GROUP"]

@@ -8,6 +8,11 @@ normal-only.
 
 pymunk's length defaults assume pixels; ``collision_slop`` is set from the
 particle diameter instead.
+
+Fluid seam: :meth:`PymunkEngine.set_drag` takes per particle K and u and turns
+F = K (u − v) into the force that moves v exactly over one step. A bed drag law
+(state dependent) is re-linearised every step inside :meth:`advance`: the
+:class:`~pymunkbed.operations.DragRefresh` of the scene's drag is fused.
 """
 
 from __future__ import annotations
@@ -19,15 +24,21 @@ import pymunk
 import pymunk.batch as batch
 
 from .. import contact
-from ..drag import BedDrag
 from ..forces import constant_force, exact_drag_velocity
+from ..stability import Limits
+from . import register
+from .base import Engine, Option
 
 _IDS = batch.BodyFields.BODY_ID
 _GET = batch.BodyFields.POSITION | batch.BodyFields.VELOCITY  # the order is fixed: no ids per step
 _SET = batch.BodyFields.FORCE
 
+#: Half the thickness of the four walls, in particle diameters: their inner faces
+#: are the box edges, so a fast particle must cross two diameters of wall to escape.
+WALL_HALF_THICKNESS = 1.0
 
-class PymunkEngine:
+
+class PymunkEngine(Engine):
     """Chipmunk's semi-implicit Euler with an impulse solver.
 
     ``iterations``: Chipmunk solver iterations (default 10).
@@ -37,7 +48,27 @@ class PymunkEngine:
     :func:`pymunkbed.forces.exact_drag_velocity`), so any dt/τ_p is stable.
     """
 
-    name = "pymunk"
+    section = "pymunk"
+    options = (
+        Option("iterations", "posint", 10, "Chipmunk solver iterations per step"),
+        Option("slop", "nonneg", 1e-3, "allowed overlap before positional correction, in particle diameters"),
+    )
+
+    @classmethod
+    def stability_limits(cls, scene, options: dict) -> Limits:
+        wall = 2 * WALL_HALF_THICKNESS * scene.diameter
+        return Limits(
+            engine=cls.name, wall_thickness=wall, wall_reach=wall, wall_label="wall thickness (2d)",
+            resolves_contacts=False, contact_step=None, explicit_drag=False,
+            notes=(("steps_per_contact", " (pymunk's impulse contacts have no t_c limit)"),
+                   ("restitution", "Chipmunk impulses give e = {pair} pair, {wall} wall at any dt"),
+                   ("stiffness", "; pymunk has no overlap spring")))
+
+    @classmethod
+    def fidelity_settings(cls, scene, quick: bool) -> list[dict]:
+        """Solver iterations × dt (s); Chipmunk's impulses have no contact time to resolve."""
+        iterations, dts = ((1, 3, 10), (1e-3, 3e-4)) if quick else ((1, 3, 10, 30), (1e-2, 3e-3, 1e-3, 3e-4, 1e-4))
+        return [{"options": {"iterations": it}, "dt": dt} for it in iterations for dt in dts]
 
     def __init__(self, scene, dt: float, iterations: int = 10, slop: float = 1e-3):
         self.scene, self.dt = scene, float(dt)
@@ -61,9 +92,8 @@ class PymunkEngine:
             space.add(body, shape)
             self.bodies.append(body)
 
-        # Thick walls (half-thickness = d) whose inner faces are the box edges:
-        # a fast particle must cross a whole diameter of wall to escape.
-        t, w, h = d, scene.width, scene.height
+        # Thick walls whose inner faces are the box edges (see WALL_HALF_THICKNESS).
+        t, w, h = WALL_HALF_THICKNESS * d, scene.width, scene.height
         static = space.static_body
         for a, b in (((-t, -t), (w + t, -t)), ((-t, h + t), (w + t, h + t)), ((-t, -t), (-t, h + t)), ((w + t, -t), (w + t, h + t))):
             seg = pymunk.Segment(static, a, b, t)
@@ -88,25 +118,18 @@ class PymunkEngine:
         mass[self._live] = scene.mass[self._order[self._live]]
         const = np.zeros((rows, 2))
         const[self._live] = constant_force(scene.forces, scene.n)[self._order[self._live]]
+        self._mass_rows, self._const_rows = mass, const
         drag = scene.drag
         self._bed = None
+        self._drag_terms = None
         # Per row: force = gain · (target − v). Without drag the force is constant.
-        if isinstance(drag, BedDrag):
+        if drag is not None and getattr(drag, "varies_with_state", False):
             # Re- and voidage-dependent: K and the target are recomputed every step.
             idx = self._order[self._live]
-            self._bed = (BedDrag(drag.law, drag.density, drag.viscosity, drag.diameter[idx], drag.fluid_velocity,
-                                 drag.box, drag.cell, drag.voidage_model), mass[self._live], const[self._live].copy())
-            self._drag_terms = None
+            self._bed = (drag.reordered(idx), mass[self._live], const[self._live].copy())
         elif drag is not None:
-            coef = np.ones(rows)
-            coef[self._live] = drag.coefficient[self._order[self._live]]
-            v_inf = np.asarray(drag.fluid_velocity) + const / coef[:, None]
-            decay = np.exp(-self.dt * coef / mass)
-            gain = (mass * (1 - decay) / self.dt)[:, None]
-            gain[self._order < 0] = 0.0
-            self._drag_terms = (gain, v_inf)
-        else:
-            self._drag_terms = None
+            k, u = drag.coefficients(scene.positions, scene.velocities)
+            self._drag_terms = self._linear_drag(np.asarray(k, dtype=float), u)
         const[self._order < 0] = 0.0
         self._force = np.ascontiguousarray(const)
         self._force_buf = batch.Buffer()
@@ -155,6 +178,31 @@ class PymunkEngine:
             return self._why(pos)
         return None
 
+    def _linear_drag(self, k, u):
+        """(gain, v_∞) per row for F = K (u − v), with the constant force folded in:
+        v_∞ = u + F_const/K, gain = m (1 − e^(−K dt/m)) / dt, so that gain·(v_∞ − v)
+        moves v exactly as the drag and the constant force would over one step."""
+        rows, live, order = len(self._order), self._live, self._order
+        coef = np.ones(rows)
+        coef[live] = k[order[live]]
+        target = np.zeros((rows, 2))
+        target[live] = np.broadcast_to(u, (self.scene.n, 2))[order[live]]
+        v_inf = target + self._const_rows / coef[:, None]
+        decay = np.exp(-self.dt * coef / self._mass_rows)
+        gain = (self._mass_rows * (1 - decay) / self.dt)[:, None]
+        gain[order < 0] = 0.0
+        return gain, v_inf
+
+    def set_drag(self, coefficient, fluid_velocity) -> None:
+        """Per particle K (N,) in kg/s and u (N, 2) in m/s: F = K (u − v) from now on."""
+        self._bed = None
+        self._drag_terms = self._linear_drag(np.asarray(coefficient, dtype=float),
+                                             np.asarray(fluid_velocity, dtype=float))
+
+    def fuse(self, operation) -> bool:
+        """The scene's own drag refresh runs every step inside :meth:`advance`."""
+        return getattr(operation, "drag", None) is self.scene.drag and self._bed is not None
+
     def _bed_force(self, pos, vel):
         """The force that moves v exactly as F_const + K (u_t − v) would over dt."""
         law, mass, const = self._bed
@@ -185,3 +233,6 @@ class PymunkEngine:
             "elasticity_wall": self.e_wall,
             "pymunk_version": pymunk.version,
         }
+
+
+register("pymunk", PymunkEngine)

@@ -25,6 +25,11 @@ In the last two the linear Stokes drag is integrated exactly over each step
 The whole step loop runs in one numba kernel; neighbours come from a cell list
 rebuilt every step (O(N)). :func:`contact_forces_reference` is the plain numpy
 version of the contact force, kept to check the kernel.
+
+Fluid seam: the kernels take per particle a drag coefficient K (kg/s) and a
+fluid velocity u (m/s), F = K (u − v), set by :meth:`SpringDashpotEngine.set_drag`.
+A bed drag law is re-linearised inside the kernel every n steps (the fused
+:class:`~pymunkbed.operations.DragRefresh`), n·dt ≤ τ_p/100 and n ≤ 10.
 """
 
 from __future__ import annotations
@@ -36,10 +41,28 @@ import numpy as np
 from numba import njit
 
 from .. import contact
-from ..drag import DRAG_LAWS, VOIDAGE_MODELS, BedDrag, _bed_coefficients_into
+from ..drag import _bed_coefficients_into
 from ..forces import constant_force
+from ..stability import Limits
+from . import register
+from .base import Engine, Option
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
+INTEGRATORS = tuple(INTEGRATOR_CODES)
+DEFAULT_INTEGRATOR = "semi-implicit-euler"
+
+
+def step_matrix(omega: float, zeta: float, dt: float, integrator: str) -> np.ndarray:
+    """The step (x, v) → A (x, v) of x'' + 2ζω x' + ω² x = 0 under one integrator:
+    what :func:`pymunkbed.stability.discrete_restitution` reads a contact's e from."""
+    h, w2, d = dt, omega * omega, 2 * zeta * omega
+    if integrator == "euler":  # x and v both from time t (paper Eq. 12)
+        return np.array([[1.0, h], [-w2 * h, 1 - d * h]])
+    if integrator == "semi-implicit-euler":  # v first, then x with the new v
+        return np.array([[1 - w2 * h * h, h * (1 - d * h)], [-w2 * h, 1 - d * h]])
+    if integrator == "velocity-verlet":  # in (x, v_half): the dashpot sees the half-kicked v
+        return np.array([[1.0, h], [-w2 * h, 1 - w2 * h * h - d * h]])
+    raise ValueError(f"unknown integrator {integrator!r}")
 
 
 # --- reference implementation (numpy, O(N²)) ----------------------------------
@@ -173,10 +196,11 @@ def _phi(h):
 
 
 @njit(cache=True)
-def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
+def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf,
              k, gamma, width, height, cell, nx, ny, head, nxt):
     """Take ``steps`` steps in place. ``fc`` holds the contact force at the current
-    state (needed by velocity Verlet; refreshed for all schemes). Returns (−1, steps),
+    state (needed by velocity Verlet; refreshed for all schemes). Particle i feels
+    the drag drag[i] (uf[i] − v) (kg/s, m/s). Returns (−1, steps),
     or (index of the first particle found non-finite or outside the box, steps taken),
     the state kept as it was at that step."""
     n = pos.shape[0]
@@ -186,8 +210,8 @@ def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
             contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
             for i in range(n):
                 inv_m = 1.0 / mass[i]
-                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - vfx)) * inv_m
-                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - vfy)) * inv_m
+                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
+                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
                 pos[i, 0] += vel[i, 0] * dt
                 pos[i, 1] += vel[i, 1] * dt
                 vel[i, 0] += ax * dt
@@ -196,7 +220,7 @@ def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
             contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
             for i in range(n):
                 for a in range(2):
-                    vf = vfx if a == 0 else vfy
+                    vf = uf[i, a]
                     force = fc[i, a] + f0[i, a]
                     if drag[i] > 0.0:
                         # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
@@ -209,7 +233,7 @@ def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, vfx, vfy,
             for i in range(n):
                 for a in range(2):
                     vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
-                    vf = vfx if a == 0 else vfy
+                    vf = uf[i, a]
                     if drag[i] > 0.0:
                         tau = mass[i] / drag[i]
                         h = dt / tau
@@ -242,7 +266,7 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
     with v_f = 0. Between refreshes the linear drag is still integrated exactly."""
     n = pos.shape[0]
     f0 = np.empty_like(f_body)
-    kd, target = np.empty(n), np.empty((n, 2))
+    kd, target, still = np.empty(n), np.empty((n, 2)), np.zeros((n, 2))
     grid, i0, j0 = np.zeros((vny + 1, vnx + 1)), np.empty(n, np.int64), np.empty(n, np.int64)
     tx, ty = np.empty(n), np.empty(n)
     for step in range(steps):
@@ -252,7 +276,7 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
             for i in range(n):
                 f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
                 f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
-        bad, _ = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, 0.0, 0.0,
+        bad, _ = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, still,
                           k, gamma, width, height, cell, nx, ny, head, nxt)
         if bad >= 0:
             return bad, step + 1
@@ -262,7 +286,7 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
 # --- the engine ---------------------------------------------------------------
 
 
-class SpringDashpotEngine:
+class SpringDashpotEngine(Engine):
     """The paper's spring-dashpot DEM with a choice of integrator.
 
     ``dt`` in s; ``integrator`` one of ``"euler"``, ``"semi-implicit-euler"``
@@ -270,9 +294,58 @@ class SpringDashpotEngine:
     for particle–particle and particle–wall contacts alike.
     """
 
-    name = "spring-dashpot"
+    section = "spring_dashpot"
+    options = (
+        Option("dt", "dt_or_auto", "auto", "time step, s, or \"auto\": t_c / steps_per_contact", init=False),
+        Option("integrator", INTEGRATORS, DEFAULT_INTEGRATOR,
+               f"spring-dashpot integrator (default: [spring_dashpot] integrator)", flag="--integrator"),
+        Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",
+               init=False),
+    )
 
-    def __init__(self, scene, dt: float, integrator: str = "semi-implicit-euler"):
+    @classmethod
+    def default_dt(cls, scene, options: dict, run_dt: float, t_end: float | None = None) -> tuple[float, str]:
+        """``[spring_dashpot] dt``, or when it is "auto" t_c / steps_per_contact,
+        brought down to the nearest step that lands on ``t_end``."""
+        if options["dt"] != "auto":
+            return float(options["dt"]), "[spring_dashpot] dt"
+        step = scene.contact_duration() / options["steps_per_contact"]
+        if t_end is not None and 0 < step < t_end:
+            step = t_end / math.ceil(t_end / step)
+        return step, "[spring_dashpot] dt (auto: t_c/steps_per_contact)"
+
+    @classmethod
+    def stability_limits(cls, scene, options: dict) -> Limits:
+        integrator = options["integrator"]
+        if integrator not in INTEGRATOR_CODES:
+            raise ValueError(f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATORS)}")
+        return Limits(
+            engine=cls.name, integrator=integrator, wall_thickness=0.0, wall_reach=float(scene.radius.min()),
+            wall_label="wall plane (centre lost past R)", resolves_contacts=True,
+            contact_step=lambda omega, zeta, dt: step_matrix(omega, zeta, dt, integrator),
+            explicit_drag=integrator == "euler")
+
+    @classmethod
+    def fidelity_settings(cls, scene, quick: bool) -> list[dict]:
+        """Integrator × steps per pair contact (dt = t_c / n); the finest
+        semi-implicit Euler setting is the converged reference."""
+        per_contact = (10.0, 20.0, 50.0) if quick else (2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0)
+        t_c = scene.contact_duration()
+        return [{"options": {"integrator": i}, "dt": t_c / n,
+                 "reference": i == DEFAULT_INTEGRATOR and n == max(per_contact)}
+                for i in INTEGRATORS for n in per_contact]
+
+    @classmethod
+    def label(cls, options: dict) -> str:
+        return f"{cls.name} {options['integrator']}"
+
+    @classmethod
+    def summary_note(cls, summary: dict) -> str:
+        # This engine resolves each contact in time: say how finely.
+        return (f", t_c {summary['contact_duration']:.3g} s = {summary['steps_per_contact']:.3g} "
+                "steps per contact")
+
+    def __init__(self, scene, dt: float, integrator: str = DEFAULT_INTEGRATOR):
         if integrator not in INTEGRATOR_CODES:
             raise ValueError(f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATOR_CODES)}")
         self.scene, self.dt, self.integrator = scene, float(dt), integrator
@@ -283,14 +356,16 @@ class SpringDashpotEngine:
         self._mass = np.ascontiguousarray(scene.mass, dtype=float)
         self._f0 = np.ascontiguousarray(constant_force(scene.forces, n))
         drag = scene.drag
-        # A bed drag law (voidage- and Re-dependent) is re-linearised every step
-        # as F = K (u_t − v); Stokes drag is linear once and for all.
-        self._bed = drag if isinstance(drag, BedDrag) else None
-        if self._bed is not None:
-            self._f0_body = self._f0.copy()
-            drag = None
-        self._drag = np.zeros(n) if drag is None else np.ascontiguousarray(drag.coefficient, dtype=float)
-        self._vf = (0.0, 0.0) if drag is None else tuple(float(v) for v in drag.fluid_velocity)
+        # A bed drag law (voidage- and Re-dependent) is re-linearised in the kernel as
+        # F = K (u_t − v), K u_t joining the constant force; Stokes drag is linear once
+        # and for all.
+        varies = drag is not None and getattr(drag, "varies_with_state", False)
+        self._f0_body = self._f0.copy()
+        if drag is None or varies:
+            self.set_drag(np.zeros(n), np.zeros((n, 2)))
+        else:
+            self.set_drag(*drag.coefficients(self._pos, self._vel))
+        self._bed = drag if varies else None
         self._k, self._gamma = float(scene.stiffness), float(scene.damping)
         # Cells at least one contact reach (2 R_max) wide, so only neighbouring cells interact.
         reach = 2 * float(self._radius.max())
@@ -304,6 +379,18 @@ class SpringDashpotEngine:
         self._fc = np.zeros((n, 2))
         self._refresh_contact()
 
+    def set_drag(self, coefficient, fluid_velocity) -> None:
+        """Per particle K (N,) in kg/s and u (N, 2) in m/s: F = K (u − v) from now on,
+        integrated exactly by the kernel (explicitly under ``"euler"``)."""
+        n = self.scene.n
+        self._bed = None
+        self._drag = np.ascontiguousarray(np.broadcast_to(np.asarray(coefficient, dtype=float), (n,)))
+        self._uf = np.ascontiguousarray(np.broadcast_to(np.asarray(fluid_velocity, dtype=float), (n, 2)))
+
+    def fuse(self, operation) -> bool:
+        """The scene's own bed-drag refresh runs inside the compiled kernel."""
+        return getattr(operation, "drag", None) is self.scene.drag and self._bed is not None
+
     def _refresh_contact(self) -> None:
         contact_forces(self._pos, self._vel, self._radius, self._k, self._gamma, self.scene.width,
                        self.scene.height, self._cell, self._nx, self._ny, self._head, self._next, self._fc,
@@ -314,25 +401,23 @@ class SpringDashpotEngine:
             return self._advance(steps)
         b, s = self._bed, self.scene
         # Re-linearise the drag every n steps, n·dt ≤ τ_p/100 (at most 10): K and u_t
-        # change on the particles' relaxation time, which is far longer than a contact step.
+        # change on the particles' relaxation time, which is far longer than a contact
+        # step, and a refresh every step would cost this engine +66 % a step.
         k_now, _ = b.coefficients(self._pos, self._vel)
         tau = float((self._mass / k_now).min())
         refresh = int(min(10, max(1, 0.01 * tau // self.dt)))
         self.drag_refresh = refresh
-        nx = max(1, int(round(b.box[0] / b.cell)))
-        ny = max(1, int(round(b.box[1] / b.cell)))
+        law, rho, mu, ux, uy, nx, ny, model = b.kernel_args()
         bad, self.steps_taken = _advance_bed(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
                            self._radius, self._mass, self._f0_body, self._k, self._gamma, s.width, s.height,
                            self._cell, self._nx, self._ny, self._head, self._next,
-                           b.diameter, DRAG_LAWS.index(b.law), b.density, b.viscosity,
-                           float(b.fluid_velocity[0]), float(b.fluid_velocity[1]), nx, ny,
-                           VOIDAGE_MODELS.index(b.voidage_model), refresh)
+                           b.diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
         return self._reason(bad)
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
         bad, self.steps_taken = _advance(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
-                       self._radius, self._mass, self._f0, self._drag, self._vf[0], self._vf[1],
+                       self._radius, self._mass, self._f0, self._drag, self._uf,
                        self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
                        self._head, self._next)
         return self._reason(bad)
@@ -374,3 +459,6 @@ class SpringDashpotEngine:
             "cells": [self._nx, self._ny],
             "numba_version": numba.__version__,
         }
+
+
+register("spring-dashpot", SpringDashpotEngine)

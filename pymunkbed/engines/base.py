@@ -1,0 +1,128 @@
+"""What every engine declares, and the small interface the step loop drives.
+
+An engine is one class in one module, registered with
+:func:`pymunkbed.engines.register`. Before a run it answers, as class methods:
+
+- its ``name`` and the scenario section it owns (``section``), with its
+  ``options`` (:class:`Option`: key, kind, default, help and an optional CLI flag);
+- :meth:`Engine.default_dt`: its time step for a scene, and which key set it;
+- :meth:`Engine.stability_limits`: what :func:`pymunkbed.stability.check` asks
+  of it (wall thickness, whether contacts are resolved in time, the discrete
+  restitution of its integrator, which limits bind);
+- :meth:`Engine.summary_note`: what its line in ``pymunkbed run``'s output adds.
+
+A built engine has:
+
+- ``Engine(scene, dt, **options)``;
+- ``advance(steps) -> str | None``: take ``steps`` steps of ``dt`` seconds; return
+  None, or the reason the moment a particle is non-finite or outside the box (the
+  state is kept as it was at that step); ``steps_taken`` says how many were taken;
+- ``positions()``, ``velocities()``: (N, 2) arrays in particle order (m, m/s);
+- ``set_drag(coefficient, fluid_velocity)``: the per-particle fluid seam. Each
+  particle i feels F_i = K_i (u_i − v_i), K (N,) in kg/s and u (N, 2) in m/s,
+  integrated exactly over each step, until the next call;
+- ``fuse(operation) -> bool``: take an every-N-steps operation into the engine's
+  own loop (a compiled kernel, say) instead of having the
+  :class:`~pymunkbed.simulation.Simulation` call it between chunks;
+- ``info() -> dict``: settings worth recording in a summary.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any, ClassVar
+
+
+@dataclass(frozen=True)
+class Option:
+    """One engine option: ``key`` in the engine's scenario section, its ``kind``
+    (a scenario schema kind such as ``"posint"``, or a tuple of allowed strings),
+    its ``default``, a ``help`` line (units included) and, if the command line
+    has one, its ``flag`` (``"--integrator"``). ``init=False`` marks an option that
+    only chooses dt (read by :meth:`Engine.default_dt`), not passed to the engine."""
+
+    key: str
+    kind: Any
+    default: Any
+    help: str
+    flag: str | None = None
+    init: bool = True
+
+
+class Engine:
+    """Base class of the engines. Subclasses set ``name``, ``section`` and
+    ``options`` and implement the stepping interface (see the module notes)."""
+
+    name: ClassVar[str] = ""
+    section: ClassVar[str] = ""
+    options: ClassVar[tuple[Option, ...]] = ()
+
+    # --- declared before a run -------------------------------------------------
+
+    @classmethod
+    def option_defaults(cls) -> dict:
+        return {o.key: o.default for o in cls.options}
+
+    @classmethod
+    def resolve_options(cls, section: dict | None, overrides: dict | None = None) -> dict:
+        """The options of one run: the scenario section's values (defaults where
+        absent), with ``overrides`` (command line, Python keywords) on top.
+        Unknown override keys raise ValueError naming the engine's options."""
+        out = cls.option_defaults()
+        out.update({k: v for k, v in (section or {}).items() if k in out and v is not None})
+        for key, value in (overrides or {}).items():
+            if key not in out:
+                known = ", ".join(out) or "none"
+                raise ValueError(f"engine {cls.name!r} has no option {key!r} (its options: {known})")
+            if value is not None:
+                out[key] = value
+        return out
+
+    @classmethod
+    def init_options(cls, options: dict) -> dict:
+        """The options the constructor takes (those with ``init``)."""
+        keep = {o.key for o in cls.options if o.init}
+        return {k: v for k, v in options.items() if k in keep}
+
+    @classmethod
+    def default_dt(cls, scene, options: dict, run_dt: float, t_end: float | None = None) -> tuple[float, str]:
+        """(dt in s, the key that set it) for ``scene``: by default the scenario's
+        ``[run] dt`` (``run_dt``). ``t_end`` (s) lets an automatic dt land on it."""
+        return float(run_dt), "[run] dt"
+
+    @classmethod
+    def stability_limits(cls, scene, options: dict):
+        """A :class:`pymunkbed.stability.Limits` for this engine and options."""
+        raise NotImplementedError
+
+    @classmethod
+    def fidelity_settings(cls, scene, quick: bool) -> list[dict]:
+        """The settings ``pymunkbed tradeoff`` measures on this engine, cheapest
+        method first: each ``{"options": {...}, "dt": s}``, and ``"reference": True``
+        on the one (if any) converged enough to be the reference of observables
+        that have no analytic value. ``quick`` asks for a small grid."""
+        return []
+
+    @classmethod
+    def summary_note(cls, summary: dict) -> str:
+        """Text appended to the run's one-line summary (empty by default)."""
+        return ""
+
+    @classmethod
+    def label(cls, options: dict) -> str:
+        """The engine and the options that name its method, for headers."""
+        return cls.name
+
+    # --- a built engine ----------------------------------------------------------
+
+    steps_taken: int = 0
+
+    def fuse(self, operation) -> bool:
+        """Run ``operation`` inside this engine's own loop; False: it cannot."""
+        return False
+
+    def set_drag(self, coefficient, fluid_velocity) -> None:
+        raise NotImplementedError(f"engine {self.name!r} has no per-particle drag")
+
+    def info(self) -> dict:
+        return {}

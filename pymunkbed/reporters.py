@@ -1,0 +1,111 @@
+"""Reporters: what a :class:`~pymunkbed.simulation.Simulation` writes as it runs
+(OpenMM's reporters). Each says how often it runs (``every``, steps of dt) and
+reads the state from the simulation; none knows which engine runs.
+
+- :class:`Timeseries`: every observable, streamed to ``timeseries.csv`` as it is taken;
+- :class:`Progress`: a ``progress(done, total)`` callback;
+- :class:`Summary`: ``summary.json`` at the end;
+- :class:`Snapshot`: ``snapshot.png`` of the final bed.
+"""
+
+from __future__ import annotations
+
+import csv
+import math
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+
+from . import metrics
+from .results import write_json
+from .simulation import Reporter
+
+COLUMNS = ("t", "mean_height", "max_height", "kinetic_energy", "n_in_box", "pressure_drop", "max_overlap")
+
+
+class Timeseries(Reporter):
+    """One row of every observable in :data:`COLUMNS` (SI; ``max_overlap`` in
+    diameters) every ``every`` steps, streamed to CSV at ``path`` if given."""
+
+    def __init__(self, scene, every: int, path: Path | None = None):
+        self.scene, self.every = scene, every
+        self.rows: list[tuple] = []
+        self._file = None
+        if path is not None:
+            self._file = open(path, "w", newline="")
+            self._csv = csv.writer(self._file)
+            self._csv.writerow(COLUMNS)
+
+    def report(self, sim) -> None:
+        self.take(sim.t, sim.positions(), sim.velocities())
+
+    def take(self, t: float, pos: np.ndarray, vel: np.ndarray) -> None:
+        s = self.scene
+        inside = metrics.in_box(pos, s.width, s.height)
+        finite = np.isfinite(pos).all(axis=1)
+        p = pos[finite]
+        row = (
+            t,
+            metrics.mean_height(p) if len(p) else math.nan,
+            metrics.max_height(p) if len(p) else math.nan,
+            metrics.kinetic_energy(s.mass, vel),
+            int(inside.sum()),
+            metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos),
+            metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
+        )
+        self.rows.append(row)
+        if self._file:
+            self._csv.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
+            self._file.flush()  # written as it is produced: a killed run keeps its rows
+
+    def finish(self, sim) -> None:
+        self.close()
+
+    def close(self) -> None:
+        if self._file:
+            self._file.close()
+            self._file = None
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        data = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
+        return {c: data[:, i] for i, c in enumerate(COLUMNS)}
+
+
+class Progress(Reporter):
+    """Calls ``callback(done, total)`` every ``every`` steps; ``total`` is the run's length."""
+
+    def __init__(self, callback: Callable[[int, int], None], every: int, total: int):
+        self.callback, self.every, self.total = callback, every, total
+        self._first = True
+
+    def report(self, sim) -> None:
+        if self._first:  # step 0: nothing done yet
+            self._first = False
+            return
+        self.callback(sim.done, self.total)
+
+
+class Summary(Reporter):
+    """At the end, ``summary = build(sim)``, written to ``path`` as JSON if given."""
+
+    def __init__(self, build: Callable, path: Path | None = None):
+        self.build, self.path = build, path
+        self.summary: dict | None = None
+
+    def finish(self, sim) -> None:
+        self.summary = self.build(sim)
+        if self.path is not None:
+            write_json(self.path, self.summary)
+
+
+class Snapshot(Reporter):
+    """At the end, the final bed as a PNG at ``path``, titled from ``summary``'s record."""
+
+    def __init__(self, path: Path, summary: Summary):
+        self.path, self.summary = path, summary
+
+    def finish(self, sim) -> None:
+        from .plotting import snapshot_figure
+
+        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), self.path)

@@ -1,0 +1,62 @@
+"""Results on disk: one JSON encoding and one atomic writer for every file we write.
+
+JSON has no NaN or infinity: a non-finite float is written as null (a value
+that was not measured, or a run that failed), never as the invalid ``NaN``.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+
+def jsonable(x):
+    """``x`` with numpy scalars and arrays made plain and non-finite floats None."""
+    if isinstance(x, dict):
+        return {k: jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [jsonable(v) for v in x]
+    if isinstance(x, np.ndarray):
+        return jsonable(x.tolist())
+    if isinstance(x, (np.floating, np.integer, np.bool_)):
+        x = x.item()
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
+
+
+def json_default(x):
+    """numpy scalars in results, as JSON numbers (``json.dumps(..., default=json_default)``)."""
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    if isinstance(x, np.bool_):
+        return bool(x)
+    raise TypeError(type(x))
+
+
+def dumps(obj) -> str:
+    """Indented JSON with a final newline."""
+    return json.dumps(obj, indent=2, default=json_default) + "\n"
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` through a temporary file and a rename, so a
+    reader (or a run killed half-way) sees the old file or the new one, never a
+    part of it."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    if isinstance(data, str):
+        tmp.write_text(data)
+    else:
+        tmp.write_bytes(data)
+    os.replace(tmp, path)
+    return path
+
+
+def write_json(path: str | Path, obj) -> Path:
+    """``obj`` as JSON at ``path``, atomically."""
+    return write_atomic(path, dumps(obj))

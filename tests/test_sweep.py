@@ -125,6 +125,18 @@ def test_point_key_changes_with_inputs():
     assert base != point_key(sc, "liquid", 50.0, 3.0, 1e-3, "pymunk", unsafe=True)
 
 
+@pytest.mark.parametrize("engine, own, other", [
+    ("pymunk", "pymunk.iterations=20", "spring_dashpot.steps_per_contact=20"),
+    ("spring-dashpot", "spring_dashpot.steps_per_contact=20", "pymunk.iterations=20"),
+])
+def test_point_key_hashes_only_the_running_engines_section(engine, own, other):
+    """Editing another engine's section keeps the cached points; editing this one's does not."""
+    sc = load_scenario()
+    base = point_key(sc, "liquid", 50.0, 3.0, 1e-3, engine)
+    assert base == point_key(sc.with_overrides(other), "liquid", 50.0, 3.0, 1e-3, engine)
+    assert base != point_key(sc.with_overrides(own), "liquid", 50.0, 3.0, 1e-3, engine)
+
+
 def test_refine_lands_on_stokes_terminal_velocity(tmp_path):
     v_t = stokes_v_t(load_scenario(), "liquid")
     res = invoke("--fluid", "liquid", "--velocities", "50,60", "--t-end", 20, "--workers", 2, "--out", tmp_path,

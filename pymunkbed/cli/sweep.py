@@ -6,8 +6,7 @@ import sys
 
 import click
 
-from ..sweep import SchedulerError, parse_velocities, sweep, table
-from ..sweep_figures import comparison_text
+from ..sweep import SchedulerError, comparison_text, parse_velocities, sweep, table
 from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
                       set_option, t_end_option)
 from .run import substeps_option, unsafe_option

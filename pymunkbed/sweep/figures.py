@@ -5,7 +5,8 @@ final positions saved per point). matplotlib, Agg.
 - ``snapshots.png``: the final bed at every grid velocity (the paper's Figs. 3, 5)
 - ``pressure_drop.png``: ΔP against velocity with the bed-weight plateau, the fixed-bed
   fit and the pressure-drop u_mf where they meet
-- ``fluids.png``: several fluids' bed-height curves on one axis
+- ``fluids.png``: several fluids' bed-height curves on one axis, titled with
+  :func:`~pymunkbed.sweep.report.comparison_text`
 """
 
 from __future__ import annotations
@@ -16,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .plotting import draw_bed, plt
+from ..plotting import draw_bed, plt
+from .report import comparison_text
 
 _COLORS = {"liquid": "#1f5fa8", "gas": "#c23b22"}
 
@@ -170,33 +172,6 @@ def pressure_drop_figure(res, path) -> Path:
         ax.set_xlim(v[v > 0].min() / 1.5, v.max() * 1.5)
     ax.legend(fontsize=6.5)
     return _save(fig, path)
-
-
-def comparison_text(results: dict) -> str:
-    """The paper's conclusion (liquid u_mf < gas u_mf) stated as this sweep measured it."""
-    if "liquid" not in results or "gas" not in results:
-        return ""
-    lq, gs = results["liquid"].report, results["gas"].report
-    sc = results["liquid"].scenario
-    if sc is not None and getattr(sc, "drag", "stokes") != "stokes":
-        # Bed drag laws: a gas bed of large particles bubbles rather than expands, so the
-        # lab's measure, the pressure drop, is the one to compare.
-        a, b = lq.get("u_mf_pressure"), gs.get("u_mf_pressure")
-        if a is None or b is None:
-            return "u_mf from ΔP: not reached for both fluids, so the paper's conclusion is not tested"
-        verdict = "lower" if a < b else "not lower"
-        return (f"measured from ΔP: u_mf(liquid) = {a:.4g} m/s, u_mf(gas) = {b:.4g} m/s: liquid {verdict}"
-                + (", as the paper concludes" if verdict == "lower" else ", unlike the paper"))
-    vmax = max(p["fluid_velocity"] for p in results["gas"].points)
-    if lq["u_mf"] is None:
-        return "liquid: not fluidized in the range, so the paper's conclusion is not tested"
-    if gs["u_mf"] is None:
-        return (f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s < {vmax:g} m/s < u_mf(gas) "
-                f"(the gas bed never fluidized up to {vmax:g} m/s; its Stokes v_t = "
-                f"{gs['stokes_terminal_velocity']:.4g} m/s): liquid lower, as the paper concludes")
-    verdict = "lower" if lq["u_mf"] < gs["u_mf"] else "not lower"
-    return (f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s, u_mf(gas) = {gs['u_mf']:.4g} m/s: "
-            f"liquid {verdict}" + (", as the paper concludes" if verdict == "lower" else ", unlike the paper"))
 
 
 def fluids_figure(results: dict, path) -> Path:

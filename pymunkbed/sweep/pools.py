@@ -1,0 +1,114 @@
+"""Where the points run: local worker processes, or a Dask distributed cluster.
+Both take a :class:`~pymunkbed.sweep.points._Job` and return a future of
+:func:`~pymunkbed.sweep.points.run_point`'s result."""
+
+from __future__ import annotations
+
+import signal
+from concurrent.futures import ProcessPoolExecutor
+
+from .. import __version__
+from .points import _Job, run_point
+
+#: What ``pip install`` line makes ``--scheduler`` work.
+DASK_EXTRA = "pip install 'pymunkbed[dask]'"
+
+
+class SchedulerError(RuntimeError):
+    """The Dask scheduler cannot be used: distributed is not installed, the
+    scheduler does not answer, or its workers cannot run this pymunkbed."""
+
+
+def _ignore_sigint() -> None:
+    # Workers leave Ctrl-C to the parent, which stops them; a point is either
+    # finished (point.json written) or not, never half-written.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _worker_version() -> str:
+    """This pymunkbed's version, asked of every Dask worker before a sweep."""
+    return __version__
+
+
+class _LocalPool:
+    """Points in local worker processes."""
+
+    def __init__(self, workers: int):
+        self.executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+
+    def submit(self, job: _Job):
+        return self.executor.submit(run_point, job)
+
+    def close(self) -> None:
+        self.executor.shutdown()
+
+    def stop(self) -> None:
+        """Cancel what has not started and stop the workers now (their points are
+        lost, the finished ones are on disk)."""
+        processes = list(getattr(self.executor, "_processes", {}).values())
+        self.executor.shutdown(wait=False, cancel_futures=True)
+        for proc in processes:
+            if proc.is_alive():
+                proc.terminate()
+        for proc in processes:
+            proc.join(timeout=5)
+
+
+class _DaskPool:
+    """Points on a Dask distributed cluster: ``scheduler`` is its address, or a
+    ``distributed.Client`` (left open at the end). ``timeout`` (s) bounds the connection."""
+
+    def __init__(self, scheduler, timeout: float = 10.0):
+        try:
+            import distributed
+        except ImportError:
+            raise SchedulerError(f"Dask's distributed is not installed: {DASK_EXTRA}") from None
+        if isinstance(scheduler, distributed.Client):
+            self.client, self.own = scheduler, False
+        else:
+            self.client, self.own = self._connect(distributed, scheduler, timeout), True
+        self._check_workers()
+        self.executor = self.client.get_executor(pure=False)
+
+    @staticmethod
+    def _connect(distributed, scheduler, timeout: float):
+        try:
+            # A malformed address is refused before a Client exists (a half-made one
+            # hangs on exit).
+            distributed.comm.resolve_address(str(scheduler))
+            return distributed.Client(str(scheduler), timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as err:
+            raise SchedulerError(f"cannot connect to the Dask scheduler at {scheduler}: "
+                                 f"{str(err).splitlines()[0] if str(err) else type(err).__name__}") from None
+
+    def _check_workers(self) -> None:
+        """Every worker must run this pymunkbed: its points would differ otherwise."""
+        try:
+            versions = self.client.run(_worker_version)
+        except Exception as err:  # a worker that cannot import pymunkbed fails to unpickle the call
+            self.close()
+            raise SchedulerError(f"the cluster's workers cannot run pymunkbed ({type(err).__name__}: {err}): "
+                                 f"install pymunkbed {__version__} on every worker") from None
+        other = {addr: v for addr, v in versions.items() if v != __version__}
+        if other:
+            self.close()
+            addr, v = next(iter(other.items()))
+            raise SchedulerError(f"worker {addr} runs pymunkbed {v}, this is {__version__}: "
+                                 "install the same version on every worker")
+
+    def threads(self) -> int:
+        return sum(self.client.nthreads().values())
+
+    def submit(self, job: _Job):
+        return self.executor.submit(run_point, job)
+
+    def close(self) -> None:
+        if getattr(self, "executor", None) is not None:
+            self.executor.shutdown(wait=True)
+        if self.own:
+            self.client.close()
+
+    def stop(self) -> None:
+        self.executor.shutdown(wait=False)  # cancels the points not finished
+        if self.own:
+            self.client.close()

@@ -1,0 +1,183 @@
+"""The sweep driver: each fluid's grid, then the ``--refine`` rounds, on a
+pool of workers, every point written as it finishes."""
+
+from __future__ import annotations
+
+import os
+from concurrent.futures import FIRST_COMPLETED, wait
+from concurrent.futures.process import BrokenProcessPool
+from pathlib import Path
+from typing import Callable
+
+from .. import __version__
+from ..scenario import Scenario, ScenarioError
+from .analysis import REFINE_MAX_ROUNDS
+from .points import _Job, _write_point
+from .pools import SchedulerError, _DaskPool, _LocalPool
+from .report import SweepResult, _Fluid
+
+
+def sweep(
+    scenario: Scenario,
+    fluids: list[str] | tuple[str, ...] | None = None,
+    velocities: list[float] | tuple[float, ...] | None = None,
+    *,
+    t_end: float | None = None,
+    dt: float | None = None,
+    engine: str | None = None,
+    substeps: int | str | None = None,
+    unsafe: bool = False,
+    workers: int | None = None,
+    scheduler=None,
+    out: str | Path = "runs/sweep",
+    refine: bool = False,
+    force: bool = False,
+    figures: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+    on_warning: Callable[[str], None] | None = None,
+) -> dict[str, SweepResult]:
+    """Sweep every fluid over ``velocities`` (m/s; default ``[flow] velocities``)
+    and return a :class:`SweepResult` per fluid. ``t_end`` and ``dt`` are in s.
+
+    Points run in ``workers`` processes (default: every core) and are written
+    as they finish. With ``scheduler`` (a Dask scheduler address such as
+    ``"tcp://host:8786"``, or a ``distributed.Client``) they run on that cluster
+    instead, and ``workers`` defaults to its thread count; the files written are
+    the same. ``substeps`` and ``unsafe`` are passed to every
+    :func:`pymunkbed.runner.run`: settings the stability check refuses raise
+    :class:`ScenarioError` before any point runs, unless ``unsafe`` (then one
+    :class:`~pymunkbed.runner.StabilityWarning` per fluid, or ``on_warning(message)``).
+    ``refine`` then bisects each fluid's bracket, one round of ``workers``
+    points at a time, until it is narrower than 0.1 % of u_mf. ``force``
+    recomputes finished points. ``figures`` draws bed_height.png,
+    snapshots.png and pressure_drop.png per fluid, and fluids.png in ``out``
+    when there are several. ``progress(done, total)`` counts points.
+    Raises :class:`SchedulerError` when the scheduler cannot be used.
+    """
+    names = _fluid_names(scenario, fluids)
+    grid = tuple(sorted(set(float(v) for v in (velocities if velocities else scenario.velocities))))
+    t_end = scenario.t_end if t_end is None else float(t_end)
+    if not t_end > 0:
+        raise ScenarioError(f"{scenario.source}: [run] t_end: must be positive, got {t_end!r}")
+    engine = engine or scenario.engine
+    root = Path(out)
+    # Every fluid and grid point is checked (and finished points reused) before a pool starts.
+    states = {name: _Fluid(scenario, name, t_end, dt, engine, root, substeps, unsafe, on_warning) for name in names}
+    jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
+    pool, workers = _pool(scheduler, workers, refine, len(jobs))
+
+    for st in states.values():
+        st.points_dir.mkdir(parents=True, exist_ok=True)
+    total = len(grid) * len(states)
+    count = _Progress(progress, total - len(jobs), total)
+    try:
+        for st in states.values():
+            st.write_csv()
+        pending = {pool.submit(j): j for j in jobs}
+        while pending or refine:
+            if not pending:
+                new = _refine_round(states, workers, force)
+                if not new:
+                    break
+                pending = {pool.submit(j): j for j in new}
+                count.more(len(new))
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for fut in finished:
+                _finish(states, pending.pop(fut), fut)
+                count.one_done()
+    except BaseException as err:
+        if _stopped(err):
+            # What finished is on disk; say so in the report.
+            for st in states.values():
+                st.write_csv()
+                st.write_report(refine, complete=False)
+        pool.stop()
+        raise
+    pool.close()
+
+    results = {}
+    for name, st in states.items():
+        rep = st.write_report(refine, complete=True)
+        results[name] = SweepResult(name, st.folder, st.sorted_points(), rep, st.computed, st.reused, scenario)
+    if figures:
+        from .figures import write_figures  # matplotlib, only when drawing
+
+        write_figures(results, root)
+    return results
+
+
+def _fluid_names(scenario: Scenario, fluids) -> list[str]:
+    """The fluids to sweep (default: every one in the scenario), each once."""
+    names = list(fluids) if fluids else list(scenario.fluids)
+    if not names:
+        raise ScenarioError(f"{scenario.source}: [fluids]: no fluid defined, nothing to sweep")
+    for name in names:
+        if scenario.fluid(name) is None:
+            raise ScenarioError(f"{scenario.source}: a sweep needs a fluid, got {name!r}")
+    return list(dict.fromkeys(names))
+
+
+def _pool(scheduler, workers: int | None, refine: bool, n_jobs: int):
+    """``(pool, workers)``: the pool the points run on, and the points per refine round."""
+    if scheduler is not None:
+        pool = _DaskPool(scheduler)
+        return pool, max(1, int(workers or pool.threads() or os.cpu_count() or 1))
+    workers = max(1, int(workers or os.cpu_count() or 1))
+    # Without --refine no point comes after the grid: start no more processes than it needs.
+    return _LocalPool(workers if refine else min(workers, max(1, n_jobs))), workers
+
+
+def _refine_round(states: dict[str, _Fluid], workers: int, force: bool) -> list[_Job]:
+    """The next refinement round: ``workers`` velocities inside each fluid's open
+    bracket, for at most :data:`REFINE_MAX_ROUNDS` rounds. [] when none is left."""
+    while True:
+        known = _point_count(states)
+        new = []
+        for st in states.values():
+            refined = sum(1 for p in st.points.values() if p["kind"] == "refine")
+            if refined // workers >= REFINE_MAX_ROUNDS:
+                continue
+            new += [j for v in st.refine_targets(workers) if (j := st.job(v, "refine", force))]
+        if new or _point_count(states) == known:
+            return new
+        # Finished points on disk were reused and moved a bracket: ask again.
+
+
+def _point_count(states: dict[str, _Fluid]) -> int:
+    return sum(len(st.points) for st in states.values())
+
+
+def _finish(states: dict[str, _Fluid], job: _Job, fut) -> None:
+    """Put a finished point's files in place and rewrite its fluid's sweep.csv."""
+    point, files = fut.result()
+    if point.get("pymunkbed_version") != __version__:
+        raise SchedulerError(f"a worker runs pymunkbed {point.get('pymunkbed_version')}, "
+                             f"this is {__version__}: install the same version on every worker")
+    st = states[job.fluid]
+    st.add(_write_point(Path(job.folder), point, files))
+    st.write_csv()
+
+
+def _stopped(err: BaseException) -> bool:
+    """Ctrl-C, or workers lost: the sweep stops part-way, with its finished points kept."""
+    return isinstance(err, (KeyboardInterrupt, BrokenProcessPool)) or type(err).__name__ == "KilledWorker"
+
+
+class _Progress:
+    """Points ``done`` of ``total``, told to ``callback(done, total)`` at every change."""
+
+    def __init__(self, callback: Callable[[int, int], None] | None, done: int, total: int):
+        self.callback, self.done, self.total = callback, done, total
+        self._tell()
+
+    def more(self, n: int) -> None:
+        self.total += n
+        self._tell()
+
+    def one_done(self) -> None:
+        self.done += 1
+        self._tell()
+
+    def _tell(self) -> None:
+        if self.callback:
+            self.callback(self.done, self.total)

@@ -10,9 +10,12 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from pymunkbed import engines
 from pymunkbed.cli import main
+from pymunkbed.engines.spring_dashpot import SpringDashpotEngine
 from pymunkbed.scenario import load_scenario
-from pymunkbed.tradeoff import COLUMNS, OBSERVABLES, Setting, bounce_restitution, floor_scene, pair_scene, pareto_front
+from pymunkbed.tradeoff import (COLUMNS, OBSERVABLES, QUICK, Setting, bounce_restitution, floor_scene, grid, pair_scene,
+                                pareto_front)
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +101,34 @@ def test_semi_implicit_restitution_error_falls_with_dt():
     t_c = floor_scene(sc).contact_duration()
     refs = {"floor": floor_scene(sc).restitution_wall(), "pair": pair_scene(sc).restitution_pair()}
     for kind, ref in refs.items():
-        errs = [np.abs(bounce_restitution(Setting("spring-dashpot", t_c / n, integrator="semi-implicit-euler"), sc,
+        errs = [np.abs(bounce_restitution(Setting("spring-dashpot", t_c / n, {"integrator": "semi-implicit-euler"}), sc,
                                           kind, phases=8) / ref - 1).max() for n in (10, 50, 200)]
         assert errs[0] > errs[1] > errs[2], (kind, errs)
         assert errs[2] < errs[0] / 4, (kind, errs)
+
+
+class _Twin(SpringDashpotEngine):
+    """spring-dashpot under another name, with a grid of its own."""
+
+    section = "twin_engine"
+
+    @classmethod
+    def fidelity_settings(cls, scene, quick):
+        return [{"options": {"integrator": "velocity-verlet"}, "dt": scene.contact_duration() / 30}]
+
+
+def test_grid_is_every_registered_engines_fidelity_settings():
+    sc = load_scenario()
+    engines.register("twin", _Twin)
+    try:
+        settings = grid(sc, QUICK)
+        scene = floor_scene(sc)
+        assert {s.engine for s in settings} == set(engines.available())
+        for name in engines.available():
+            declared = engines.get(name).fidelity_settings(scene, True)
+            got = [s for s in settings if s.engine == name]
+            assert [(s.options, s.dt) for s in got] == [(d["options"], d["dt"]) for d in declared], name
+        twin = next(s for s in settings if s.engine == "twin")
+        assert twin.name == "twin velocity-verlet" and not twin.reference
+    finally:
+        engines._REGISTRY.pop("twin")

@@ -31,7 +31,7 @@ def test_validate_quick_passes_and_writes_files(tmp_path):
 
 
 def test_validate_exits_1_when_a_check_fails(tmp_path, monkeypatch):
-    monkeypatch.setitem(validate_module.TOLERANCES, "stokes_rise", {"pymunk": 1e-9, "spring-dashpot": 1e-9})
+    monkeypatch.setitem(validate_module.TOLERANCES, "stokes_rise", 1e-9)
     result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
     assert result.exit_code == 1, result.output
     assert "FAIL" in result.output

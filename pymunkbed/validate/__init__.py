@@ -1,0 +1,64 @@
+"""Canonical cases on every engine, checked against analytic results and each other.
+
+:func:`validate` is what ``pymunkbed validate`` calls::
+
+    from pymunkbed.validate import validate
+    records = validate(quick=True, out="runs/validate")
+    [r for r in records if not r["passed"]]
+
+Each record: ``case``, ``engine``, ``measured``, ``expected``, ``tolerance``
+(relative unless ``mode`` says otherwise), ``passed``, ``units``, ``note``.
+Every case starts from the paper's scenario (paper.toml) and places the particles
+itself where the case needs it (:mod:`pymunkbed.cases`); :mod:`.checks` holds the
+cases and their tolerances, :mod:`.figures` the report.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+from ..cases import (FLUIDIZED_RISE, bisect_fluidization, floor_bounce, minimum_fluidization, one_particle,
+                     pair_bounce, place, stokes_rise_exact)
+from ..results import jsonable, write_atomic, write_json
+from .checks import (BED_LAWS, EULER_TABLE, TOLERANCES, case_bed_drag, case_bed_height, case_euler,
+                     case_expansion, case_floor_bounce, case_pair, case_resting_overlap, case_stokes_rise,
+                     case_u_mf, euler_gain, fluidization_curve, record)
+from .figures import bed_figure, figure, markdown
+
+
+def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
+    """Run every case; with ``out``, write validate.md, validate.json, validate.png and
+    validate_beds.png there. Returns the records; the suite passed if every
+    ``record["passed"]`` is not False."""
+    curves, traces, sweep, beds, records, timing = {}, {}, {}, {}, [], {}
+    cases = (
+        ("floor bounce", lambda: case_floor_bounce(quick)),
+        ("pair", lambda: case_pair(quick)),
+        ("resting overlap", lambda: case_resting_overlap(quick)),
+        ("stokes rise", lambda: case_stokes_rise(quick, curves)),
+        ("bed height", lambda: case_bed_height(quick)),
+        ("u_mf", lambda: case_u_mf(quick, traces)),
+        ("euler", lambda: case_euler(quick, sweep)),
+        ("bed drag", lambda: case_bed_drag(quick, beds)),
+        ("expansion", lambda: case_expansion(quick, beds)),
+    )
+    for label, fn in cases:
+        t0 = time.perf_counter()
+        records.extend(fn())
+        timing[label] = time.perf_counter() - t0
+    if out is not None:
+        out = Path(out)
+        out.mkdir(parents=True, exist_ok=True)
+        write_json(out / "validate.json", jsonable({"quick": quick, "records": records, "wall_time_s": timing}))
+        write_atomic(out / "validate.md", markdown(records, quick))
+        figure(curves, traces, sweep, out / "validate.png")
+        bed_figure(beds, out / "validate_beds.png")
+    return records
+
+
+__all__ = ["validate", "TOLERANCES", "EULER_TABLE", "BED_LAWS", "FLUIDIZED_RISE", "record", "markdown", "figure",
+           "bed_figure", "floor_bounce", "pair_bounce", "one_particle", "place", "stokes_rise_exact",
+           "bisect_fluidization", "minimum_fluidization", "euler_gain", "fluidization_curve",
+           "case_floor_bounce", "case_pair", "case_resting_overlap", "case_stokes_rise", "case_bed_height",
+           "case_u_mf", "case_euler", "case_bed_drag", "case_expansion"]

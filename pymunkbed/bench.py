@@ -8,13 +8,13 @@ compiles any kernels, then times ``advance`` alone.
 
 from __future__ import annotations
 
-import json
 import time
 from pathlib import Path
 
 import numpy as np
 
 from . import engines as registry
+from .results import write_json
 from .runner import choose_engine
 from .scenario import load_scenario
 from .scene import build_scene
@@ -87,7 +87,7 @@ def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | N
     }
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
-        (Path(out) / "bench.json").write_text(json.dumps(result, indent=2) + "\n")
+        write_json(Path(out) / "bench.json", result)
     return result
 
 

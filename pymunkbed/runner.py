@@ -19,8 +19,7 @@ from typing import Callable
 import numpy as np
 
 from . import __version__, engines, metrics, stability
-from .reporters import COLUMNS, Progress, Snapshot, Summary, Timeseries
-from .results import json_default  # noqa: F401  (kept importable from here)
+from .reporters import Progress, Snapshot, Summary, Timeseries
 from .scenario import Scenario, ScenarioError
 from .scene import Scene, build_scene
 from .simulation import Simulation
@@ -29,7 +28,8 @@ from .stability import MAX_SUBSTEPS
 
 @dataclass
 class RunResult:
-    """What a run produced. ``timeseries`` maps each of :data:`COLUMNS` to an
+    """What a run produced. ``timeseries`` maps each of
+    :data:`pymunkbed.reporters.COLUMNS` to an
     array; ``summary`` is what ``summary.json`` holds; ``positions`` is the
     final state (N, 2) in m. ``status`` is ``"ok"`` or ``"failed"``."""
 

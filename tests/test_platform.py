@@ -170,3 +170,20 @@ def test_engines_declare_their_limits_so_stability_names_none():
     assert pm.wall_reach == pytest.approx(2 * scene.diameter) and not pm.resolves_contacts
     assert sd.wall_reach == pytest.approx(scene.radius.min()) and sd.explicit_drag
     assert math.isclose(sd.contact_step(10.0, 0.1, 1e-3)[0, 1], 1e-3)
+
+
+def test_an_installed_package_registers_its_engine_through_the_entry_point_group(tmp_path, monkeypatch):
+    # A distribution on sys.path that declares [pymunkbed.engines] in its entry points.
+    (tmp_path / "ep_engine_pkg.py").write_text(
+        "from pymunkbed.engines.base import Engine\n\nclass EntryPointEngine(Engine):\n    section = 'ep_engine'\n")
+    info = tmp_path / "ep_engine_pkg-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-engine-pkg\nVersion: 0.1\n")
+    (info / "entry_points.txt").write_text("[pymunkbed.engines]\nep-engine = ep_engine_pkg:EntryPointEngine\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(engines, "_loaded", False)
+    try:
+        assert "ep-engine" in engines.available()
+        assert engines.get("ep-engine").section == "ep_engine"
+    finally:
+        engines.unregister("ep-engine")

@@ -1,4 +1,4 @@
-"""``pymunkbed validate``: the canonical cases on both engines."""
+"""``pymunkbed validate``: the canonical cases on every engine."""
 
 from __future__ import annotations
 
@@ -12,7 +12,7 @@ import click
 @click.option("--out", type=click.Path(file_okay=False), default="runs/validate", show_default=True,
               help="Folder for validate.md, validate.json and validate.png.")
 def validate_command(quick, out):
-    """Check both engines against analytic results and each other; exit 1 if any check fails."""
+    """Check every engine against analytic results and each other; exit 1 if any check fails."""
     from ..validate import validate  # local import: numba compiles on first use
 
     records = validate(quick=quick, out=out)

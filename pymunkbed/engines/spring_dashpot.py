@@ -298,7 +298,7 @@ class SpringDashpotEngine(Engine):
     options = (
         Option("dt", "dt_or_auto", "auto", "time step, s, or \"auto\": t_c / steps_per_contact", init=False),
         Option("integrator", INTEGRATORS, DEFAULT_INTEGRATOR,
-               f"spring-dashpot integrator (default: [spring_dashpot] integrator)", flag="--integrator"),
+               "spring-dashpot integrator (default: [spring_dashpot] integrator)", flag="--integrator"),
         Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",
                init=False),
     )

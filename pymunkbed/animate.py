@@ -17,8 +17,9 @@ from matplotlib.animation import PillowWriter
 
 from . import metrics
 from .plotting import draw_bed, plt
+from .operations import SteadyState
 from .runner import prepare
-from .scenario import Scenario
+from .scenario import STOPS, Scenario, ScenarioError
 from .simulation import Reporter
 
 
@@ -67,12 +68,17 @@ def animate(
     substeps: int | str | None = None,
     unsafe: bool = False,
     on_warning: Callable[[str], None] | None = None,
+    until: str | None = None,
     **options,
 ) -> dict:
     """Write a GIF of ``frames`` evenly spaced states from t = 0 to ``t_end`` (s).
     Returns ``{"path", "frames", "t_reached", "reason"}``; ``reason`` is why the
     engine stopped early (a particle non-finite or outside the box), else None.
-    ``options`` are the engine's own, as for :func:`pymunkbed.runner.run`."""
+    ``options`` are the engine's own, and ``until`` when to stop, as for
+    :func:`pymunkbed.runner.run`; a run that stops steady ends the GIF there."""
+    until = scenario.stop if until is None else until
+    if until not in STOPS:
+        raise ScenarioError(f"--until: must be one of {', '.join(STOPS)}, got {until!r}")
     # The same input and stability checks as a run: an unstable scene is refused here too.
     prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps,
                    unsafe=unsafe, on_warning=on_warning, **options)
@@ -89,8 +95,10 @@ def animate(
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):
         grab = Frames(writer, discs, title, scene, step, steps, frames, progress)
-        sim = prep.simulation(reporters=[grab])
+        steady = [SteadyState(scene, step / prep.substeps, prep.t_end)] if until == "steady" else []
+        sim = prep.simulation(operations=steady, reporters=[grab])
         sim.run(steps)
         sim.finish()
     plt.close(fig)
-    return {"path": str(out), "frames": grab.written, "t_reached": sim.done * step, "reason": sim.reason}
+    return {"path": str(out), "frames": grab.written, "t_reached": sim.done * step, "reason": sim.reason,
+            "steady": bool(steady) and sim.stopped_by is steady[0]}

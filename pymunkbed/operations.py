@@ -61,3 +61,81 @@ class DragRefresh(Operation):
     def apply(self, sim) -> None:
         k, u = self.drag.coefficients(sim.engine.positions(), sim.engine.velocities())
         sim.engine.set_drag(k, u)
+
+
+#: Stationary means: over the window, the drift between its two halves and the standard
+#: deviation stay below this fraction of each observable's scale.
+STEADY_TOLERANCE = 1e-2
+#: The window spans this many relaxation times …
+STEADY_RELAXATION_TIMES = 10.0
+#: … sampled this many times.
+STEADY_SAMPLES = 20
+
+
+def relaxation_time(scene) -> float:
+    """The time (s) in which the bed forgets a disturbance: the shorter of the drag
+    relaxation time τ_p = m/K and the contact's damping time 2m/γ (the slower
+    decaying wall contact, m* = m). Infinite with no drag and no damping."""
+    tau_p = scene.relaxation_time()
+    m = float(scene.mass.max())
+    damping = 2 * m / scene.damping if scene.damping > 0 else math.inf
+    return min(tau_p if tau_p is not None else math.inf, damping)
+
+
+class SteadyState(Operation):
+    """Stops the run once the bed is stationary (``--until steady``).
+
+    Every ``every`` engine steps it records the observables: mean and max centre
+    height (m), kinetic energy (J) and the pressure drop (Pa). Over the last
+    :data:`STEADY_SAMPLES` records, a window of :data:`STEADY_RELAXATION_TIMES` ×
+    :func:`relaxation_time` (at least that many steps), the bed is steady when for
+    each observable both the drift (the difference of the means of the window's two
+    halves), that drift carried on to t_end (its rate times the time left), and
+    the standard deviation are below ``tolerance`` × its scale: the
+    largest diameter d for heights, the bed's weight over one diameter M g' d for
+    the kinetic energy (g' = g (1 − ρ_f/ρ_p)), the bed weight over the
+    cross-section for ΔP. ``since`` (s) is then the window's start and ``means``
+    the observables' means over it."""
+
+    NAMES = ("mean_height", "max_height", "kinetic_energy", "pressure_drop")
+
+    def __init__(self, scene, dt: float, t_end: float, tolerance: float = STEADY_TOLERANCE):
+        self.scene, self.dt, self.tolerance, self.t_end = scene, float(dt), float(tolerance), float(t_end)
+        window = min(STEADY_RELAXATION_TIMES * relaxation_time(scene), t_end / 2)
+        self.every = max(1, int(round(window / STEADY_SAMPLES / self.dt)))
+        self.window = self.every * STEADY_SAMPLES * self.dt  # s
+        d = scene.diameter
+        rho_f = scene.fluid.density if scene.fluid else 0.0
+        g_eff = scene.gravity * (1 - rho_f / scene.particle_density)
+        weight = float(scene.mass.sum()) * g_eff
+        energy = weight * d if weight > 0 else float(scene.mass.sum()) * (d / self.window) ** 2
+        pressure = scene.bed_weight_pressure() if scene.drag is not None else 0.0
+        self.scales = np.array([d, d, energy, pressure])
+        self.rows: list[tuple] = []
+        self.since: float | None = None
+        self.means: dict | None = None
+
+    def observe(self, pos, vel) -> tuple:
+        from . import metrics  # observables are the metrics' own
+
+        s = self.scene
+        return (metrics.mean_height(pos), metrics.max_height(pos), metrics.kinetic_energy(s.mass, vel),
+                metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos))
+
+    def apply(self, sim) -> bool:
+        self.rows.append((sim.t,) + self.observe(sim.positions(), sim.velocities()))
+        if len(self.rows) <= STEADY_SAMPLES:  # a full window after the first record
+            return False
+        last = np.array(self.rows[-STEADY_SAMPLES:])
+        values = last[:, 1:]
+        half = STEADY_SAMPLES // 2
+        drift = np.abs(values[half:].mean(axis=0) - values[:half].mean(axis=0))
+        # A slow creep passes the window but not the rest of the run: carry it on to t_end.
+        carried = drift / (last[half, 0] - last[0, 0]) * max(0.0, self.t_end - sim.t)
+        spread = values.std(axis=0)
+        limit = self.tolerance * self.scales
+        if not bool(np.all((drift <= limit) & (carried <= limit) & (spread <= limit))):
+            return False
+        self.since = float(last[0, 0])
+        self.means = dict(zip(self.NAMES, values.mean(axis=0).tolist()))
+        return True

@@ -19,8 +19,9 @@ from typing import Callable
 import numpy as np
 
 from . import __version__, engines, metrics, stability
+from .operations import SteadyState
 from .reporters import Progress, Snapshot, Summary, Timeseries
-from .scenario import Scenario, ScenarioError
+from .scenario import STOPS, Scenario, ScenarioError
 from .scene import Scene, build_scene
 from .simulation import Simulation
 from .stability import MAX_SUBSTEPS
@@ -195,6 +196,7 @@ def run(
     substeps: int | str | None = None,
     unsafe: bool = False,
     on_warning: Callable[[str], None] | None = None,
+    until: str | None = None,
     **options,
 ) -> RunResult:
     """Run one scene and return its :class:`RunResult`.
@@ -213,7 +215,16 @@ def run(
     N, or ``"auto"`` for the smallest N that passes) makes the engine take N steps
     of dt/N per dt. ``unsafe=True`` runs anyway, with a :class:`StabilityWarning`
     (or ``on_warning(message)`` if given).
+
+    ``until`` (default ``[run] stop``) is ``"t_end"``, the paper's protocol, or
+    ``"steady"``: stop once the bed is stationary
+    (:class:`~pymunkbed.operations.SteadyState`), t_end staying the upper bound.
+    The summary's averages are then over the steady window instead of the run's
+    last fifth, and ``stopped`` says which it was.
     """
+    until = scenario.stop if until is None else until
+    if until not in STOPS:
+        raise ScenarioError(f"--until: must be one of {', '.join(STOPS)}, got {until!r}")
     prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, substeps=substeps,
                    unsafe=unsafe, on_warning=on_warning, **options)
     steps = int(round(prep.t_end / prep.dt))
@@ -224,13 +235,14 @@ def run(
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
+    steady = SteadyState(prep.scene, prep.dt / prep.substeps, prep.t_end) if until == "steady" else None
     series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
-    summary = Summary(lambda sim: _summary(scenario, prep, sim, series.arrays(), seed, unsafe),
+    summary = Summary(lambda sim: _summary(scenario, prep, sim, series.arrays(), seed, unsafe, steady),
                       out_dir / "summary.json" if out_dir else None)
     reporters = [series] + ([Progress(progress, per_sample, steps)] if progress else []) + [summary]
     if out_dir is not None and snapshot:
         reporters.append(Snapshot(out_dir / "snapshot.png", summary))
-    sim = prep.simulation(reporters=reporters)
+    sim = prep.simulation(operations=[steady] if steady else [], reporters=reporters)
     try:
         sim.run(steps)
     finally:
@@ -239,14 +251,25 @@ def run(
     return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene)
 
 
-def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed, unsafe: bool) -> dict:
+def _stopped(sim: Simulation, steady: SteadyState | None) -> str:
+    if sim.reason:
+        return "interrupted" if sim.reason == "interrupted" else "failed"
+    return "steady" if steady is not None and sim.stopped_by is steady else "t_end"
+
+
+def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed, unsafe: bool,
+             steady: SteadyState | None = None) -> dict:
     """What ``summary.json`` holds: the run's settings, its status and the averages
-    of the last fifth of the run (SI)."""
+    of the last fifth of the run, or of the steady window where it stopped steady (SI)."""
     scene, choice, findings, refused = prep.scene, prep.choice, prep.findings, prep.refused
     pos = sim.positions()
     engine_dt = sim.engine.dt
     fl = scene.fluid
+    stopped = _stopped(sim, steady)
     late = ts["t"] >= 0.8 * sim.t - 1e-12
+    means = {k: float(np.mean(ts[k][late])) for k in ("mean_height", "max_height", "pressure_drop")}
+    if stopped == "steady":
+        means = {k: steady.means[k] for k in means}
     return {
         "status": "failed" if sim.reason else "ok",
         "reason": sim.reason,
@@ -260,13 +283,18 @@ def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed
         "engine_dt": engine_dt,
         "t_end": prep.t_end,
         "t_reached": sim.t,
+        "stopped": stopped,
+        "until": "steady" if steady is not None else "t_end",
+        "steady": None if steady is None else stopped == "steady",
+        "averaged_over": ([steady.since, sim.t] if stopped == "steady"
+                          else [float(ts["t"][late][0]) if late.any() else sim.t, sim.t]),
         "steps": sim.done,
         "seed": scenario.particles.seed if seed is None else seed,
         "n_particles": scene.n,
         "n_in_box": int(metrics.in_box(pos, scene.width, scene.height).sum()),
-        "mean_height": float(np.mean(ts["mean_height"][late])),
-        "max_height": float(np.mean(ts["max_height"][late])),
-        "pressure_drop": float(np.mean(ts["pressure_drop"][late])),
+        "mean_height": means["mean_height"],
+        "max_height": means["max_height"],
+        "pressure_drop": means["pressure_drop"],
         "max_overlap": float(np.nanmax(ts["max_overlap"])),
         "wall_time_s": sim.wall,
         "stiffness": scene.stiffness,
@@ -311,5 +339,7 @@ def one_line(summary: dict) -> str:
         f"mean height {s['mean_height']:.4g} m, max {s['max_height']:.4g} m, "
         f"{s['n_in_box']}/{s['n_particles']} in box, max overlap {100 * s['max_overlap']:.2f}% d, "
         f"{s['steps']} steps in {s['wall_time_s']:.2f} s"
+        + (f", steady from t = {s['averaged_over'][0]:.3g} s" if s.get("stopped") == "steady" else "")
+        + (", not steady by t_end" if s.get("steady") is False and s["status"] == "ok" else "")
         + engines.get(s["engine"]).summary_note(s)
     )

@@ -18,6 +18,11 @@ from pathlib import Path
 from typing import Any
 
 PACKINGS = ("lattice", "random", "explicit")
+STOPS = ("t_end", "steady")  # [run] stop: at t_end (the paper's protocol), or once the bed is steady
+
+# Keys added after the first release, at the default that leaves every result as it
+# was: left out of the digest there, so digests (and the caches they key) stay valid.
+_LATER_DEFAULTS = {("run", "stop"): "t_end"}
 NO_FLUID = "none"
 
 
@@ -66,6 +71,7 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "dt": ("pos", True, None),
         "t_end": ("pos", True, None),
         "sample_interval": ("pos", False, None),
+        "stop": (STOPS, False, "t_end"),
         "engine": ("engine", False, None),  # None: pymunkbed.engines.DEFAULT
     },
 }
@@ -150,6 +156,7 @@ class Scenario:
     t_end: float
     sample_interval: float
     engine: str
+    stop: str = "t_end"
     engine_sections: dict[str, dict] = dataclasses.field(repr=False, compare=False, default_factory=dict)
     raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
 
@@ -179,7 +186,11 @@ class Scenario:
 
     def digest(self) -> str:
         """A short hash of the resolved inputs, to key cached results."""
-        text = json.dumps(self.raw, sort_keys=True, default=str)
+        raw = {sec: dict(t) if isinstance(t, dict) else t for sec, t in self.raw.items()}
+        for (sec, key), default in _LATER_DEFAULTS.items():
+            if raw.get(sec, {}).get(key) == default:
+                del raw[sec][key]
+        text = json.dumps(raw, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     def with_overrides(self, *assignments: str) -> Scenario:
@@ -373,6 +384,7 @@ def _build(raw: dict, source: str) -> Scenario:
         t_end=run["t_end"],
         sample_interval=run["sample_interval"],
         engine=run["engine"],
+        stop=run["stop"],
         engine_sections={section: values[section] for section in schema if section not in _SCHEMA},
         raw=resolved,
     )

@@ -18,7 +18,7 @@ def test_animate_cli_writes_gif(tmp_path):
 
 def test_animate_api_frames_and_time(tmp_path):
     info = animate(load_scenario(), "gas", 10.0, t_end=0.5, frames=4, out=tmp_path / "g.gif")
-    assert info == {"path": str(tmp_path / "g.gif"), "frames": 4, "t_reached": 0.5, "reason": None}
+    assert info == {"path": str(tmp_path / "g.gif"), "frames": 4, "t_reached": 0.5, "reason": None, "steady": False}
     from PIL import Image
 
     with Image.open(tmp_path / "g.gif") as im:

@@ -8,7 +8,7 @@ import click
 
 from ..animate import animate
 from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
-                      set_option, t_end_option, velocity_option)
+                      set_option, t_end_option, until_option, velocity_option)
 from .run import substeps_option, unsafe_option
 
 
@@ -17,6 +17,7 @@ from .run import substeps_option, unsafe_option
 @click.option("--fluid", help="Fluid name from the scenario, or 'none' (default: [flow] fluid).")
 @velocity_option
 @t_end_option
+@until_option
 @dt_option
 @engine_option
 @click.option("--frames", type=click.IntRange(2, 500), default=80, show_default=True, help="Frames in the GIF.")
@@ -25,7 +26,7 @@ from .run import substeps_option, unsafe_option
 @substeps_option
 @unsafe_option
 @set_option
-def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, substeps, unsafe, assignments):
+def animate_command(scenario, fluid, velocity, t_end, until, dt, engine, frames, out, substeps, unsafe, assignments):
     """Write a GIF of one run of SCENARIO (default the paper's Table 1) at one fluid velocity."""
     sc = load(scenario, assignments)
     if t_end is not None and not t_end > 0:
@@ -36,11 +37,12 @@ def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, s
     with bad_input():
         try:
             info = animate(sc, fluid, velocity, t_end=t_end, dt=dt, engine=engine, frames=frames, out=out,
-                           progress=update, substeps=substeps, unsafe=unsafe,
+                           progress=update, substeps=substeps, unsafe=unsafe, until=until,
                            on_warning=lambda m: click.echo(f"warning: {m}", err=True))
         finally:
             close()
     head = f"FAILED: stopped early: {info['reason']} | " if info["reason"] else ""
-    click.echo(f"{head}wrote {out}: {info['frames']} frames, t = 0–{info['t_reached']:g} s")
+    steady = " (stopped: the bed is steady)" if info.get("steady") else ""
+    click.echo(f"{head}wrote {out}: {info['frames']} frames, t = 0–{info['t_reached']:g} s{steady}")
     if info["reason"]:
         sys.exit(1)

@@ -10,7 +10,7 @@ from contextlib import contextmanager
 import click
 
 from .. import engines
-from ..scenario import ScenarioError, load_scenario
+from ..scenario import STOPS, ScenarioError, load_scenario
 
 
 class BadInput(click.ClickException):
@@ -71,6 +71,12 @@ class EngineName(click.ParamType):
 
 
 engine_option = click.option("--engine", type=EngineName(), help="Engine (default: [run] engine).")
+
+
+until_option = click.option(
+    "--until", type=click.Choice(STOPS),
+    help="Stop at t_end (the paper's protocol), or once the bed is steady, t_end staying the upper bound "
+         "(default: [run] stop).")
 
 
 def _flag_type(kind):

@@ -8,7 +8,7 @@ import click
 
 from ..runner import one_line, run
 from .options import (bad_input, dt_option, engine_flags, engine_option, load, own_options, progress_bar,
-                      scenario_argument, seed_option, set_option, t_end_option, velocity_option)
+                      scenario_argument, seed_option, set_option, t_end_option, until_option, velocity_option)
 
 
 def _substeps(ctx, param, value):
@@ -38,6 +38,7 @@ unsafe_option = click.option(
 @click.option("--fluid", help="Fluid name from the scenario, or 'none' (default: [flow] fluid).")
 @velocity_option
 @t_end_option
+@until_option
 @dt_option
 @seed_option
 @engine_option
@@ -47,7 +48,7 @@ unsafe_option = click.option(
 @click.option("--out", type=click.Path(file_okay=False), default="runs/run", show_default=True,
               help="Folder for summary.json, timeseries.csv and snapshot.png.")
 @set_option
-def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, engine_options, substeps, unsafe, out,
+def run_command(scenario, fluid, velocity, t_end, until, dt, seed, engine, engine_options, substeps, unsafe, out,
                 assignments):
     """Run one scene: SCENARIO (a TOML file; default the paper's Table 1) at one fluid velocity.
 
@@ -61,7 +62,7 @@ def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, engine_optio
     with bad_input():
         try:
             result = run(sc, fluid, velocity, t_end=t, dt=dt, seed=seed, engine=engine, out=out,
-                         progress=update, substeps=substeps, unsafe=unsafe,
+                         progress=update, substeps=substeps, unsafe=unsafe, until=until,
                          on_warning=lambda m: click.echo(f"Warning: {m}", err=True), **options)
         finally:
             close()

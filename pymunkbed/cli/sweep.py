@@ -8,7 +8,7 @@ import click
 
 from ..sweep import SchedulerError, comparison_text, parse_velocities, sweep, table
 from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
-                      set_option, t_end_option)
+                      set_option, t_end_option, until_option)
 from .run import substeps_option, unsafe_option
 
 
@@ -27,6 +27,7 @@ def _velocities(ctx, param, value):
 @click.option("--velocities", callback=_velocities, metavar="LIST|START:END:STEP",
               help="Fluid velocities, m/s: 0,10,20 or 0:100:10, ends included (default: [flow] velocities).")
 @t_end_option
+@until_option
 @dt_option
 @engine_option
 @substeps_option
@@ -42,7 +43,7 @@ def _velocities(ctx, param, value):
 @click.option("--refine", is_flag=True, help="Bisect the u_mf bracket until it is narrower than 0.1 %.")
 @click.option("--force", is_flag=True, help="Recompute points even when finished ones exist.")
 @set_option
-def sweep_command(scenario, fluids, velocities, t_end, dt, engine, substeps, unsafe, workers, scheduler, out,
+def sweep_command(scenario, fluids, velocities, t_end, until, dt, engine, substeps, unsafe, workers, scheduler, out,
                   refine, force, assignments):
     """Sweep the fluid velocity and find the minimum fluidization velocity u_mf.
 
@@ -62,7 +63,7 @@ def sweep_command(scenario, fluids, velocities, t_end, dt, engine, substeps, uns
         try:
             results = sweep(sc, list(fluids) or None, velocities, t_end=t_end, dt=dt, engine=engine,
                             substeps=substeps, unsafe=unsafe, workers=workers, scheduler=scheduler, out=out,
-                            refine=refine, force=force, progress=update,
+                            refine=refine, force=force, progress=update, until=until,
                             on_warning=lambda m: click.echo(f"Warning: {m}", err=True))
         except SchedulerError as err:
             raise BadInput(f"--scheduler {scheduler}: {err}") from None

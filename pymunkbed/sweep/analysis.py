@@ -77,11 +77,13 @@ def fluidized_threshold(packed_height: float, diameter: float) -> float:
     return max(diameter, 0.25 * packed_height)
 
 
-def criterion_text(packed_height: float, diameter: float) -> str:
-    """The criterion in words, for sweep.json."""
+def criterion_text(packed_height: float, diameter: float, stop: str = "t_end") -> str:
+    """The criterion in words, for sweep.json; ``stop`` is the points' ``[run] stop``."""
     rise = fluidized_threshold(packed_height, diameter)
+    window = ("the last fifth of the run" if stop == "t_end" else
+              "the steady window where the run stopped steady (else the last fifth of the run)")
     return (
-        "fluidized when the bed's mean particle-centre height, averaged over the last fifth of the run, "
+        f"fluidized when the bed's mean particle-centre height, averaged over {window}, "
         f"exceeds the packed bed's ({packed_height:.4g} m, the densest lattice) by more than "
         f"max(one diameter, 25% of the packed height) = {rise:.4g} m, i.e. is above "
         f"{packed_height + rise:.4g} m. u_mf is the lowest swept velocity at which the bed is fluidized; "

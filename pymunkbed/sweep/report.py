@@ -192,7 +192,7 @@ class _Fluid:
             "u_mf": hi,
             "u_mf_bracket": [lo, hi],
             "verdict": self._verdict(pts, lo, hi, failed),
-            "criterion": criterion_text(self.packed, self.diameter),
+            "criterion": criterion_text(self.packed, self.diameter, self.scenario.stop),
             "packed_mean_height": self.packed,
             "fluidized_mean_height": self.threshold,
             "monotonic": all(q["fluidized"] == (hi is not None and q["fluid_velocity"] >= hi)
@@ -263,6 +263,7 @@ class _Fluid:
         return {
             "scenario": self.scenario.source, "digest": self.scenario.digest(), "engine": self.engine,
             "t_end": self.t_end, "dt": self.step, "substeps": self.substeps, "unsafe": self.unsafe,
+            "stop": self.scenario.stop,
             "pymunkbed_version": __version__, "velocities": [q["fluid_velocity"] for q in pts if q["kind"] == "grid"],
         }
 

@@ -35,6 +35,7 @@ def sweep(
     figures: bool = True,
     progress: Callable[[int, int], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
+    until: str | None = None,
 ) -> dict[str, SweepResult]:
     """Sweep every fluid over ``velocities`` (m/s; default ``[flow] velocities``)
     and return a :class:`SweepResult` per fluid. ``t_end`` and ``dt`` are in s.
@@ -52,8 +53,13 @@ def sweep(
     recomputes finished points. ``figures`` draws bed_height.png,
     snapshots.png and pressure_drop.png per fluid, and fluids.png in ``out``
     when there are several. ``progress(done, total)`` counts points.
+    ``until`` (default ``[run] stop``): ``"t_end"``, or ``"steady"`` to stop each
+    point once its bed is stationary (see :func:`pymunkbed.runner.run`).
     Raises :class:`SchedulerError` when the scheduler cannot be used.
     """
+    if until is not None and until != scenario.stop:
+        # The point's run reads [run] stop, and the point's key hashes it.
+        scenario = scenario.with_overrides(f"run.stop={until!r}".replace("'", '"'))
     names = _fluid_names(scenario, fluids)
     grid = tuple(sorted(set(float(v) for v in (velocities if velocities else scenario.velocities))))
     t_end = scenario.t_end if t_end is None else float(t_end)

@@ -1,9 +1,14 @@
-"""Particle-steps per second of each engine, at growing bed sizes.
+"""Particle-steps per second of each engine, at growing bed sizes, on two beds.
 
-The scene is the paper's bed (liquid, v_f = 30 m/s, so at rest on the floor)
-with the box widened in proportion to N, so the bed keeps its height
-(about seven rows) and its shape. Each measurement first settles the bed and
-compiles any kernels, then times ``advance`` alone.
+- ``resting``: the paper's bed (liquid, Stokes drag, v_f = 30 m/s, so at rest on
+  the floor);
+- ``active``: a fluidized gas bed whose particles keep moving: 1040 particles of
+  d = 1.2 mm and ρ_p = 1000 kg/m³ in a box 40 d wide and 0.12 m tall (and d
+  thick), k_N = 200 N/m, the paper's gas under Gidaspow's drag at 0.9 m/s (about
+  twice its Wen–Yu u_mf), [run] dt = 1e-4 s.
+
+The box is widened in proportion to N, so each bed keeps its height and its shape. Each measurement first settles the bed and compiles any
+kernels, then times the engine stepped through the :class:`Simulation` alone.
 """
 
 from __future__ import annotations
@@ -21,6 +26,10 @@ from .scene import build_scene
 from .simulation import Simulation
 
 DEFAULT_NS = (90, 1_000, 10_000, 100_000)
+BEDS = ("resting", "active")
+ACTIVE_D, ACTIVE_N, ACTIVE_U = 1.2e-3, 1040, 0.9  # m, particles, m/s
+ACTIVE = ("particles.density=1000.0", f"particles.diameter={ACTIVE_D}", f"box.thickness={ACTIVE_D}",
+          "box.height=0.12", "contact.stiffness=200.0", "run.dt=1e-4", "flow.drag=gidaspow")
 
 
 def bed_scenario(n: int, base=None):
@@ -30,18 +39,32 @@ def bed_scenario(n: int, base=None):
     return base.with_overrides(f"particles.count={n}", f"box.width={width!r}")
 
 
-def measure(engine: str, n: int, seconds: float = 2.0, velocity: float = 30.0) -> dict:
-    """Time one engine on an N-particle bed for about ``seconds`` of wall time."""
-    sc = bed_scenario(n)
-    scene = build_scene(sc, "liquid", velocity)
-    choice = choose_engine(sc, scene, engine)
+def bed_scene(n: int, bed: str = "resting"):
+    """(scenario, scene) of the ``bed`` ("resting" or "active") with N particles."""
+    if bed == "resting":
+        sc = bed_scenario(n)
+        return sc, build_scene(sc, "liquid", 30.0)
+    if bed != "active":
+        raise ValueError(f"unknown bed {bed!r}; known: {', '.join(BEDS)}")
+    width = 40 * ACTIVE_D * max(1.0, n / ACTIVE_N)
+    sc = load_scenario(overrides=[*ACTIVE, f"particles.count={n}", f"box.width={width!r}"])
+    return sc, build_scene(sc, "gas", ACTIVE_U)
+
+
+def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", options: dict | None = None) -> dict:
+    """Time one engine, with ``options`` of its own, on an N-particle ``bed`` for
+    about ``seconds`` of wall time."""
+    sc, scene = bed_scene(n, bed)
+    choice = choose_engine(sc, scene, engine, options=options)
     dt = choice.dt
     sim = Simulation(scene, choice.build(scene))
     # Settle into contact (the lattice starts with a hair of clearance) and warm up.
     t0 = time.perf_counter()
     sim.run(5)
     per_step = (time.perf_counter() - t0) / 5
-    sim.run(max(5, min(int(0.5 / max(per_step, 1e-9)), int(0.02 / dt))))
+    # The active bed needs 0.1 s to get moving (at most 5 s of wall time here).
+    settle, wall_cap = (0.02, 0.5) if bed == "resting" else (0.1, 5.0)
+    sim.run(max(5, min(int(wall_cap / max(per_step, 1e-9)), int(settle / dt))))
     t0 = time.perf_counter()
     sim.run(2)
     per_step = (time.perf_counter() - t0) / 2
@@ -52,7 +75,8 @@ def measure(engine: str, n: int, seconds: float = 2.0, velocity: float = 30.0) -
     reason = sim.run(steps)
     wall = time.perf_counter() - t0
     record = {
-        "engine": engine, "n": n, "steps": steps, "dt": dt, "wall_time_s": wall,
+        "engine": engine, "bed": bed, "options": dict(options or {}), "n": n, "steps": steps, "dt": dt,
+        "wall_time_s": wall,
         "particle_steps_per_s": n * steps / wall, "status": reason or "ok",
     }
     if inside0 is not None:
@@ -62,28 +86,35 @@ def measure(engine: str, n: int, seconds: float = 2.0, velocity: float = 30.0) -
     return record
 
 
-def scaling_exponent(records: list[dict], engine: str, n_min: int = 1000) -> float | None:
+def scaling_exponent(records: list[dict], engine: str, n_min: int = 1000, bed: str = "resting") -> float | None:
     """Slope of log(time per step) against log N, for N ≥ n_min."""
-    pts = [(r["n"], r["wall_time_s"] / r["steps"]) for r in records if r["engine"] == engine and r["n"] >= n_min]
+    pts = [(r["n"], r["wall_time_s"] / r["steps"]) for r in records
+           if r["engine"] == engine and r["n"] >= n_min and r.get("bed", "resting") == bed and not r.get("options")]
     if len(pts) < 2:
         return None
     x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
     return float(np.polyfit(x, y, 1)[0])
 
 
-def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | None = None, progress=None) -> dict:
-    """Measure every engine (default: every one available) at every N; write
-    ``bench.json`` into ``out``."""
+def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | None = None, progress=None,
+          beds=BEDS, options: dict | None = None) -> dict:
+    """Measure every engine (default: every one available) at every N on every bed;
+    ``options`` (an engine's own, e.g. ``{"threads": 2}``) go to the engines that
+    have them. Writes ``bench.json`` into ``out``."""
     engines = tuple(engines or registry.available())
     records = []
     for engine in engines:
-        for n in ns:
-            records.append(measure(engine, n, seconds))
-            if progress:
-                progress(records[-1])
+        own = {k: v for k, v in (options or {}).items()
+               if k in {o.key for o in registry.get(engine).options}}
+        for bed in beds:
+            for n in ns:
+                records.append(measure(engine, n, seconds, bed, own))
+                if progress:
+                    progress(records[-1])
     result = {
         "records": records,
         "scaling_exponent": {e: scaling_exponent(records, e) for e in engines},
+        "scaling_exponent_active": {e: scaling_exponent(records, e, bed="active") for e in engines},
     }
     if out is not None:
         Path(out).mkdir(parents=True, exist_ok=True)
@@ -92,12 +123,15 @@ def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | N
 
 
 def table(result: dict) -> str:
-    lines = [f"{'engine':16s} {'N':>8s} {'steps':>7s} {'dt (s)':>9s} {'wall (s)':>9s} {'particle-steps/s':>17s} {'outside Chipmunk':>17s}"]
+    lines = [f"{'engine':16s} {'bed':8s} {'options':16s} {'N':>8s} {'steps':>7s} {'dt (s)':>9s} {'wall (s)':>9s} "
+             f"{'particle-steps/s':>17s} {'outside Chipmunk':>17s}"]
     for r in result["records"]:
         frac = f"{100 * r['outside_chipmunk_fraction']:.1f} %" if "outside_chipmunk_fraction" in r else "-"
-        lines.append(f"{r['engine']:16s} {r['n']:8d} {r['steps']:7d} {r['dt']:9.2e} {r['wall_time_s']:9.2f} "
-                     f"{r['particle_steps_per_s']:17.3e} {frac:>17s}")
-    for e, k in result["scaling_exponent"].items():
-        if k is not None:
-            lines.append(f"{e}: cost per step grows as N^{k:.2f} (N ≥ 1000)")
+        opts = ",".join(f"{k}={v}" for k, v in r.get("options", {}).items()) or "-"
+        lines.append(f"{r['engine']:16s} {r.get('bed', 'resting'):8s} {opts:16s} {r['n']:8d} {r['steps']:7d} "
+                     f"{r['dt']:9.2e} {r['wall_time_s']:9.2f} {r['particle_steps_per_s']:17.3e} {frac:>17s}")
+    for key, bed in (("scaling_exponent", "resting"), ("scaling_exponent_active", "active")):
+        for e, k in result.get(key, {}).items():
+            if k is not None:
+                lines.append(f"{e}, {bed} bed: cost per step grows as N^{k:.2f} (N ≥ 1000)")
     return "\n".join(lines)

@@ -77,6 +77,16 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
 }
 
 
+def _later_defaults() -> dict[tuple[str, str], Any]:
+    """(section, key) → default, for keys added after the first release (see _LATER_DEFAULTS)."""
+    from . import engines
+
+    out = dict(_LATER_DEFAULTS)
+    for section, cls in engines.sections().items():
+        out.update({(section, o.key): o.default for o in cls.options if o.added_later})
+    return out
+
+
 def _schema() -> dict[str, dict[str, tuple[Any, bool, Any]]]:
     """The sections above and, after them, one per registered engine, as it declares it."""
     from . import engines  # the registry: engines declare their own sections
@@ -187,8 +197,8 @@ class Scenario:
     def digest(self) -> str:
         """A short hash of the resolved inputs, to key cached results."""
         raw = {sec: dict(t) if isinstance(t, dict) else t for sec, t in self.raw.items()}
-        for (sec, key), default in _LATER_DEFAULTS.items():
-            if raw.get(sec, {}).get(key) == default:
+        for (sec, key), default in _later_defaults().items():
+            if sec in raw and key in raw[sec] and raw[sec][key] == default:
                 del raw[sec][key]
         text = json.dumps(raw, sort_keys=True, default=str)
         return hashlib.sha256(text.encode()).hexdigest()[:16]

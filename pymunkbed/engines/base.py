@@ -39,7 +39,10 @@ class Option:
     (a scenario schema kind such as ``"posint"``, or a tuple of allowed strings),
     its ``default``, a ``help`` line (units included) and, if the command line
     has one, its ``flag`` (``"--integrator"``). ``init=False`` marks an option that
-    only chooses dt (read by :meth:`Engine.default_dt`), not passed to the engine."""
+    only chooses dt (read by :meth:`Engine.default_dt`), not passed to the engine.
+    ``added_later=True`` marks an option added after the first release whose default
+    leaves every result as it was: at its default it is left out of a scenario's
+    digest, so digests (and the caches they key) stay valid."""
 
     key: str
     kind: Any
@@ -47,6 +50,7 @@ class Option:
     help: str
     flag: str | None = None
     init: bool = True
+    added_later: bool = False
 
 
 class Engine:

@@ -52,6 +52,9 @@ class PymunkEngine(Engine):
     options = (
         Option("iterations", "posint", 10, "Chipmunk solver iterations per step"),
         Option("slop", "nonneg", 1e-3, "allowed overlap before positional correction, in particle diameters"),
+        Option("spatial_hash", "nonneg", 0.0,
+               "cell of Chipmunk's spatial hash, in particle diameters (0: its bounding-box tree); 2 makes a "
+               "moving bed several times faster", flag="--spatial-hash", added_later=True),
     )
 
     @classmethod
@@ -70,13 +73,17 @@ class PymunkEngine(Engine):
         iterations, dts = ((1, 3, 10), (1e-3, 3e-4)) if quick else ((1, 3, 10, 30), (1e-2, 3e-3, 1e-3, 3e-4, 1e-4))
         return [{"options": {"iterations": it}, "dt": dt} for it in iterations for dt in dts]
 
-    def __init__(self, scene, dt: float, iterations: int = 10, slop: float = 1e-3):
+    def __init__(self, scene, dt: float, iterations: int = 10, slop: float = 1e-3, spatial_hash: float = 0.0):
         self.scene, self.dt = scene, float(dt)
-        self.iterations, self.slop = int(iterations), float(slop)
+        self.iterations, self.slop, self.spatial_hash = int(iterations), float(slop), float(spatial_hash)
         d = scene.diameter
         space = pymunk.Space()
         space.iterations = self.iterations
         space.collision_slop = self.slop * d
+        if self.spatial_hash > 0:
+            # Chipmunk's default bounding-box tree re-balances as fast particles leave their
+            # boxes: in a moving bed that dominates the step (see the README's Performance).
+            space.use_spatial_hash(self.spatial_hash * d, 4 * scene.n)
         space.gravity = (0.0, 0.0)  # gravity comes from the force pass
         self.space = space
 
@@ -229,6 +236,8 @@ class PymunkEngine(Engine):
         return {
             "iterations": self.iterations,
             "collision_slop_m": self.slop * self.scene.diameter,
+            "spatial_index": (f"spatial hash, cell {self.spatial_hash:g} d" if self.spatial_hash > 0
+                              else "bounding-box tree"),
             "elasticity_particle": self.e_particle,
             "elasticity_wall": self.e_wall,
             "pymunk_version": pymunk.version,

@@ -1,0 +1,24 @@
+"""``pymunkbed bench``: both beds, and engine options only where an engine has them."""
+
+from click.testing import CliRunner
+
+from pymunkbed.bench import bench
+from pymunkbed.cli import main
+
+
+def test_bench_measures_a_resting_and_an_active_bed_on_every_engine(tmp_path):
+    result = bench(ns=(90,), seconds=0.02, out=tmp_path, options={"spatial_hash": 2.0})
+    beds = {(r["engine"], r["bed"]) for r in result["records"]}
+    assert beds == {(e, b) for e in ("pymunk", "spring-dashpot") for b in ("resting", "active")}
+    for r in result["records"]:
+        assert r["status"] == "ok" and r["particle_steps_per_s"] > 0
+        # The spatial hash is pymunk's option: spring-dashpot runs without it.
+        assert r["options"] == ({"spatial_hash": 2.0} if r["engine"] == "pymunk" else {})
+    assert (tmp_path / "bench.json").exists()
+
+
+def test_bench_cli_takes_an_engines_flag(tmp_path):
+    res = CliRunner().invoke(main, ["bench", "--engine", "pymunk", "--n", "90", "--bed", "active",
+                                    "--spatial-hash", "2", "--seconds", "0.02", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "spatial_hash=2.0" in res.output

@@ -34,6 +34,7 @@ class _Job:
     kind: str
     substeps: int = 1
     unsafe: bool = False
+    options: tuple = ()  # engine options that leave the result as it is (threads), as (key, value) pairs
 
 
 def point_key(scenario: Scenario, fluid: str, velocity: float, t_end: float, dt: float, engine: str,
@@ -70,7 +71,8 @@ def run_point(job: _Job) -> tuple[dict, dict[str, bytes]]:
     with tempfile.TemporaryDirectory(prefix="pymunkbed-point-") as scratch:
         result = run(job.scenario, job.fluid, job.velocity, t_end=job.t_end, dt=job.dt, engine=job.engine,
                      out=scratch, snapshot=False, substeps=job.substeps, unsafe=job.unsafe,
-                     on_warning=lambda message: None)  # the parent warned once, before submitting
+                     on_warning=lambda message: None,  # the parent warned once, before submitting
+                     **dict(job.options))
         files = {name: (Path(scratch) / name).read_bytes() for name in ("summary.json", "timeseries.csv")}
     s = result.summary
     if s["reason"] == "interrupted":

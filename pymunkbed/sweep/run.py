@@ -6,10 +6,11 @@ from __future__ import annotations
 import os
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
+from dataclasses import replace
 from pathlib import Path
 from typing import Callable
 
-from .. import __version__
+from .. import __version__, engines
 from ..scenario import Scenario, ScenarioError
 from .analysis import REFINE_MAX_ROUNDS
 from .points import _Job, _write_point
@@ -71,6 +72,7 @@ def sweep(
     states = {name: _Fluid(scenario, name, t_end, dt, engine, root, substeps, unsafe, on_warning) for name in names}
     jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
     pool, workers = _pool(scheduler, workers, refine, len(jobs))
+    spare = _spare_threads(engine, pool, workers if refine else min(workers, max(1, len(jobs))))
 
     for st in states.values():
         st.points_dir.mkdir(parents=True, exist_ok=True)
@@ -79,13 +81,13 @@ def sweep(
     try:
         for st in states.values():
             st.write_csv()
-        pending = {pool.submit(j): j for j in jobs}
+        pending = {pool.submit(replace(j, options=spare)): j for j in jobs}
         while pending or refine:
             if not pending:
                 new = _refine_round(states, workers, force)
                 if not new:
                     break
-                pending = {pool.submit(j): j for j in new}
+                pending = {pool.submit(replace(j, options=spare)): j for j in new}
                 count.more(len(new))
             finished, _ = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
@@ -131,6 +133,18 @@ def _pool(scheduler, workers: int | None, refine: bool, n_jobs: int):
     workers = max(1, int(workers or os.cpu_count() or 1))
     # Without --refine no point comes after the grid: start no more processes than it needs.
     return _LocalPool(workers if refine else min(workers, max(1, n_jobs))), workers
+
+
+def _spare_threads(engine: str, pool, busy: int) -> tuple:
+    """The engine option that gives each point the cores no other point uses: threads =
+    cores // points running at once, for an engine that has a ``threads`` option, on
+    local processes. Results do not depend on it, so it is not part of a point's key."""
+    cores = os.cpu_count() or 1
+    if not isinstance(pool, _LocalPool) or cores // max(1, busy) < 2:
+        return ()
+    if "threads" not in {o.key for o in engines.get(engine).options}:
+        return ()
+    return (("threads", cores // max(1, busy)),)
 
 
 def _refine_round(states: dict[str, _Fluid], workers: int, force: bool) -> list[_Job]:

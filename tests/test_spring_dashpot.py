@@ -7,7 +7,8 @@ import pytest
 
 from pymunkbed import build_scene, contact, load_scenario, run
 from pymunkbed.engines import make_engine
-from pymunkbed.engines.spring_dashpot import SpringDashpotEngine, contact_forces, contact_forces_reference
+from pymunkbed.engines.spring_dashpot import (SpringDashpotEngine, contact_forces, contact_forces_reference,
+                                              overlapping_pairs)
 from pymunkbed.validate import floor_bounce, one_particle, pair_bounce, place, stokes_rise_exact
 
 INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
@@ -33,9 +34,10 @@ def numba_forces(pos, vel, radius, k, gamma, width, height, capacity=0):
     cell = max(width / nx, height / ny)
     nx, ny = math.ceil(width / cell), math.ceil(height / cell)
     f = np.zeros_like(pos)
+    work = (np.empty(nx * ny, np.int64), np.empty(len(radius), np.int64))
+    contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, *work, f)
     pairs = np.zeros((capacity, 2), dtype=np.int64)
-    count = contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny,
-                           np.empty(nx * ny, dtype=np.int64), np.empty(len(radius), dtype=np.int64), f, pairs)
+    count = overlapping_pairs(pos, radius, cell, nx, ny, *work, pairs)
     return f, pairs[:count], count
 
 
@@ -179,3 +181,23 @@ def test_info_and_run_through_runner(tmp_path):
     assert res.summary["t_reached"] == pytest.approx(t_end)
     with pytest.raises(ValueError):
         make_engine("spring-dashpot", res.scene, 1e-4, integrator="rk4")
+
+
+@pytest.mark.parametrize("integrator, drag", [("semi-implicit-euler", "stokes"), ("velocity-verlet", "stokes"),
+                                              ("euler", "stokes"), ("semi-implicit-euler", "gidaspow")])
+def test_results_do_not_depend_on_the_thread_count(integrator, drag):
+    # Each particle sums its own contacts in a fixed order: 1 and 2 threads agree bit for bit.
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one core: numba has no second thread")
+    sc = load_scenario(overrides=["particles.count=3000", "box.width=5.0", f"flow.drag={drag}"])
+    scene = build_scene(sc, "liquid", 0.0 if drag == "stokes" else 0.03)
+    dt = scene.contact_duration() / (50 if integrator != "euler" else 2000)
+    out = []
+    for threads in (1, 2):
+        eng = make_engine("spring-dashpot", scene, dt, integrator=integrator, threads=threads)
+        assert eng.info()["threads"] == threads
+        assert eng.advance(300) is None
+        out.append((eng.positions(), eng.velocities()))
+    assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])

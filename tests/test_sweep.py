@@ -373,3 +373,24 @@ def test_a_failed_point_is_named_and_fails_the_sweep(tmp_path):
     assert [f["fluid_velocity"] for f in rep["failed_points"]] == [100000.0]
     assert "left the box" in rep["failed_points"][0]["reason"]
     assert "in 40–40 m/s" in rep["verdict"] and "1 point(s) failed" in rep["verdict"]
+
+
+def test_sweep_points_share_the_cores_through_the_engines_threads_option(tmp_path):
+    # Two points on two workers: each point's spring-dashpot gets cores // 2 threads, and a
+    # lone point would get every core; pymunk has no threads option and gets none.
+    import json
+    import os
+
+    from pymunkbed.sweep.pools import _LocalPool
+    from pymunkbed.sweep.run import _spare_threads
+
+    cores = os.cpu_count() or 1
+    pool = object.__new__(_LocalPool)
+    assert _spare_threads("spring-dashpot", pool, 1) == (("threads", cores),)
+    assert _spare_threads("spring-dashpot", pool, 2 * cores) == (("threads", 1),)
+    assert _spare_threads("pymunk", pool, 1) == ()
+    res = sweep_module.sweep(load_scenario(), ["liquid"], [0.0, 10.0], t_end=0.002, engine="spring-dashpot", workers=2,
+                out=tmp_path, figures=False)["liquid"]
+    for p in res.points:
+        summary = json.loads((tmp_path / "liquid" / "points" / p["folder"] / "summary.json").read_text())
+        assert summary["engine_info"]["threads"] == max(1, cores // 2)

@@ -23,8 +23,10 @@ In the last two the linear Stokes drag is integrated exactly over each step
 (:func:`pymunkbed.forces.exact_drag_velocity`), so τ_p ~ dt stays stable.
 
 The whole step loop runs in one numba kernel; neighbours come from a cell list
-rebuilt every step (O(N)). :func:`contact_forces_reference` is the plain numpy
-version of the contact force, kept to check the kernel.
+rebuilt every step (O(N)). Each pair is computed once; the pairs go in two passes
+over blocks of cell columns, so the force loop runs on every core (``threads``)
+and its result does not depend on how many. :func:`contact_forces_reference` is the plain numpy version of the
+contact force, kept to check the kernel.
 
 Fluid seam: the kernels take per particle a drag coefficient K (kg/s) and a
 fluid velocity u (m/s), F = K (u − v), set by :meth:`SpringDashpotEngine.set_drag`.
@@ -38,7 +40,7 @@ import math
 
 import numba
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
 from .. import contact
 from ..drag import _bed_coefficients_into
@@ -50,6 +52,9 @@ from .base import Engine, Option
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
 INTEGRATORS = tuple(INTEGRATOR_CODES)
 DEFAULT_INTEGRATOR = "semi-implicit-euler"
+#: With threads = 0, beds from this many particles use every core; smaller ones, whose
+#: step takes microseconds, lose more to waking threads than they gain.
+PARALLEL_FROM = 2000
 
 
 def step_matrix(omega: float, zeta: float, dt: float, integrator: str) -> np.ndarray:
@@ -103,6 +108,12 @@ def contact_forces_reference(pos, vel, radius, mass, k, gamma, width, height):
 
 
 # --- numba kernels -----------------------------------------------------------
+#
+# Each kernel is written once, as an inlined body whose loops over particles or
+# blocks of cells are ``prange``s, and compiled twice: serial, and parallel over
+# numba's threads. The order in which any particle's forces are summed is fixed
+# by the cells alone, never by the threads, so results do not depend on the
+# thread count (bit for bit).
 
 
 @njit(cache=True)
@@ -117,7 +128,7 @@ def _build_cells(pos, cell, nx, ny, head, nxt):
         head[c] = i
 
 
-@njit(cache=True)
+@njit(inline="always")
 def _pair_force(i, j, pos, vel, radius, k, gamma, f):
     """Add the force of pair (i, j) to ``f``; True when the two overlap."""
     dx = pos[i, 0] - pos[j, 0]
@@ -139,24 +150,76 @@ def _pair_force(i, j, pos, vel, radius, k, gamma, f):
     return True
 
 
-@njit(cache=True)
-def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f, pairs):
-    """Contact forces into ``f`` (N, 2), N; neighbours from a cell list of size ``cell`` ≥ 2 R_max (m).
+@njit(inline="always")
+def _column_pairs(cx, pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
+    """The pairs whose first particle lies in column ``cx`` of cells, bottom to top:
+    each with the particles after it in its own cell, then in the E, NW, N and NE
+    cells, so every pair once. Writes reach columns cx − 1 … cx + 1."""
+    for cy in range(ny):
+        i = head[cy * nx + cx]
+        while i >= 0:
+            for o in range(5):
+                if o == 0:
+                    j = nxt[i]
+                else:
+                    ex = cx + (1, -1, 0, 1)[o - 1]
+                    ey = cy + (0, 1, 1, 1)[o - 1]
+                    if ex < 0 or ex >= nx or ey >= ny:
+                        continue
+                    j = head[ey * nx + ex]
+                while j >= 0:
+                    _pair_force(i, j, pos, vel, radius, k, gamma, f)
+                    j = nxt[j]
+            i = nxt[i]
 
-    Returns the number of overlapping pairs; the first ``len(pairs)`` of them are
-    written to ``pairs`` (M, 2) (pass an empty array when they are not wanted).
-    """
+
+@njit(inline="always")
+def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f):
+    """Contact forces into ``f``. The columns of cells go in blocks of two, and the
+    blocks in two passes, even then odd: a block writes only its own columns and
+    the next one on each side, so the blocks of one pass touch no particle in
+    common and run in parallel, while every particle's sum keeps one order."""
     n = pos.shape[0]
-    f[:, :] = 0.0
+    for i in prange(n):
+        # Walls first: the normal points into the box; ξ̇ = −v·n̂.
+        r = radius[i]
+        for a in range(2):
+            top = width if a == 0 else height
+            w = 0.0
+            xi = r - pos[i, a]
+            if xi > 0.0:
+                w += k * xi - gamma * vel[i, a]
+            xi = pos[i, a] + r - top
+            if xi > 0.0:
+                w -= k * xi + gamma * vel[i, a]
+            f[i, a] = w
+    _build_cells(pos, cell, nx, ny, head, nxt)
+    blocks = (nx + 1) // 2
+    for parity in range(2):
+        for b in prange((blocks + 1 - parity) // 2):
+            block = 2 * b + parity
+            for cx in range(2 * block, min(2 * block + 2, nx)):
+                _column_pairs(cx, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+
+
+@njit(cache=True)
+def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f):
+    """Contact forces into ``f`` (N, 2), N, from all pairs and the four walls; neighbours
+    from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``
+    (nx·ny) and ``nxt`` (N) are work arrays."""
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f)
+
+
+@njit(cache=True)
+def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, pairs):
+    """The overlapping pairs the cell search visits, each once: the first ``len(pairs)``
+    go into ``pairs`` (M, 2); returns how many there are."""
     _build_cells(pos, cell, nx, ny, head, nxt)
     count = 0
-    cap = pairs.shape[0]
     for cy in range(ny):
         for cx in range(nx):
             i = head[cy * nx + cx]
             while i >= 0:
-                # Same cell: the particles after i in its list, so each pair once;
-                # then half of the 8 neighbouring cells (E, NW, N, NE).
                 for o in range(5):
                     if o == 0:
                         j = nxt[i]
@@ -167,23 +230,16 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
                             continue
                         j = head[ey * nx + ex]
                     while j >= 0:
-                        if _pair_force(i, j, pos, vel, radius, k, gamma, f):
-                            if count < cap:
+                        dx = pos[i, 0] - pos[j, 0]
+                        dy = pos[i, 1] - pos[j, 1]
+                        reach = radius[i] + radius[j]
+                        if dx * dx + dy * dy < reach * reach:
+                            if count < pairs.shape[0]:
                                 pairs[count, 0] = i
                                 pairs[count, 1] = j
                             count += 1
                         j = nxt[j]
                 i = nxt[i]
-    for i in range(n):
-        r = radius[i]
-        for a in range(2):
-            top = width if a == 0 else height
-            xi = r - pos[i, a]
-            if xi > 0.0:
-                f[i, a] += k * xi - gamma * vel[i, a]
-            xi = pos[i, a] + r - top
-            if xi > 0.0:
-                f[i, a] -= k * xi + gamma * vel[i, a]
     return count
 
 
@@ -196,91 +252,151 @@ def _phi(h):
 
 
 @njit(cache=True)
-def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf,
-             k, gamma, width, height, cell, nx, ny, head, nxt):
-    """Take ``steps`` steps in place. ``fc`` holds the contact force at the current
-    state (needed by velocity Verlet; refreshed for all schemes). Particle i feels
-    the drag drag[i] (uf[i] − v) (kg/s, m/s). Returns (−1, steps),
-    or (index of the first particle found non-finite or outside the box, steps taken),
-    the state kept as it was at that step."""
+def _drag_factors(drag, mass, dt, kick, drift):
+    """Per particle, for the exact drag over one step: ``kick`` = 1 − e^(−h) and
+    ``drift`` = τ (h + e^(−h) − 1), h = dt/τ, τ = m/K (0 without drag). They change only
+    when K does, so they are computed here and not in every step."""
+    for i in range(drag.shape[0]):
+        if drag[i] > 0.0:
+            h = drag[i] * dt / mass[i]
+            kick[i] = -math.expm1(-h)
+            drift[i] = mass[i] / drag[i] * _phi(h)
+        else:
+            kick[i] = 0.0
+            drift[i] = 0.0
+
+
+@njit(inline="always")
+def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+               k, gamma, width, height, cell, nx, ny, head, nxt):
+    """One step in place. ``fc`` holds the contact force at the current state (velocity
+    Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
+    drag[i] (uf[i] − v) (kg/s, m/s)."""
     n = pos.shape[0]
-    no_pairs = np.empty((0, 2), dtype=np.int64)
+    if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
+        _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc)
+        for i in prange(n):
+            inv_m = 1.0 / mass[i]
+            ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
+            ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
+            pos[i, 0] += vel[i, 0] * dt
+            pos[i, 1] += vel[i, 1] * dt
+            vel[i, 0] += ax * dt
+            vel[i, 1] += ay * dt
+    elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
+        _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc)
+        for i in prange(n):
+            for a in range(2):
+                force = fc[i, a] + f0[i, a]
+                if drag[i] > 0.0:
+                    # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
+                    vel[i, a] += (uf[i, a] - vel[i, a] + force / drag[i]) * kick[i]
+                else:
+                    vel[i, a] += force / mass[i] * dt
+                pos[i, a] += vel[i, a] * dt
+    else:  # velocity Verlet: half kick (contact), exact drift (body forces + drag), half kick
+        for i in prange(n):
+            for a in range(2):
+                vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
+                if drag[i] > 0.0:
+                    dv = uf[i, a] + f0[i, a] / drag[i] - vel[i, a]  # v_∞ − v
+                    pos[i, a] += vel[i, a] * dt + dv * drift[i]
+                    vel[i, a] += dv * kick[i]
+                else:
+                    acc = f0[i, a] / mass[i]
+                    pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
+                    vel[i, a] += acc * dt
+        # The dashpot sees the velocity before the second half kick: the usual explicit choice.
+        _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc)
+        for i in prange(n):
+            vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
+            vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
+
+
+@njit(inline="always")
+def _first_outside(pos, width, height):
+    """The first particle that is outside the box or non-finite ("not inside" catches
+    NaN), or −1."""
+    for i in range(pos.shape[0]):
+        x = pos[i, 0]
+        y = pos[i, 1]
+        if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
+            return i
+    return -1
+
+
+@njit(inline="always")
+def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                  k, gamma, width, height, cell, nx, ny, head, nxt):
+    """Take ``steps`` steps in place. Returns (−1, steps), or (index of the first particle
+    found non-finite or outside the box, steps taken), the state kept as it was then."""
     for taken in range(steps):
-        if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
-            contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
-            for i in range(n):
-                inv_m = 1.0 / mass[i]
-                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
-                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
-                pos[i, 0] += vel[i, 0] * dt
-                pos[i, 1] += vel[i, 1] * dt
-                vel[i, 0] += ax * dt
-                vel[i, 1] += ay * dt
-        elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
-            contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
-            for i in range(n):
-                for a in range(2):
-                    vf = uf[i, a]
-                    force = fc[i, a] + f0[i, a]
-                    if drag[i] > 0.0:
-                        # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
-                        h = drag[i] * dt / mass[i]
-                        vel[i, a] += (vf - vel[i, a] + force / drag[i]) * -math.expm1(-h)
-                    else:
-                        vel[i, a] += force / mass[i] * dt
-                    pos[i, a] += vel[i, a] * dt
-        else:  # velocity Verlet: half kick (contact), exact drift (body forces + drag), half kick
-            for i in range(n):
-                for a in range(2):
-                    vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
-                    vf = uf[i, a]
-                    if drag[i] > 0.0:
-                        tau = mass[i] / drag[i]
-                        h = dt / tau
-                        dv = vf + f0[i, a] / drag[i] - vel[i, a]  # v_∞ − v
-                        pos[i, a] += vel[i, a] * dt + dv * tau * _phi(h)
-                        vel[i, a] += dv * -math.expm1(-h)
-                    else:
-                        acc = f0[i, a] / mass[i]
-                        pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
-                        vel[i, a] += acc * dt
-            # The dashpot sees the velocity before the second half kick: the usual explicit choice.
-            contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc, no_pairs)
-            for i in range(n):
-                vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
-                vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
-        # Check every step; "not inside" also catches NaN.
-        for i in range(n):
-            x = pos[i, 0]
-            y = pos[i, 1]
-            if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
-                return i, taken + 1
+        _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                   k, gamma, width, height, cell, nx, ny, head, nxt)
+        bad = _first_outside(pos, width, height)
+        if bad >= 0:
+            return bad, taken + 1
     return -1, steps
 
 
 @njit(cache=True)
-def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model, refresh):
+def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+             k, gamma, width, height, cell, nx, ny, head, nxt):
+    return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                         k, gamma, width, height, cell, nx, ny, head, nxt)
+
+
+@njit(cache=True, parallel=True)
+def _advance_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                      k, gamma, width, height, cell, nx, ny, head, nxt):
+    return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                         k, gamma, width, height, cell, nx, ny, head, nxt)
+
+
+@njit(inline="always")
+def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                      cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model,
+                      refresh):
     """Steps under a bed drag law, re-linearised every ``refresh`` steps as
     F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
     with v_f = 0. Between refreshes the linear drag is still integrated exactly."""
     n = pos.shape[0]
     f0 = np.empty_like(f_body)
     kd, target, still = np.empty(n), np.empty((n, 2)), np.zeros((n, 2))
+    kick, drift = np.empty(n), np.empty(n)
     grid, i0, j0 = np.zeros((vny + 1, vnx + 1)), np.empty(n, np.int64), np.empty(n, np.int64)
     tx, ty = np.empty(n), np.empty(n)
     for step in range(steps):
         if step % refresh == 0:
             _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
                                    grid, i0, j0, tx, ty, kd, target)
+            _drag_factors(kd, mass, dt, kick, drift)
             for i in range(n):
                 f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
                 f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
-        bad, _ = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, still,
-                          k, gamma, width, height, cell, nx, ny, head, nxt)
+        _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
+                   k, gamma, width, height, cell, nx, ny, head, nxt)
+        bad = _first_outside(pos, width, height)
         if bad >= 0:
             return bad, step + 1
     return -1, steps
+
+
+@njit(cache=True)
+def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model, refresh):
+    return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                             cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny,
+                             model, refresh)
+
+
+@njit(cache=True, parallel=True)
+def _advance_bed_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                          cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model,
+                          refresh):
+    return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                             cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny,
+                             model, refresh)
 
 
 # --- the engine ---------------------------------------------------------------
@@ -301,6 +417,9 @@ class SpringDashpotEngine(Engine):
                "spring-dashpot integrator (default: [spring_dashpot] integrator)", flag="--integrator"),
         Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",
                init=False),
+        Option("threads", "nonnegint", 0, "threads of the force loop (0: every core from "
+               f"{PARALLEL_FROM} particles, else 1); results do not depend on it", flag="--threads",
+               added_later=True),
     )
 
     @classmethod
@@ -345,11 +464,14 @@ class SpringDashpotEngine(Engine):
         return (f", t_c {summary['contact_duration']:.3g} s = {summary['steps_per_contact']:.3g} "
                 "steps per contact")
 
-    def __init__(self, scene, dt: float, integrator: str = DEFAULT_INTEGRATOR):
+    def __init__(self, scene, dt: float, integrator: str = DEFAULT_INTEGRATOR, threads: int = 0):
         if integrator not in INTEGRATOR_CODES:
             raise ValueError(f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATOR_CODES)}")
         self.scene, self.dt, self.integrator = scene, float(dt), integrator
         n = scene.n
+        cores = numba.config.NUMBA_NUM_THREADS
+        self.threads = min(int(threads), cores) if threads else (cores if n >= PARALLEL_FROM else 1)
+        self._kick, self._drift = np.zeros(n), np.zeros(n)
         self._pos = np.ascontiguousarray(scene.positions, dtype=float).copy()
         self._vel = np.ascontiguousarray(scene.velocities, dtype=float).copy()
         self._radius = np.ascontiguousarray(scene.radius, dtype=float)
@@ -374,8 +496,7 @@ class SpringDashpotEngine(Engine):
         self._cell = max(scene.width / self._nx, scene.height / self._ny)
         self._nx = max(1, int(math.ceil(scene.width / self._cell)))
         self._ny = max(1, int(math.ceil(scene.height / self._cell)))
-        self._head = np.empty(self._nx * self._ny, dtype=np.int64)
-        self._next = np.empty(n, dtype=np.int64)
+        self._cells = (np.empty(self._nx * self._ny, np.int64), np.empty(n, np.int64))  # head, nxt
         self._fc = np.zeros((n, 2))
         self._refresh_contact()
 
@@ -386,6 +507,7 @@ class SpringDashpotEngine(Engine):
         self._bed = None
         self._drag = np.ascontiguousarray(np.broadcast_to(np.asarray(coefficient, dtype=float), (n,)))
         self._uf = np.ascontiguousarray(np.broadcast_to(np.asarray(fluid_velocity, dtype=float), (n, 2)))
+        _drag_factors(self._drag, self._mass, self.dt, self._kick, self._drift)
 
     def fuse(self, operation) -> bool:
         """The scene's own bed-drag refresh runs inside the compiled kernel."""
@@ -393,8 +515,14 @@ class SpringDashpotEngine(Engine):
 
     def _refresh_contact(self) -> None:
         contact_forces(self._pos, self._vel, self._radius, self._k, self._gamma, self.scene.width,
-                       self.scene.height, self._cell, self._nx, self._ny, self._head, self._next, self._fc,
-                       np.empty((0, 2), dtype=np.int64))
+                       self.scene.height, self._cell, self._nx, self._ny, *self._cells, self._fc)
+
+    def _kernel(self, serial, parallel):
+        """The serial kernel, or the parallel one on this engine's threads."""
+        if self.threads <= 1:
+            return serial
+        numba.set_num_threads(self.threads)
+        return parallel
 
     def advance(self, steps: int) -> str | None:
         if self._bed is None:
@@ -408,18 +536,20 @@ class SpringDashpotEngine(Engine):
         refresh = int(min(10, max(1, 0.01 * tau // self.dt)))
         self.drag_refresh = refresh
         law, rho, mu, ux, uy, nx, ny, model = b.kernel_args()
-        bad, self.steps_taken = _advance_bed(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
-                           self._radius, self._mass, self._f0_body, self._k, self._gamma, s.width, s.height,
-                           self._cell, self._nx, self._ny, self._head, self._next,
-                           b.diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
+        kernel = self._kernel(_advance_bed, _advance_bed_parallel)
+        bad, self.steps_taken = kernel(self._pos, self._vel, self._fc, int(steps), self.dt,
+                                       INTEGRATOR_CODES[self.integrator], self._radius, self._mass, self._f0_body,
+                                       self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
+                                       *self._cells, b.diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
         return self._reason(bad)
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
-        bad, self.steps_taken = _advance(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
-                       self._radius, self._mass, self._f0, self._drag, self._uf,
-                       self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
-                       self._head, self._next)
+        kernel = self._kernel(_advance, _advance_parallel)
+        bad, self.steps_taken = kernel(self._pos, self._vel, self._fc, int(steps), self.dt,
+                                       INTEGRATOR_CODES[self.integrator], self._radius, self._mass, self._f0,
+                                       self._drag, self._uf, self._kick, self._drift, self._k, self._gamma,
+                                       s.width, s.height, self._cell, self._nx, self._ny, *self._cells)
         return self._reason(bad)
 
     def _reason(self, bad: int) -> str | None:
@@ -457,6 +587,7 @@ class SpringDashpotEngine(Engine):
                        if self._bed is not None else ""),
             "cell_size_m": self._cell,
             "cells": [self._nx, self._ny],
+            "threads": self.threads,
             "numba_version": numba.__version__,
         }
 

@@ -73,3 +73,25 @@ def pressure_drop(drag, velocities: np.ndarray, width: float, thickness: float,
                   positions: np.ndarray | None = None) -> float:
     """ΔP = total vertical drag / (w·t), Pa: what a manometer across the bed reads."""
     return vertical_drag(drag, velocities, positions) / (width * thickness)
+
+
+def species_heights(positions: np.ndarray, species: np.ndarray, count: int, width: float,
+                    height: float) -> list[tuple[float, float, int]]:
+    """Per species 0 … count−1: (mean centre height m, highest centre m, number in the box)."""
+    inside = in_box(positions, width, height)
+    out = []
+    for s in range(count):
+        mine = species == s
+        y = positions[mine, 1]
+        y = y[np.isfinite(y)]
+        out.append((float(y.mean()) if len(y) else float("nan"), float(y.max()) if len(y) else float("nan"),
+                    int(inside[mine].sum())))
+    return out
+
+
+def segregation_index(positions: np.ndarray, species: np.ndarray) -> float:
+    """(h̄_A − h̄_B) / h̄: the mean centre height of the first species (A) less that of
+    the last (B), over the whole bed's. 0 for a mixed bed; positive when A rides
+    above B (for the scenario mixture.toml, small above large)."""
+    y = positions[:, 1]
+    return float((y[species == species.min()].mean() - y[species == species.max()].mean()) / y.mean())

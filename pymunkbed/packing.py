@@ -1,5 +1,6 @@
-"""Initial placement of equal discs in the box (positions in m, origin at the
-bottom-left inner corner)."""
+"""Initial placement of discs in the box (positions in m, origin at the
+bottom-left inner corner): a lattice or random placement of equal discs, and a
+random placement of mixed sizes. Poured beds are in :mod:`pymunkbed.pouring`."""
 
 from __future__ import annotations
 
@@ -73,4 +74,34 @@ def random_positions(
                 break
         else:
             raise ValueError(f"random packing jammed after {n} of {count} particles; use packing = \"lattice\"")
+    return placed
+
+
+def random_positions_mixed(radius: np.ndarray, width: float, height: float, seed: int,
+                           attempts: int = 20000) -> np.ndarray:
+    """Random sequential addition of discs of several sizes (``radius`` (N,), m),
+    largest first, since small discs fill the gaps that large ones cannot; returned
+    in the particles' own order. Raises ValueError when the box jams."""
+    rng = np.random.default_rng(seed)
+    radius = np.asarray(radius, dtype=float)
+    order = np.argsort(-radius, kind="stable")
+    placed = np.empty((len(radius), 2))
+    n = 0
+    for i in order:
+        r = radius[i]
+        for _ in range(attempts // 100 + 1):
+            trial = rng.uniform((r, r), (width - r, height - r), size=(100, 2))
+            if n:
+                done = order[:n]
+                d2 = ((trial[:, None, :] - placed[None, done, :]) ** 2).sum(-1)
+                ok = np.flatnonzero((d2 >= ((r + radius[done]) * (1 + GAP)) ** 2).all(axis=1))
+            else:
+                ok = np.arange(1)
+            if ok.size:
+                placed[i] = trial[ok[0]]
+                n += 1
+                break
+        else:
+            raise ValueError(f"random packing jammed after {n} of {len(radius)} particles; "
+                             "use fewer, or packing = \"poured\"")
     return placed

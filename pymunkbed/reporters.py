@@ -24,18 +24,27 @@ from .simulation import Reporter
 COLUMNS = ("t", "mean_height", "max_height", "kinetic_energy", "n_in_box", "pressure_drop", "max_overlap")
 
 
+def species_columns(names) -> tuple[str, ...]:
+    """The columns a bed of several species adds: per species its mean and max centre
+    height (m) and its count in the box, then the segregation index."""
+    return tuple(f"{what}_{name}" for name in names for what in ("mean_height", "max_height", "n_in_box")) + (
+        "segregation_index",)
+
+
 class Timeseries(Reporter):
     """One row of every observable in :data:`COLUMNS` (SI; ``max_overlap`` in
-    diameters) every ``every`` steps, streamed to CSV at ``path`` if given."""
+    diameters) every ``every`` steps, streamed to CSV at ``path`` if given. A bed of
+    several species adds :func:`species_columns`."""
 
     def __init__(self, scene, every: int, path: Path | None = None):
         self.scene, self.every = scene, every
+        self.columns = COLUMNS + (species_columns(scene.species_names) if scene.species is not None else ())
         self.rows: list[tuple] = []
         self._file = None
         if path is not None:
             self._file = open(path, "w", newline="")
             self._csv = csv.writer(self._file)
-            self._csv.writerow(COLUMNS)
+            self._csv.writerow(self.columns)
 
     def report(self, sim) -> None:
         self.take(sim.t, sim.positions(), sim.velocities())
@@ -54,6 +63,10 @@ class Timeseries(Reporter):
             metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos),
             metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
         )
+        if s.species is not None:
+            per = metrics.species_heights(pos, s.species, len(s.species_names), s.width, s.height)
+            row += tuple(v for triple in per for v in triple)
+            row += (metrics.segregation_index(p, s.species[finite]) if len(p) else math.nan,)
         self.rows.append(row)
         if self._file:
             self._csv.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
@@ -68,8 +81,8 @@ class Timeseries(Reporter):
             self._file = None
 
     def arrays(self) -> dict[str, np.ndarray]:
-        data = np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))
-        return {c: data[:, i] for i, c in enumerate(COLUMNS)}
+        data = np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
+        return {c: data[:, i] for i, c in enumerate(self.columns)}
 
 
 class Progress(Reporter):

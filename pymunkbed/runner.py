@@ -317,7 +317,35 @@ def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed
         },
         "pymunkbed_version": __version__,
         "pymunk_version": _pymunk_version(),
+        # A bed of several species, or with friction, says so; a paper scene's summary is as it was.
+        **_species_summary(scene, ts, late, sim),
+        **({"friction": scene.friction, "max_spin": float(np.abs(sim.engine.angular_velocities()).max())}
+           if scene.friction > 0 else {}),
     }
+
+
+def _species_summary(scene: Scene, ts: dict, late: np.ndarray, sim: Simulation) -> dict:
+    """Per species: count, mean diameter (m), density (kg/m³), Stokes v_t (m/s), and the
+    mean and max centre heights (m) over the averaging window, with the count in the
+    box at the end; and the segregation index over the same window."""
+    if scene.species is None:
+        return {}
+    pos = sim.positions()
+    v_t = scene.species_terminal_velocities() or {}
+    inside = metrics.species_heights(pos, scene.species, len(scene.species_names), scene.width, scene.height)
+    out = {}
+    for i, name in enumerate(scene.species_names):
+        mine = scene.species == i
+        out[name] = {
+            "count": int(mine.sum()),
+            "diameter": float(2 * scene.radius[mine].mean()),
+            "density": float(scene.density[mine].mean()),
+            "stokes_terminal_velocity": v_t.get(name),
+            "mean_height": float(np.mean(ts[f"mean_height_{name}"][late])),
+            "max_height": float(np.mean(ts[f"max_height_{name}"][late])),
+            "n_in_box": inside[i][2],
+        }
+    return {"species": out, "segregation_index": float(np.mean(ts["segregation_index"][late]))}
 
 
 def _pymunk_version() -> str:

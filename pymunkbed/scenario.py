@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
+import math
 import json
 import re
 import tomllib
@@ -17,12 +18,16 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-PACKINGS = ("lattice", "random", "explicit")
+import numpy as np
+
+from .species import Species, check_diameter
+
+PACKINGS = ("lattice", "random", "explicit", "poured")
 STOPS = ("t_end", "steady")  # [run] stop: at t_end (the paper's protocol), or once the bed is steady
 
 # Keys added after the first release, at the default that leaves every result as it
 # was: left out of the digest there, so digests (and the caches they key) stay valid.
-_LATER_DEFAULTS = {("run", "stop"): "t_end"}
+_LATER_DEFAULTS = {("run", "stop"): "t_end", ("contact", "friction"): 0.0}
 NO_FLUID = "none"
 
 
@@ -33,7 +38,8 @@ class ScenarioError(ValueError):
 # --- schema -----------------------------------------------------------------
 # Each key: (kind, required, default). Kinds: "pos" positive float, "nonneg",
 # "float", "posint", "nonnegint", "str", "floatlist", "dt_or_auto", "engine" (a
-# registered engine's name), or a tuple of allowed strings. Each engine's own
+# registered engine's name), "diameter" (a number or a size distribution, see
+# pymunkbed.species), or a tuple of allowed strings. Each engine's own
 # section comes from the engine (pymunkbed.engines), see _schema().
 
 _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
@@ -43,8 +49,9 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "thickness": ("pos", True, None),
     },
     "particles": {
+        # count, diameter and density: the one-species shorthand for [[species]].
         "count": ("posint", True, None),
-        "diameter": ("pos", True, None),
+        "diameter": ("diameter", True, None),
         "density": ("pos", True, None),
         "packing": (PACKINGS, False, "lattice"),
         "seed": ("nonnegint", False, 0),
@@ -55,6 +62,7 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "stiffness": ("pos", True, None),
         "damping": ("nonneg", False, None),
         "restitution": ("restitution", False, None),
+        "friction": ("nonneg", False, 0.0),
     },
     "gravity": {
         "acceleration": ("nonneg", False, 9.81),
@@ -88,7 +96,15 @@ def _schema() -> dict[str, dict[str, tuple[Any, bool, Any]]]:
 
 
 _FLUID_SCHEMA = {"density": ("nonneg", True, None), "viscosity": ("pos", True, None)}
+# [[species]]: an array of tables, each one kind of particle.
+_SPECIES_SCHEMA = {"name": ("str", True, None), "count": ("posint", True, None),
+                   "diameter": ("diameter", True, None), "density": ("pos", True, None)}
+_SPECIES_KEYS = ("count", "diameter", "density")  # [particles] holds them only without [[species]]
 _REQUIRED_SECTIONS = ("box", "particles", "contact", "run")
+#: The largest area fraction a bed of mixed sizes may have, by packing: random
+#: sequential addition jams near 0.55 in 2D; a poured bed settles near random
+#: close packing, 0.82, and is poured from above the box when it must be.
+MIXED_AREA_FRACTION = {"random": 0.5, "poured": 0.8, "explicit": 1.0}
 
 
 # --- the frozen result --------------------------------------------------------
@@ -106,7 +122,11 @@ class Box:
 
 @dataclass(frozen=True)
 class Particles:
-    """``count`` equal spheres of ``diameter`` (m) and ``density`` (kg/m³)."""
+    """The bed: ``count`` spheres in all, of the ``species``
+    (:class:`~pymunkbed.species.Species`, at least one), placed by ``packing``
+    with ``seed`` (which also draws size distributions). ``diameter`` (m) is the
+    largest species' nominal diameter, the bed's length scale, and ``density``
+    (kg/m³) the number-weighted mean; with one species of one size they are its own."""
 
     count: int
     diameter: float
@@ -115,16 +135,25 @@ class Particles:
     seed: int
     positions: list | None = None  # m, for packing = "explicit"
     velocities: list | None = None  # m/s, initial velocities (default at rest)
+    species: tuple = ()
+
+    @property
+    def mixed(self) -> bool:
+        """True for a bed of more than one species."""
+        return len(self.species) > 1
 
 
 @dataclass(frozen=True)
 class Contact:
     """Linear spring-dashpot: ``stiffness`` k_N (N/m) and ``damping`` γ_N (kg/s),
-    or ``restitution`` e for particle–particle pairs, from which γ_N is derived."""
+    or ``restitution`` e for particle–particle pairs, from which γ_N is derived
+    per pair (see :mod:`pymunkbed.contact`). ``friction`` is the Coulomb μ, 0 for
+    the paper's frictionless contact."""
 
     stiffness: float
     damping: float | None
     restitution: float | None
+    friction: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -272,6 +301,19 @@ def apply_assignment(raw: dict, text: str) -> None:
             raise ScenarioError(f"--set {text}: [fluids.{name}] has no key {key!r}")
         raw.setdefault("fluids", {}).setdefault(name, {})[key] = parse_value(value)
         return
+    if len(parts) == 3 and parts[0] == "species":
+        _, name, key = parts
+        if key not in _SPECIES_SCHEMA or key == "name":
+            raise ScenarioError(f"--set {text}: [species.{name}] has no key {key!r}")
+        tables = raw.setdefault("species", [])
+        if not isinstance(tables, list):
+            raise ScenarioError(f"--set {text}: [[species]] must be an array of tables")
+        table = next((t for t in tables if isinstance(t, dict) and t.get("name") == name), None)
+        if table is None:
+            table = {"name": name}
+            tables.append(table)
+        table[key] = parse_value(value)
+        return
     if len(parts) != 2 or not all(parts):
         raise ScenarioError(f"--set {text}: expected section.key=value")
     section, key = parts
@@ -333,6 +375,10 @@ def _check(source: str, where: str, kind: Any, value: Any) -> Any:
         if value == "auto":
             return value
         return _check(source, where, "pos", value)
+    if kind == "diameter":
+        if isinstance(value, dict):
+            return value  # a distribution: checked against the box in _read_species
+        return _check(source, where, "pos", value)
     raise AssertionError(kind)
 
 
@@ -341,11 +387,20 @@ def _build(raw: dict, source: str) -> Scenario:
         raise ScenarioError(f"{source}: not a table")
     schema = _schema()
     for section in raw:
-        if section not in schema and section != "fluids":
+        if section not in schema and section not in ("fluids", "species"):
             raise ScenarioError(f"{source}: unknown section [{section}]")
     for section in _REQUIRED_SECTIONS:
         if section not in raw:
             raise ScenarioError(f"{source}: missing section [{section}]")
+    if "species" in raw:
+        # [[species]] holds count, diameter and density; [particles] only the packing.
+        table = raw["particles"] if isinstance(raw["particles"], dict) else {}
+        for key in _SPECIES_KEYS:
+            if key in table:
+                raise ScenarioError(f"{source}: [particles] {key}: give it in each [[species]] table, "
+                                    "not in [particles], when the scenario has [[species]]")
+        schema = dict(schema)
+        schema["particles"] = {k: v for k, v in schema["particles"].items() if k not in _SPECIES_KEYS}
 
     values = {section: _read_section(raw, source, section, keys) for section, keys in schema.items()}
     resolved: dict[str, Any] = dict(values)
@@ -364,13 +419,22 @@ def _build(raw: dict, source: str) -> Scenario:
     flow = values["flow"]
     if flow["fluid"] is not None and flow["fluid"] != NO_FLUID and flow["fluid"] not in fluids:
         raise ScenarioError(f"{source}: [flow] fluid: {flow['fluid']!r} is not a defined fluid")
-    p, box = values["particles"], values["box"]
-    _check_fits(source, p, box)
-    _check_explicit(source, p, box)
+    p, box = dict(values["particles"]), values["box"]  # a copy: raw keeps the particles as given
+    species = _read_species(raw, source, p, box)
+    if species is not None:
+        resolved["species"] = [dict(vars(s)) for s in species]
+    else:
+        where = "[particles] diameter"
+        species = (Species("particles", p["count"], _diameter(source, where, p["diameter"], box), p["density"]),)
+    _check_fits(source, p, box, species, values["gravity"]["acceleration"])
+    p["count"] = sum(s.count for s in species)
+    p["diameter"] = max(s.nominal_diameter for s in species)
+    p["density"] = sum(s.count * s.density for s in species) / p["count"] if len(species) > 1 else species[0].density
+    _check_explicit(source, p, box, species)
     return Scenario(
         source=source,
         box=Box(**box),
-        particles=Particles(**p),
+        particles=Particles(**p, species=species),
         contact=Contact(**contact),
         gravity=values["gravity"]["acceleration"],
         fluids=fluids,
@@ -410,6 +474,40 @@ def _read_section(raw: dict, source: str, section: str, keys: dict) -> dict:
     return out
 
 
+def _diameter(source: str, where: str, value, box: dict):
+    try:
+        return check_diameter(value, where, box["width"], box["height"])
+    except ValueError as err:
+        raise ScenarioError(f"{source}: {err}") from None
+
+
+def _read_species(raw: dict, source: str, p: dict, box: dict) -> tuple[Species, ...] | None:
+    """The [[species]] tables, checked; None when the scenario has none."""
+    if "species" not in raw:
+        return None
+    tables = raw["species"]
+    if not isinstance(tables, list) or not tables or not all(isinstance(t, dict) for t in tables):
+        raise ScenarioError(f"{source}: [[species]] must be a non-empty array of tables")
+    out, names = [], set()
+    for i, table in enumerate(tables):
+        name = table.get("name")
+        label = f"[species.{name}]" if isinstance(name, str) else f"[[species]] {i + 1}"
+        for key in table:
+            if key not in _SPECIES_SCHEMA:
+                raise ScenarioError(f"{source}: {label} unknown key {key!r}")
+        kw = {}
+        for key, (kind, _, _) in _SPECIES_SCHEMA.items():
+            if key not in table:
+                raise ScenarioError(f"{source}: {label} {key}: missing")
+            kw[key] = _check(source, f"{label} {key}", kind, table[key])
+        if kw["name"] in names:
+            raise ScenarioError(f"{source}: {label} name: {kw['name']!r} names two species")
+        names.add(kw["name"])
+        kw["diameter"] = _diameter(source, f"{label} diameter", kw["diameter"], box)
+        out.append(Species(**kw))
+    return tuple(out)
+
+
 def _read_fluids(raw: dict, source: str) -> dict[str, Fluid]:
     fluids: dict[str, Fluid] = {}
     fluid_tables = raw.get("fluids", {})
@@ -442,22 +540,50 @@ def _sample_interval(source: str, run: dict) -> float:
     return sample
 
 
-def _check_fits(source: str, p: dict, box: dict) -> None:
-    """The particles are smaller than the box, and as many fit in it."""
-    if p["diameter"] >= min(box["width"], box["height"]):
-        raise ScenarioError(f"{source}: [particles] diameter: must be smaller than the box, got {p['diameter']!r}")
+def _check_fits(source: str, p: dict, box: dict, species: tuple[Species, ...], g: float) -> None:
+    """The particles are smaller than the box, and as many fit in it: on the densest
+    lattice for one size, and under :data:`MIXED_AREA_FRACTION` for mixed sizes."""
     from .packing import lattice_capacity  # local import: packing needs no scenario
+    from .species import draw_all
 
-    capacity = lattice_capacity(box["width"], box["height"], p["diameter"])
-    if p["count"] > capacity:
-        raise ScenarioError(
-            f"{source}: [particles] count: {p['count']} particles do not fit in the box "
-            f"(at most {capacity} on the densest lattice)"
-        )
+    packing = p["packing"]
+    if packing == "poured" and g <= 0:
+        raise ScenarioError(f'{source}: [particles] packing: "poured" needs gravity ([gravity] acceleration > 0)')
+    shorthand = len(species) == 1 and species[0].name == "particles"
+
+    def key(s: Species) -> str:
+        return "[particles] count" if shorthand else f"[species.{s.name}] count"
+
+    sizes = {s.nominal_diameter for s in species}
+    if len(sizes) == 1 and all(s.sized for s in species):
+        d = sizes.pop()
+        if d >= min(box["width"], box["height"]):
+            raise ScenarioError(f"{source}: [particles] diameter: must be smaller than the box, got {d!r}")
+        capacity = lattice_capacity(box["width"], box["height"], d)
+        total = 0
+        for s in species:
+            total += s.count
+            if total > capacity:
+                with_others = "" if total == s.count else f" (with the other species, {total})"
+                raise ScenarioError(f"{source}: {key(s)}: {s.count} particles{with_others} do not fit in the box "
+                                    f"(at most {capacity} on the densest lattice)")
+        return
+    if packing == "lattice":
+        raise ScenarioError(f'{source}: [particles] packing: "lattice" needs particles of one size, and this bed '
+                            'has several; use "random" or "poured"')
+    # Mixed sizes: the drawn particles' area against what the packing can place.
+    diameters, index = draw_all(species, p["seed"], box["width"], box["height"])
+    limit, area = MIXED_AREA_FRACTION[packing], box["width"] * box["height"]
+    filled = np.cumsum([float((math.pi / 4 * diameters[index == i] ** 2).sum()) for i in range(len(species))])
+    for s, f in zip(species, filled):
+        if f > limit * area:
+            raise ScenarioError(f"{source}: {key(s)}: {s.count} particles do not fit in the box: the bed's area "
+                                f"fraction would be {f / area:.3g}, above {limit:g} for packing = \"{packing}\"")
 
 
-def _check_explicit(source: str, p: dict, box: dict) -> None:
-    """Explicit positions: one per particle, inside the box, not overlapping."""
+def _check_explicit(source: str, p: dict, box: dict, species: tuple[Species, ...]) -> None:
+    """Explicit positions: one per particle (species after species), inside the box,
+    not overlapping."""
     where = f"{source}: [particles]"
     if p["packing"] != "explicit":
         if p["positions"] is not None:
@@ -468,13 +594,16 @@ def _check_explicit(source: str, p: dict, box: dict) -> None:
             raise ScenarioError(f"{where} positions: missing (packing = \"explicit\" needs one [x, y] per particle)")
         if len(pos) != p["count"]:
             raise ScenarioError(f"{where} positions: {len(pos)} given for count = {p['count']}")
-        r = p["diameter"] / 2
+        from .species import draw_all
+
+        radii = draw_all(species, p["seed"], box["width"], box["height"])[0] / 2
         for i, (x, y) in enumerate(pos):
+            r = radii[i]
             if not (r <= x <= box["width"] - r and r <= y <= box["height"] - r):
                 raise ScenarioError(f"{where} positions: particle {i} at [{x}, {y}] is not inside the box")
             for j in range(i):
                 xj, yj = pos[j]
-                if (x - xj) ** 2 + (y - yj) ** 2 < (2 * r) ** 2:
+                if (x - xj) ** 2 + (y - yj) ** 2 < (r + radii[j]) ** 2:
                     raise ScenarioError(f"{where} positions: particles {j} and {i} overlap")
     if p["velocities"] is not None and len(p["velocities"]) != p["count"]:
         raise ScenarioError(f"{where} velocities: {len(p['velocities'])} given for count = {p['count']}")

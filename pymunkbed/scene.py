@@ -13,8 +13,9 @@ import numpy as np
 from . import contact
 from .drag import BedDrag
 from .forces import Buoyancy, Gravity, StokesDrag, sphere_volume
-from .packing import lattice_positions, random_positions
+from .packing import lattice_positions, random_positions, random_positions_mixed
 from .scenario import Fluid, Scenario, ScenarioError
+from .species import draw_all
 
 
 @dataclass(frozen=True, eq=False)
@@ -23,9 +24,15 @@ class Scene:
     inner corner, gravity along −y.
 
     Arrays: ``radius`` (m), ``mass`` (kg), ``positions`` and ``velocities``
-    (N, 2) at t = 0. ``forces`` lists the body forces in the scene.
-    Contact: ``stiffness`` k_N (N/m) and ``damping`` γ_N (kg/s), shared by
-    particle–particle and particle–wall pairs.
+    (N, 2) at t = 0, and ``species`` (N,), each particle's index into
+    ``species_names``. ``forces`` lists the body forces in the scene.
+
+    Contact: ``stiffness`` k_N (N/m); ``damping`` γ_N (kg/s) is that of a pair of
+    two of the lightest particles. With equal masses every pair has it, walls
+    included (today's and the paper's contact). With unequal masses the rule is
+    that of :mod:`pymunkbed.contact`: e is fixed for each pair kind and γ follows
+    each pair's m* (:meth:`pair_damping`). ``friction`` is the Coulomb μ; with
+    μ > 0 the particles rotate, as spheres (I = 2/5 m R²).
     """
 
     width: float
@@ -42,10 +49,43 @@ class Scene:
     fluid: Fluid | None = None
     fluid_velocity: float = 0.0
     particle_density: float = 2000.0
+    species: np.ndarray | None = None
+    species_names: tuple[str, ...] = ("particles",)
+    friction: float = 0.0
 
     @property
     def n(self) -> int:
         return len(self.radius)
+
+    @property
+    def species_index(self) -> np.ndarray:
+        """Each particle's species (N,), 0 for every particle of a one-species bed."""
+        return np.zeros(self.n, dtype=int) if self.species is None else self.species
+
+    @property
+    def equal_masses(self) -> bool:
+        """True when every particle has the same mass: one γ_N serves every contact."""
+        return bool(np.all(self.mass == self.mass[0])) if self.n else True
+
+    @property
+    def density(self) -> np.ndarray:
+        """Each particle's density (N,), kg/m³."""
+        return self.mass / sphere_volume(2 * self.radius)
+
+    @property
+    def moment_of_inertia(self) -> np.ndarray:
+        """Each particle's moment of inertia (N,), kg·m²: a sphere's (2/5) m R²."""
+        return 0.4 * self.mass * self.radius**2
+
+    def pair_damping(self, m_eff) -> np.ndarray | float:
+        """γ (kg/s) of a particle–particle contact of effective mass ``m_eff`` (kg):
+        γ_N √(m*/m*_lightest), so that ζ, and so e, is the same for every pair."""
+        return contact.scaled_damping(self.damping, float(self.mass.min()) / 2, m_eff)
+
+    def wall_damping(self) -> np.ndarray:
+        """γ (kg/s) of each particle's contact with a wall: that of a pair of two
+        particles like it, so every particle meets a wall with the same e."""
+        return contact.scaled_damping(self.damping, float(self.mass.min()) / 2, self.mass / 2)
 
     @property
     def diameter(self) -> float:
@@ -91,33 +131,60 @@ class Scene:
         d = self.diameter
         return (self.particle_density - self.fluid.density) * self.gravity * d * d / (18 * self.fluid.viscosity)
 
+    def species_terminal_velocities(self) -> dict[str, float] | None:
+        """Each species' Stokes v_t (m/s) at its mean diameter and density; None without a fluid."""
+        if self.fluid is None:
+            return None
+        out = {}
+        for i, name in enumerate(self.species_names):
+            mine = self.species_index == i
+            d, rho = float(2 * self.radius[mine].mean()), float(self.density[mine].mean())
+            out[name] = (rho - self.fluid.density) * self.gravity * d * d / (18 * self.fluid.viscosity)
+        return out
+
     def bed_weight_pressure(self) -> float:
-        """The packed bed's apparent weight over the cross-section, N·m·(1 − ρ_f/ρ_p)·g / (w·t), Pa."""
+        """The packed bed's apparent weight over the cross-section, Σ m (1 − ρ_f/ρ_p) g / (w·t), Pa."""
         rho_f = self.fluid.density if self.fluid else 0.0
-        weight = float(self.mass.sum()) * (1 - rho_f / self.particle_density) * self.gravity
+        if self.species is None or np.all(self.density == self.particle_density):
+            weight = float(self.mass.sum()) * (1 - rho_f / self.particle_density) * self.gravity
+        else:
+            weight = float((self.mass * (1 - rho_f / self.density)).sum()) * self.gravity
         return weight / (self.width * self.thickness)
 
 
 def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | None = None, seed: int | None = None) -> Scene:
     """The scene for one run: ``fluid`` by name (``"none"`` for no fluid) and the
-    upward fluid ``velocity`` in m/s (defaults from ``[flow]``)."""
+    upward fluid ``velocity`` in m/s (defaults from ``[flow]``). ``seed`` (default
+    ``[particles] seed``) places the particles; their sizes are always drawn with
+    the scenario's own seed."""
     p, box = scenario.particles, scenario.box
     fl = scenario.fluid(fluid)
     v_f = scenario.default_velocity if velocity is None else float(velocity)
     seed = p.seed if seed is None else seed
-    n, d = p.count, p.diameter
-    radius = np.full(n, d / 2)
-    volume = sphere_volume(np.full(n, d))
-    mass = p.density * volume
+    n = p.count
+    diameter, index = draw_all(p.species, p.seed, box.width, box.height)
+    radius = diameter / 2
+    volume = sphere_volume(diameter)
+    densities = np.array([s.density for s in p.species])
+    mass = (densities[index] if p.mixed else p.density) * volume
+    where = "[particles] count" if not p.mixed else f"[species.{p.species[-1].name}] count"
     try:
         if p.packing == "lattice":
-            positions = lattice_positions(n, box.width, box.height, d)
+            positions = lattice_positions(n, box.width, box.height, float(diameter[0]))
+            if p.mixed:  # species of one size: mixed over the sites, not stacked species by species
+                positions = positions[np.random.default_rng(seed).permutation(n)]
         elif p.packing == "explicit":
             positions = np.array(p.positions, dtype=float).reshape(n, 2)
+        elif p.packing == "poured":
+            from .pouring import poured_positions  # runs an engine: imported only when asked for
+
+            positions = poured_positions(scenario, radius, mass, index, seed)
+        elif np.all(diameter == diameter[0]):
+            positions = random_positions(n, box.width, box.height, float(diameter[0]), seed)
         else:
-            positions = random_positions(n, box.width, box.height, d, seed)
+            positions = random_positions_mixed(radius, box.width, box.height, seed)
     except ValueError as err:
-        raise ScenarioError(f"{scenario.source}: [particles] count: {err}") from None
+        raise ScenarioError(f"{scenario.source}: {where}: {err}") from None
 
     g = scenario.gravity
     forces: list = []
@@ -131,15 +198,11 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         else:
             # Bed laws need a voidage grid: 2 d cells resolve a bed a few rows deep,
             # and cloud-in-cell weights spread each particle over 4 d.
-            cell = scenario.voidage_cell or min(2 * d, box.width)
+            cell = scenario.voidage_cell or min(2 * float(diameter.max()), box.width)
             forces.append(BedDrag(scenario.drag, fl.density, fl.viscosity, 2 * radius, (0.0, v_f),
                                   (box.width, box.height), cell, scenario.voidage_model))
 
     c = scenario.contact
-    if c.damping is not None:
-        damping = c.damping
-    else:
-        damping = contact.damping_for_restitution(c.stiffness, c.restitution, float(mass.min()) / 2)
     return Scene(
         width=box.width,
         height=box.height,
@@ -150,12 +213,28 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         velocities=np.zeros_like(positions) if p.velocities is None else np.array(p.velocities, dtype=float),
         forces=forces,
         stiffness=c.stiffness,
-        damping=damping,
+        damping=contact_damping(scenario, mass),
         gravity=g,
         fluid=fl,
         fluid_velocity=v_f,
         particle_density=p.density,
+        species=index if p.mixed else None,
+        species_names=tuple(s.name for s in p.species),
+        friction=c.friction,
     )
+
+
+def contact_damping(scenario: Scenario, mass: np.ndarray) -> float:
+    """γ_N (kg/s) of a pair of two of the lightest particles: ``[contact] damping``,
+    or the γ that gives that pair ``[contact] restitution``."""
+    c = scenario.contact
+    if c.damping is None:
+        return contact.damping_for_restitution(c.stiffness, c.restitution, float(mass.min()) / 2)
+    if np.any(mass != mass[0]):
+        # One γ for every pair would give each pair kind its own e; the rule is e fixed.
+        raise ScenarioError(f"{scenario.source}: [contact] damping: particles of unequal mass need "
+                            "restitution instead (e is fixed for every pair, and γ follows each pair's m*)")
+    return c.damping
 
 
 def packed_mean_height(n: int, width: float, diameter: float) -> float:

@@ -175,6 +175,14 @@ def column_load(scene) -> float:
     return math.ceil(scene.n / per_row) * per_particle
 
 
+def _hardest_hit(scene) -> tuple[float, float]:
+    """(mass in kg, radius in m) of the particle whose impact overlap v√(m/k) is the
+    largest part of its radius: the heaviest for its size (the lightest particle
+    sets the contact time scales instead)."""
+    i = int(np.argmax(np.sqrt(scene.mass) / scene.radius))
+    return float(scene.mass[i]), float(scene.radius[i])
+
+
 def _omega_zeta(scene, m_eff: float) -> tuple[float, float]:
     return math.sqrt(scene.stiffness / m_eff), contact.damping_ratio(scene.stiffness, scene.damping, m_eff)
 
@@ -254,7 +262,9 @@ def time_scales(scene, engine, dt: float, options: dict | None = None) -> dict:
     out["radius"] = r
     out["wall_thickness"] = lim.wall_thickness
     out["static_overlap"] = column_load(scene) / scene.stiffness
-    out["impact_overlap"] = v * math.sqrt(m / scene.stiffness)
+    m_hit, r_hit = _hardest_hit(scene)
+    out["impact_overlap"] = v * math.sqrt(m_hit / scene.stiffness)
+    out["impact_radius"] = r_hit
     out["restitution_pair"] = scene.restitution_pair()
     out["restitution_wall"] = scene.restitution_wall()
     if lim.contact_step is not None:
@@ -346,7 +356,8 @@ def _restitution(scene, ts: dict, lim: Limits, dt: float) -> list[Finding]:
 def _stiffness(scene, ts: dict, lim: Limits) -> list[Finding]:
     """Static and impact overlap: they bind only where the contact is a spring."""
     spring = lim.resolves_contacts
-    k, r, m = scene.stiffness, ts["radius"], float(scene.mass.min())
+    k, r = scene.stiffness, ts["radius"]
+    m, r_hit = _hardest_hit(scene)
     v = ts["max_speed"]
     limit = MAX_OVERLAP_FRACTION * r
     load = column_load(scene)
@@ -354,14 +365,15 @@ def _stiffness(scene, ts: dict, lim: Limits) -> list[Finding]:
     k_static = load / limit
     aside = "" if spring else lim.note("stiffness")
     impact = ts["impact_overlap"]
-    k_impact = m * v * v / (limit * limit)
+    limit_hit = MAX_OVERLAP_FRACTION * r_hit
+    k_impact = m * v * v / (limit_hit * limit_hit)
     return [
         Finding("stiffness_static", "static overlap", static, limit, "m", spring, static <= limit, None,
                 f"bed column load {load:.3g} N / k {k:g} N/m = {_length(static)}, "
                 f"{static / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
                 parameter="stiffness", safe_stiffness=k_static if spring and static > limit else None, setting=k),
-        Finding("stiffness_impact", "impact overlap", impact, limit, "m", spring, impact <= limit, None,
-                f"v_max sqrt(m/k) = {_length(impact)}, {impact / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
+        Finding("stiffness_impact", "impact overlap", impact, limit_hit, "m", spring, impact <= limit_hit, None,
+                f"v_max sqrt(m/k) = {_length(impact)}, {impact / r_hit:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
                 parameter="stiffness",
                 safe_stiffness=max(k_impact, k_static) if spring and impact > limit else None, setting=k),
     ]

@@ -18,6 +18,7 @@ A built engine has:
   None, or the reason the moment a particle is non-finite or outside the box (the
   state is kept as it was at that step); ``steps_taken`` says how many were taken;
 - ``positions()``, ``velocities()``: (N, 2) arrays in particle order (m, m/s);
+  ``angular_velocities()``: (N,) rad/s, zero where the scene has no friction;
 - ``set_drag(coefficient, fluid_velocity)``: the per-particle fluid seam. Each
   particle i feels F_i = K_i (u_i − v_i), K (N,) in kg/s and u (N, 2) in m/s,
   integrated exactly over each step, until the next call;
@@ -31,6 +32,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from typing import Any, ClassVar
+
+import numpy as np
 
 
 @dataclass(frozen=True)
@@ -120,6 +123,10 @@ class Engine:
     def fuse(self, operation) -> bool:
         """Run ``operation`` inside this engine's own loop; False: it cannot."""
         return False
+
+    def angular_velocities(self):
+        """Spin ω (N,), rad/s, counter-clockwise: zero for particles that do not rotate."""
+        return np.zeros(self.scene.n)
 
     def set_drag(self, coefficient, fluid_velocity) -> None:
         raise NotImplementedError(f"engine {self.name!r} has no per-particle drag")

@@ -3,8 +3,16 @@
 Chipmunk resolves contacts with impulses, not springs. The spring-dashpot
 model enters through restitution: each pair kind gets the e that (k_N, γ_N)
 give it, and since Chipmunk multiplies two shapes' elasticities, particles get
-√e_pair and walls e_wall/√e_pair. Friction is zero: the paper's contact is
-normal-only.
+√e_pair and walls e_wall/√e_pair. The contact rule for unequal pairs
+(:mod:`pymunkbed.contact`) fixes e per pair kind, so this product gives it
+exactly for every pair of particles, whatever their masses; a rule with one γ
+for every pair could not be written as a product (e depends on m*_ij, not on
+each particle alone).
+
+Friction: zero for the paper's normal-only contact. With ``[contact] friction``
+μ > 0, Chipmunk's Coulomb friction (it multiplies two shapes' frictions too:
+particles get √μ, walls μ/√μ) and each body's moment of inertia set to a
+sphere's (2/5) m R² rather than ``moment_for_circle``'s disc, ½ m R².
 
 pymunk's length defaults assume pixels; ``collision_slop`` is set from the
 particle diameter instead.
@@ -82,13 +90,17 @@ class PymunkEngine(Engine):
 
         e_pair, e_wall = scene.restitution_pair(), scene.restitution_wall()
         self.e_particle, self.e_wall = contact.chipmunk_elasticities(e_pair, e_wall)
+        self.mu_particle, self.mu_wall = contact.chipmunk_frictions(scene.friction)
+        sphere = scene.friction > 0  # without friction nothing turns a body: keep the disc's moment
         self.bodies = []
-        for r, m, p, v in zip(scene.radius, scene.mass, scene.positions, scene.velocities):
-            body = pymunk.Body(float(m), pymunk.moment_for_circle(float(m), 0, float(r)))
+        for r, m, p, v, i_sphere in zip(scene.radius, scene.mass, scene.positions, scene.velocities,
+                                        scene.moment_of_inertia):
+            moment = float(i_sphere) if sphere else pymunk.moment_for_circle(float(m), 0, float(r))
+            body = pymunk.Body(float(m), moment)
             body.position = (float(p[0]), float(p[1]))
             body.velocity = (float(v[0]), float(v[1]))
             shape = pymunk.Circle(body, float(r))
-            shape.elasticity, shape.friction = self.e_particle, 0.0
+            shape.elasticity, shape.friction = self.e_particle, self.mu_particle
             space.add(body, shape)
             self.bodies.append(body)
 
@@ -97,7 +109,7 @@ class PymunkEngine(Engine):
         static = space.static_body
         for a, b in (((-t, -t), (w + t, -t)), ((-t, h + t), (w + t, h + t)), ((-t, -t), (-t, h + t)), ((w + t, -t), (w + t, h + t))):
             seg = pymunk.Segment(static, a, b, t)
-            seg.elasticity, seg.friction = self.e_wall, 0.0
+            seg.elasticity, seg.friction = self.e_wall, self.mu_wall
             space.add(seg)
 
         # The batch calls return bodies in the space's own order, static body
@@ -225,6 +237,10 @@ class PymunkEngine(Engine):
     def velocities(self) -> np.ndarray:
         return self._state[self._particle_rows, 2:4].copy()
 
+    def angular_velocities(self) -> np.ndarray:
+        """Spin ω (N,), rad/s, counter-clockwise."""
+        return np.array([b.angular_velocity for b in self.bodies])
+
     def info(self) -> dict:
         return {
             "iterations": self.iterations,
@@ -232,6 +248,8 @@ class PymunkEngine(Engine):
             "elasticity_particle": self.e_particle,
             "elasticity_wall": self.e_wall,
             "pymunk_version": pymunk.version,
+            **({"friction_particle": self.mu_particle, "friction_wall": self.mu_wall, "moment": "sphere 2/5 m R^2"}
+               if self.scene.friction > 0 else {}),
         }
 
 

@@ -48,6 +48,7 @@ from . import register
 from .base import Engine, Option
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
+TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n
 INTEGRATORS = tuple(INTEGRATOR_CODES)
 DEFAULT_INTEGRATOR = "semi-implicit-euler"
 
@@ -265,19 +266,257 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
     F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
     with v_f = 0. Between refreshes the linear drag is still integrated exactly."""
     n = pos.shape[0]
-    f0 = np.empty_like(f_body)
-    kd, target, still = np.empty(n), np.empty((n, 2)), np.zeros((n, 2))
-    grid, i0, j0 = np.zeros((vny + 1, vnx + 1)), np.empty(n, np.int64), np.empty(n, np.int64)
-    tx, ty = np.empty(n), np.empty(n)
+    f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
     for step in range(steps):
         if step % refresh == 0:
-            _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
-                                   grid, i0, j0, tx, ty, kd, target)
-            for i in range(n):
-                f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
-                f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
+            _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                         grid, i0, j0, tx, ty, kd, target, f0)
         bad, _ = _advance(pos, vel, fc, 1, dt, scheme, radius, mass, f0, kd, still,
                           k, gamma, width, height, cell, nx, ny, head, nxt)
+        if bad >= 0:
+            return bad, step + 1
+    return -1, steps
+
+
+@njit(cache=True)
+def _bed_work(f_body, vnx, vny):
+    """Work arrays of a bed-drag kernel, allocated once per call."""
+    n = f_body.shape[0]
+    return (np.empty_like(f_body), np.empty(n), np.empty((n, 2)), np.zeros((n, 2)), np.zeros((vny + 1, vnx + 1)),
+            np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n))
+
+
+@njit(cache=True)
+def _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                 grid, i0, j0, tx, ty, kd, target, f0):
+    """Re-linearise the bed law as F = K (u_t − v): K into ``kd``, and K u_t added to the body forces into ``f0``."""
+    _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                           grid, i0, j0, tx, ty, kd, target)
+    for i in range(pos.shape[0]):
+        f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
+        f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
+
+
+# --- unequal pairs and friction ------------------------------------------------
+# A second set of kernels, chosen at construction only where the scene needs it:
+# particles of unequal mass (γ per pair from its m*) or friction (μ > 0: a
+# tangential spring with history, and rotation). A scene of equal, frictionless
+# particles runs the kernels above, untouched.
+#
+# History: each contact's tangential displacement δ (m, along t̂ = ẑ × n̂; a
+# scalar in 2D) is kept by the lower-indexed particle of the pair, in one of its
+# ``slots`` (partner index, δ); each particle keeps one δ per wall. A step builds
+# the new table from the old one, so a contact that ends forgets its δ.
+
+
+@njit(cache=True)
+def _tangential(delta, vt, fn, kt, gt, mu, dt):
+    """(F_t along t̂, new δ): the Cundall–Strack spring-dashpot −k_t δ − γ_t v_t after
+    δ += v_t dt, capped at μ max(F_n, 0); when it slides, δ is cut back to the spring
+    that gives the capped force (LAMMPS gran/hooke/history's rule)."""
+    delta += vt * dt
+    ft = -(kt * delta + gt * vt)
+    cap = mu * max(fn, 0.0)
+    if abs(ft) > cap:
+        ft = cap if ft > 0.0 else -cap
+        delta = -(ft + gt * vt) / kt
+    return ft, delta
+
+
+@njit(cache=True)
+def _pair_force_full(i, j, pos, vel, spin, radius, mass, k, gcoef, mu, dt, f, torque,
+                     slot_j, slot_d, new_j, new_d, overflow):
+    """The force of pair (i, j) with γ = gcoef √m* and, for μ > 0, friction; True when the two overlap."""
+    a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair as (lower, higher) index
+    dx = pos[a, 0] - pos[b, 0]
+    dy = pos[a, 1] - pos[b, 1]
+    r2 = dx * dx + dy * dy
+    reach = radius[a] + radius[b]
+    if r2 >= reach * reach or r2 == 0.0:
+        return False
+    r = math.sqrt(r2)
+    nx_ = dx / r
+    ny_ = dy / r
+    gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
+    rvx = vel[a, 0] - vel[b, 0]
+    rvy = vel[a, 1] - vel[b, 1]
+    fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
+    fx = fn * nx_
+    fy = fn * ny_
+    if mu > 0.0:
+        # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
+        vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
+        delta = 0.0
+        for s in range(slot_j.shape[1]):
+            if slot_j[a, s] == b:
+                delta = slot_d[a, s]
+                break
+        ft, delta = _tangential(delta, vt, fn, TANGENTIAL * k, TANGENTIAL * gamma, mu, dt)
+        for s in range(new_j.shape[1]):
+            if new_j[a, s] < 0:
+                new_j[a, s] = b
+                new_d[a, s] = delta
+                break
+        else:
+            overflow[0] += 1  # more contacts than slots: this one's history is lost
+        fx -= ft * ny_
+        fy += ft * nx_
+        torque[a] -= radius[a] * ft
+        torque[b] -= radius[b] * ft
+    f[a, 0] += fx
+    f[a, 1] += fy
+    f[b, 0] -= fx
+    f[b, 1] -= fy
+    return True
+
+
+@njit(cache=True)
+def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                        head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+    """Contact forces into ``f`` (N, 2), N, and torques into ``torque`` (N,), N·m,
+    under the unequal-pair rule (γ_ij = gcoef √m*_ij, walls ``gwall`` (N,) kg/s)
+    and, for μ > 0, Cundall–Strack friction whose history (``slot_j``, ``slot_d``,
+    ``wall_d``) this step updates. Returns the number of overlapping pairs."""
+    n = pos.shape[0]
+    f[:, :] = 0.0
+    torque[:] = 0.0
+    new_j[:, :] = -1
+    _build_cells(pos, cell, nx, ny, head, nxt)
+    count = 0
+    for cy in range(ny):
+        for cx in range(nx):
+            i = head[cy * nx + cx]
+            while i >= 0:
+                for o in range(5):  # as contact_forces: the same cell, then E, NW, N, NE
+                    if o == 0:
+                        j = nxt[i]
+                    else:
+                        ex = cx + (1, -1, 0, 1)[o - 1]
+                        ey = cy + (0, 1, 1, 1)[o - 1]
+                        if ex < 0 or ex >= nx or ey >= ny:
+                            continue
+                        j = head[ey * nx + ex]
+                    while j >= 0:
+                        # The reach test here, not in the call: a call with this many arrays is dear.
+                        dx = pos[i, 0] - pos[j, 0]
+                        dy = pos[i, 1] - pos[j, 1]
+                        reach = radius[i] + radius[j]
+                        if dx * dx + dy * dy < reach * reach and _pair_force_full(
+                                i, j, pos, vel, spin, radius, mass, k, gcoef, mu, dt, f, torque,
+                                slot_j, slot_d, new_j, new_d, overflow):
+                            count += 1
+                        j = nxt[j]
+                i = nxt[i]
+    if mu > 0.0:
+        slot_j[:, :] = new_j
+        slot_d[:, :] = new_d
+    for i in range(n):
+        r = radius[i]
+        g = gwall[i]
+        for w in range(4):  # walls x = 0, x = W, y = 0, y = H; n̂ points into the box
+            a = w // 2
+            sign = 1.0 if w % 2 == 0 else -1.0
+            xi = r - pos[i, a] if w % 2 == 0 else pos[i, a] + r - (width if a == 0 else height)
+            if xi <= 0.0:
+                if mu > 0.0:
+                    wall_d[i, w] = 0.0
+                continue
+            vn = sign * vel[i, a]
+            fn = k * xi - g * vn
+            f[i, a] += sign * fn
+            if mu > 0.0:
+                # t̂ = ẑ × n̂: n̂ = ±x̂ gives t̂ = ±ŷ, n̂ = ±ŷ gives t̂ = ∓x̂.
+                tx = 0.0 if a == 0 else -sign
+                ty = sign if a == 0 else 0.0
+                vt = vel[i, 0] * tx + vel[i, 1] * ty - spin[i] * r
+                ft, wall_d[i, w] = _tangential(wall_d[i, w], vt, fn, TANGENTIAL * k, TANGENTIAL * g, mu, dt)
+                f[i, 0] += ft * tx
+                f[i, 1] += ft * ty
+                torque[i] -= r * ft
+    return count
+
+
+@njit(cache=True)
+def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f0, drag, uf,
+                  k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt,
+                  slot_j, slot_d, new_j, new_d, wall_d, overflow):
+    """:func:`_advance` for unequal pairs and friction: the same three integrators,
+    with the spin ω (rad/s, (N,)) integrated as the velocities are when μ > 0
+    (torque ``tq`` (N,) N·m, moment of inertia ``inertia`` (N,) kg·m²)."""
+    n = pos.shape[0]
+    turn = mu > 0.0
+    for taken in range(steps):
+        if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
+            contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+            for i in range(n):
+                inv_m = 1.0 / mass[i]
+                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
+                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
+                pos[i, 0] += vel[i, 0] * dt
+                pos[i, 1] += vel[i, 1] * dt
+                vel[i, 0] += ax * dt
+                vel[i, 1] += ay * dt
+                if turn:
+                    spin[i] += tq[i] / inertia[i] * dt
+        elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
+            contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+            for i in range(n):
+                for a in range(2):
+                    force = fc[i, a] + f0[i, a]
+                    if drag[i] > 0.0:
+                        h = drag[i] * dt / mass[i]
+                        vel[i, a] += (uf[i, a] - vel[i, a] + force / drag[i]) * -math.expm1(-h)
+                    else:
+                        vel[i, a] += force / mass[i] * dt
+                    pos[i, a] += vel[i, a] * dt
+                if turn:
+                    spin[i] += tq[i] / inertia[i] * dt
+        else:  # velocity Verlet: half kick (contact), exact drift (body forces + drag), half kick
+            for i in range(n):
+                for a in range(2):
+                    vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
+                    if drag[i] > 0.0:
+                        tau = mass[i] / drag[i]
+                        h = dt / tau
+                        dv = uf[i, a] + f0[i, a] / drag[i] - vel[i, a]
+                        pos[i, a] += vel[i, a] * dt + dv * tau * _phi(h)
+                        vel[i, a] += dv * -math.expm1(-h)
+                    else:
+                        acc = f0[i, a] / mass[i]
+                        pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
+                        vel[i, a] += acc * dt
+                if turn:
+                    spin[i] += 0.5 * dt * tq[i] / inertia[i]
+            contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+            for i in range(n):
+                vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
+                vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
+                if turn:
+                    spin[i] += 0.5 * dt * tq[i] / inertia[i]
+        for i in range(n):
+            x = pos[i, 0]
+            y = pos[i, 1]
+            if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
+                return i, taken + 1
+    return -1, steps
+
+
+@njit(cache=True)
+def _advance_bed_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f_body, k, gcoef, gwall, mu,
+                      width, height, cell, nx, ny, head, nxt, slot_j, slot_d, new_j, new_d, wall_d, overflow,
+                      diameter, law, rho, mu_f, ux, uy, vnx, vny, model, refresh):
+    """:func:`_advance_bed` on :func:`_advance_full`."""
+    f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
+    for step in range(steps):
+        if step % refresh == 0:
+            _bed_refresh(pos, vel, f_body, diameter, law, rho, mu_f, ux, uy, width, height, vnx, vny, model,
+                         grid, i0, j0, tx, ty, kd, target, f0)
+        bad, _ = _advance_full(pos, vel, spin, fc, tq, 1, dt, scheme, radius, mass, inertia, f0, kd, still,
+                               k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt,
+                               slot_j, slot_d, new_j, new_d, wall_d, overflow)
         if bad >= 0:
             return bad, step + 1
     return -1, steps
@@ -377,6 +616,8 @@ class SpringDashpotEngine(Engine):
         self._head = np.empty(self._nx * self._ny, dtype=np.int64)
         self._next = np.empty(n, dtype=np.int64)
         self._fc = np.zeros((n, 2))
+        # Unequal masses or friction: the second set of kernels; otherwise today's.
+        self._full = None if scene.equal_masses and scene.friction == 0 else _Full(scene)
         self._refresh_contact()
 
     def set_drag(self, coefficient, fluid_velocity) -> None:
@@ -392,6 +633,13 @@ class SpringDashpotEngine(Engine):
         return getattr(operation, "drag", None) is self.scene.drag and self._bed is not None
 
     def _refresh_contact(self) -> None:
+        if self._full is not None:
+            u = self._full  # on copies of the history: looking at the forces moves no contact on
+            contact_forces_full(self._pos, self._vel, u.spin, self._radius, self._mass, self._k, u.gcoef, u.gwall,
+                                u.mu, self.dt, self.scene.width, self.scene.height, self._cell, self._nx, self._ny,
+                                self._head, self._next, self._fc, u.torque, u.slot_j.copy(), u.slot_d.copy(),
+                                u.new_j, u.new_d, u.wall_d.copy(), u.overflow.copy())
+            return
         contact_forces(self._pos, self._vel, self._radius, self._k, self._gamma, self.scene.width,
                        self.scene.height, self._cell, self._nx, self._ny, self._head, self._next, self._fc,
                        np.empty((0, 2), dtype=np.int64))
@@ -408,6 +656,15 @@ class SpringDashpotEngine(Engine):
         refresh = int(min(10, max(1, 0.01 * tau // self.dt)))
         self.drag_refresh = refresh
         law, rho, mu, ux, uy, nx, ny, model = b.kernel_args()
+        if self._full is not None:
+            u = self._full
+            bad, self.steps_taken = _advance_bed_full(
+                self._pos, self._vel, u.spin, self._fc, u.torque, int(steps), self.dt,
+                INTEGRATOR_CODES[self.integrator], self._radius, self._mass, u.inertia, self._f0_body, self._k,
+                u.gcoef, u.gwall, u.mu, s.width, s.height, self._cell, self._nx, self._ny, self._head, self._next,
+                u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow,
+                b.diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
+            return self._reason(bad)
         bad, self.steps_taken = _advance_bed(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
                            self._radius, self._mass, self._f0_body, self._k, self._gamma, s.width, s.height,
                            self._cell, self._nx, self._ny, self._head, self._next,
@@ -416,6 +673,14 @@ class SpringDashpotEngine(Engine):
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
+        if self._full is not None:
+            u = self._full
+            bad, self.steps_taken = _advance_full(
+                self._pos, self._vel, u.spin, self._fc, u.torque, int(steps), self.dt,
+                INTEGRATOR_CODES[self.integrator], self._radius, self._mass, u.inertia, self._f0, self._drag, self._uf,
+                self._k, u.gcoef, u.gwall, u.mu, s.width, s.height, self._cell, self._nx, self._ny,
+                self._head, self._next, u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow)
+            return self._reason(bad)
         bad, self.steps_taken = _advance(self._pos, self._vel, self._fc, int(steps), self.dt, INTEGRATOR_CODES[self.integrator],
                        self._radius, self._mass, self._f0, self._drag, self._uf,
                        self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
@@ -435,6 +700,10 @@ class SpringDashpotEngine(Engine):
 
     def velocities(self) -> np.ndarray:
         return self._vel.copy()
+
+    def angular_velocities(self) -> np.ndarray:
+        """Spin ω (N,), rad/s, counter-clockwise: zero unless the scene has friction."""
+        return np.zeros(self.scene.n) if self._full is None else self._full.spin.copy()
 
     def contact_forces(self) -> np.ndarray:
         """Contact forces (N, 2), N, at the current state."""
@@ -458,7 +727,38 @@ class SpringDashpotEngine(Engine):
             "cell_size_m": self._cell,
             "cells": [self._nx, self._ny],
             "numba_version": numba.__version__,
+            # Only scenes that need the second set of kernels say so: a paper scene's summary is as it was.
+            **({} if self._full is None else self._full.info()),
         }
+
+
+class _Full:
+    """The state the unequal-pair and friction kernels carry: spin and torque,
+    moments of inertia, the damping rule's coefficients and the contact history."""
+
+    def __init__(self, scene):
+        n = scene.n
+        m_ref = float(scene.mass.min()) / 2
+        self.mu = float(scene.friction)
+        self.gcoef = float(scene.damping) / math.sqrt(m_ref)  # γ_ij = gcoef √m*_ij (kg/s)
+        self.gwall = np.ascontiguousarray(scene.wall_damping(), dtype=float)
+        self.inertia = np.ascontiguousarray(scene.moment_of_inertia, dtype=float)
+        self.spin = np.zeros(n)
+        self.torque = np.zeros(n)
+        # Slots per particle: the most discs of the smallest radius that touch one of the largest.
+        r_min, r_max = float(scene.radius.min()), float(scene.radius.max())
+        slots = int(math.pi / math.asin(r_min / (r_max + r_min))) + 2 if self.mu > 0 else 0
+        self.slot_j = np.full((n, slots), -1, dtype=np.int64)
+        self.slot_d = np.zeros((n, slots))
+        self.new_j = np.full((n, slots), -1, dtype=np.int64)
+        self.new_d = np.zeros((n, slots))
+        self.wall_d = np.zeros((n if self.mu > 0 else 0, 4))
+        self.overflow = np.zeros(1, dtype=np.int64)
+
+    def info(self) -> dict:
+        return {"damping_rule": "e fixed per pair kind, gamma from each pair's m*", "friction": self.mu,
+                "rotation": self.mu > 0, "history_slots": self.slot_j.shape[1],
+                "history_overflows": int(self.overflow[0])}
 
 
 register("spring-dashpot", SpringDashpotEngine)

@@ -307,80 +307,20 @@ def _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height
 # scalar in 2D) is kept by the lower-indexed particle of the pair, in one of its
 # ``slots`` (partner index, δ); each particle keeps one δ per wall. A step builds
 # the new table from the old one, so a contact that ends forgets its δ.
+#
+# error_model="numpy": Python's check for a zero divisor made a pair's m* cost
+# five times its force (no divisor here can be zero: masses and k are positive).
+# Each kernel writes its pair force out in the cell loop: calling a function per
+# pair with the history arrays cost seven times the force.
 
 
-@njit(cache=True)
-def _tangential(delta, vt, fn, kt, gt, mu, dt):
-    """(F_t along t̂, new δ): the Cundall–Strack spring-dashpot −k_t δ − γ_t v_t after
-    δ += v_t dt, capped at μ max(F_n, 0); when it slides, δ is cut back to the spring
-    that gives the capped force (LAMMPS gran/hooke/history's rule)."""
-    delta += vt * dt
-    ft = -(kt * delta + gt * vt)
-    cap = mu * max(fn, 0.0)
-    if abs(ft) > cap:
-        ft = cap if ft > 0.0 else -cap
-        delta = -(ft + gt * vt) / kt
-    return ft, delta
-
-
-@njit(cache=True)
-def _pair_force_full(i, j, pos, vel, spin, radius, mass, k, gcoef, mu, dt, f, torque,
-                     slot_j, slot_d, new_j, new_d, overflow):
-    """The force of pair (i, j) with γ = gcoef √m* and, for μ > 0, friction; True when the two overlap."""
-    a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair as (lower, higher) index
-    dx = pos[a, 0] - pos[b, 0]
-    dy = pos[a, 1] - pos[b, 1]
-    r2 = dx * dx + dy * dy
-    reach = radius[a] + radius[b]
-    if r2 >= reach * reach or r2 == 0.0:
-        return False
-    r = math.sqrt(r2)
-    nx_ = dx / r
-    ny_ = dy / r
-    gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
-    rvx = vel[a, 0] - vel[b, 0]
-    rvy = vel[a, 1] - vel[b, 1]
-    fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
-    fx = fn * nx_
-    fy = fn * ny_
-    if mu > 0.0:
-        # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
-        vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
-        delta = 0.0
-        for s in range(slot_j.shape[1]):
-            if slot_j[a, s] == b:
-                delta = slot_d[a, s]
-                break
-        ft, delta = _tangential(delta, vt, fn, TANGENTIAL * k, TANGENTIAL * gamma, mu, dt)
-        for s in range(new_j.shape[1]):
-            if new_j[a, s] < 0:
-                new_j[a, s] = b
-                new_d[a, s] = delta
-                break
-        else:
-            overflow[0] += 1  # more contacts than slots: this one's history is lost
-        fx -= ft * ny_
-        fy += ft * nx_
-        torque[a] -= radius[a] * ft
-        torque[b] -= radius[b] * ft
-    f[a, 0] += fx
-    f[a, 1] += fy
-    f[b, 0] -= fx
-    f[b, 1] -= fy
-    return True
-
-
-@njit(cache=True)
-def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                        head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
-    """Contact forces into ``f`` (N, 2), N, and torques into ``torque`` (N,), N·m,
-    under the unequal-pair rule (γ_ij = gcoef √m*_ij, walls ``gwall`` (N,) kg/s)
-    and, for μ > 0, Cundall–Strack friction whose history (``slot_j``, ``slot_d``,
-    ``wall_d``) this step updates. Returns the number of overlapping pairs."""
-    n = pos.shape[0]
+@njit(cache=True, error_model="numpy")
+def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, f):
+    """Frictionless contact forces into ``f`` (N, 2), N, under the unequal-pair rule:
+    γ_ij = gcoef √m*_ij, and ``gwall`` (N,) kg/s against the walls. Returns the
+    number of overlapping pairs. The pair force is written out in the loop, as in
+    :func:`contact_forces_friction`: a call per pair costs more than the force."""
     f[:, :] = 0.0
-    torque[:] = 0.0
-    new_j[:, :] = -1
     _build_cells(pos, cell, nx, ny, head, nxt)
     count = 0
     for cy in range(ny):
@@ -397,19 +337,116 @@ def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, w
                             continue
                         j = head[ey * nx + ex]
                     while j >= 0:
-                        # The reach test here, not in the call: a call with this many arrays is dear.
                         dx = pos[i, 0] - pos[j, 0]
                         dy = pos[i, 1] - pos[j, 1]
+                        r2 = dx * dx + dy * dy
                         reach = radius[i] + radius[j]
-                        if dx * dx + dy * dy < reach * reach and _pair_force_full(
-                                i, j, pos, vel, spin, radius, mass, k, gcoef, mu, dt, f, torque,
-                                slot_j, slot_d, new_j, new_d, overflow):
+                        if r2 < reach * reach and r2 > 0.0:
                             count += 1
+                            r = math.sqrt(r2)
+                            nx_ = dx / r
+                            ny_ = dy / r
+                            gamma = gcoef * math.sqrt(mass[i] * mass[j] / (mass[i] + mass[j]))
+                            fn = k * (reach - r) - gamma * ((vel[i, 0] - vel[j, 0]) * nx_ + (vel[i, 1] - vel[j, 1]) * ny_)
+                            f[i, 0] += fn * nx_
+                            f[i, 1] += fn * ny_
+                            f[j, 0] -= fn * nx_
+                            f[j, 1] -= fn * ny_
                         j = nxt[j]
                 i = nxt[i]
-    if mu > 0.0:
-        slot_j[:, :] = new_j
-        slot_d[:, :] = new_d
+    for i in range(pos.shape[0]):
+        r = radius[i]
+        for a in range(2):
+            top = width if a == 0 else height
+            xi = r - pos[i, a]
+            if xi > 0.0:
+                f[i, a] += k * xi - gwall[i] * vel[i, a]
+            xi = pos[i, a] + r - top
+            if xi > 0.0:
+                f[i, a] -= k * xi + gwall[i] * vel[i, a]
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                            head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+    """:func:`contact_forces_rule` with Cundall–Strack friction: a tangential spring
+    k_t = (2/7) k and dashpot γ_t = (2/7) γ on each contact's slip δ (m), capped at
+    μ max(F_n, 0); when it slides, δ is cut back to the spring that gives the capped
+    force (LAMMPS gran/hooke/history's rule). Torques (N·m) into ``torque`` (N,);
+    this step's history replaces the old one (``slot_j``, ``slot_d``, ``wall_d``).
+    Returns the number of overlapping pairs."""
+    n = pos.shape[0]
+    f[:, :] = 0.0
+    torque[:] = 0.0
+    new_j[:, :] = -1
+    _build_cells(pos, cell, nx, ny, head, nxt)
+    count = 0
+    kt = TANGENTIAL * k
+    slots = slot_j.shape[1]
+    for cy in range(ny):
+        for cx in range(nx):
+            i = head[cy * nx + cx]
+            while i >= 0:
+                for o in range(5):
+                    if o == 0:
+                        j = nxt[i]
+                    else:
+                        ex = cx + (1, -1, 0, 1)[o - 1]
+                        ey = cy + (0, 1, 1, 1)[o - 1]
+                        if ex < 0 or ex >= nx or ey >= ny:
+                            continue
+                        j = head[ey * nx + ex]
+                    while j >= 0:
+                        a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair (lower, higher)
+                        dx = pos[a, 0] - pos[b, 0]
+                        dy = pos[a, 1] - pos[b, 1]
+                        r2 = dx * dx + dy * dy
+                        reach = radius[a] + radius[b]
+                        if r2 < reach * reach and r2 > 0.0:
+                            count += 1
+                            r = math.sqrt(r2)
+                            nx_ = dx / r
+                            ny_ = dy / r
+                            gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
+                            rvx = vel[a, 0] - vel[b, 0]
+                            rvy = vel[a, 1] - vel[b, 1]
+                            fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
+                            # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
+                            vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
+                            delta = 0.0
+                            for s in range(slots):
+                                if slot_j[a, s] == b:
+                                    delta = slot_d[a, s]
+                                    break
+                            delta += vt * dt
+                            gt = TANGENTIAL * gamma
+                            ft = -(kt * delta + gt * vt)
+                            cap = mu * max(fn, 0.0)
+                            if abs(ft) > cap:
+                                ft = cap if ft > 0.0 else -cap
+                                delta = -(ft + gt * vt) / kt
+                            stored = False
+                            for s in range(slots):
+                                if new_j[a, s] < 0:
+                                    new_j[a, s] = b
+                                    new_d[a, s] = delta
+                                    stored = True
+                                    break
+                            if not stored:
+                                overflow[0] += 1  # more contacts than slots: this one's history is lost
+                            fx = fn * nx_ - ft * ny_
+                            fy = fn * ny_ + ft * nx_
+                            f[a, 0] += fx
+                            f[a, 1] += fy
+                            f[b, 0] -= fx
+                            f[b, 1] -= fy
+                            torque[a] -= radius[a] * ft
+                            torque[b] -= radius[b] * ft
+                        j = nxt[j]
+                i = nxt[i]
+    slot_j[:, :] = new_j
+    slot_d[:, :] = new_d
     for i in range(n):
         r = radius[i]
         g = gwall[i]
@@ -418,25 +455,39 @@ def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, w
             sign = 1.0 if w % 2 == 0 else -1.0
             xi = r - pos[i, a] if w % 2 == 0 else pos[i, a] + r - (width if a == 0 else height)
             if xi <= 0.0:
-                if mu > 0.0:
-                    wall_d[i, w] = 0.0
+                wall_d[i, w] = 0.0
                 continue
-            vn = sign * vel[i, a]
-            fn = k * xi - g * vn
+            fn = k * xi - g * sign * vel[i, a]
+            # t̂ = ẑ × n̂: n̂ = ±x̂ gives t̂ = ±ŷ, n̂ = ±ŷ gives t̂ = ∓x̂.
+            tx = 0.0 if a == 0 else -sign
+            ty = sign if a == 0 else 0.0
+            vt = vel[i, 0] * tx + vel[i, 1] * ty - spin[i] * r
+            delta = wall_d[i, w] + vt * dt
+            ft = -(kt * delta + TANGENTIAL * g * vt)
+            cap = mu * max(fn, 0.0)
+            if abs(ft) > cap:
+                ft = cap if ft > 0.0 else -cap
+                delta = -(ft + TANGENTIAL * g * vt) / kt
+            wall_d[i, w] = delta
             f[i, a] += sign * fn
-            if mu > 0.0:
-                # t̂ = ẑ × n̂: n̂ = ±x̂ gives t̂ = ±ŷ, n̂ = ±ŷ gives t̂ = ∓x̂.
-                tx = 0.0 if a == 0 else -sign
-                ty = sign if a == 0 else 0.0
-                vt = vel[i, 0] * tx + vel[i, 1] * ty - spin[i] * r
-                ft, wall_d[i, w] = _tangential(wall_d[i, w], vt, fn, TANGENTIAL * k, TANGENTIAL * g, mu, dt)
-                f[i, 0] += ft * tx
-                f[i, 1] += ft * ty
-                torque[i] -= r * ft
+            f[i, 0] += ft * tx
+            f[i, 1] += ft * ty
+            torque[i] -= r * ft
     return count
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
+def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                        head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+    """The contact forces (N, 2) and torques (N,) of the unequal-pair rule, with
+    friction where μ > 0 (see the two kernels). Returns the overlapping pairs."""
+    if mu > 0.0:
+        return contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell,
+                                       nx, ny, head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+    return contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, f)
+
+
+@njit(cache=True, error_model="numpy")
 def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f0, drag, uf,
                   k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt,
                   slot_j, slot_d, new_j, new_d, wall_d, overflow):
@@ -504,7 +555,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
     return -1, steps
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _advance_bed_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f_body, k, gcoef, gwall, mu,
                       width, height, cell, nx, ny, head, nxt, slot_j, slot_d, new_j, new_d, wall_d, overflow,
                       diameter, law, rho, mu_f, ux, uy, vnx, vny, model, refresh):

@@ -224,10 +224,21 @@ class Scenario:
 
     def with_overrides(self, *assignments: str) -> Scenario:
         """A new scenario with ``section.key=value`` assignments applied."""
+        return self._rebuilt(None, assignments)
+
+    def with_species(self, species: list[dict], *assignments: str) -> Scenario:
+        """The same scenario with its bed replaced by ``species``, [[species]] tables
+        (``name``, ``count``, ``diameter``, ``density``), then ``assignments`` applied."""
+        return self._rebuilt(species, assignments)
+
+    def _rebuilt(self, species: list[dict] | None, assignments) -> Scenario:
         raw = json.loads(json.dumps(self.raw))
         # Resolved defaults of None mean "absent": drop them before re-checking.
         raw = {sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
                for sec, t in raw.items()}
+        if species is not None:
+            raw["species"] = [dict(t) for t in species]
+            raw["particles"] = {k: v for k, v in raw["particles"].items() if k not in _SPECIES_KEYS}
         for text in assignments:
             apply_assignment(raw, text)
         return _build(raw, self.source)

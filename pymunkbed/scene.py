@@ -125,9 +125,12 @@ class Scene:
         return float((self.mass / k).min())
 
     def terminal_velocity(self) -> float | None:
-        """Stokes settling velocity (ρ_p − ρ_f) g d² / 18μ (m/s) of the largest particle."""
+        """Stokes settling velocity (ρ_p − ρ_f) g d² / 18μ (m/s) of the largest particle;
+        for a bed of several species, the largest species' v_t: above it the whole bed lifts."""
         if self.fluid is None:
             return None
+        if self.species is not None:
+            return max(self.species_terminal_velocities().values())
         d = self.diameter
         return (self.particle_density - self.fluid.density) * self.gravity * d * d / (18 * self.fluid.viscosity)
 
@@ -170,9 +173,8 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     where = "[particles] count" if not p.mixed else f"[species.{p.species[-1].name}] count"
     try:
         if p.packing == "lattice":
+            # Species of one size fill the lattice in the order listed, the first on the floor.
             positions = lattice_positions(n, box.width, box.height, float(diameter[0]))
-            if p.mixed:  # species of one size: mixed over the sites, not stacked species by species
-                positions = positions[np.random.default_rng(seed).permutation(n)]
         elif p.packing == "explicit":
             positions = np.array(p.positions, dtype=float).reshape(n, 2)
         elif p.packing == "poured":
@@ -241,3 +243,14 @@ def packed_mean_height(n: int, width: float, diameter: float) -> float:
     """Mean centre height (m) of n discs on the densest lattice: the packed-bed reference."""
     pos = lattice_positions(n, width, n * diameter + diameter, diameter)
     return float(pos[:, 1].mean())
+
+
+def packed_bed_mean_height(radius: np.ndarray, width: float) -> float:
+    """Mean centre height (m) of the packed bed of discs of ``radius`` (N,): the
+    densest lattice's for equal discs (:func:`packed_mean_height`), else half the
+    height of a layer that holds the discs' area at the lattice's area fraction
+    π/(2√3), an estimate for mixed sizes."""
+    radius = np.asarray(radius, dtype=float)
+    if np.all(radius == radius[0]):
+        return packed_mean_height(len(radius), width, float(2 * radius[0]))
+    return float((np.pi * radius**2).sum()) / (np.pi / (2 * np.sqrt(3)) * width) / 2

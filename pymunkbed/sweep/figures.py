@@ -17,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plotting import draw_bed, plt
+from ..plotting import SPECIES_COLORS, draw_bed, plt
+from ..scene import build_scene
 from .report import comparison_text
 
 _COLORS = {"liquid": "#1f5fa8", "gas": "#c23b22"}
@@ -75,6 +76,14 @@ def bed_height_figure(res, path) -> Path:
     _, top = _xy(res.points, "max_height")
     ax.plot(v, mean, "o-", color="#1f5fa8", ms=4, label="average bed height (mean centre, last fifth)")
     ax.plot(v, top, "s--", color="#c9742c", ms=4, label="maximum bed height (highest centre, last fifth)")
+    for i, (name, sp) in enumerate((r.get("species") or {}).items()):
+        pts = [p for p in res.points if (p.get("species") or {}).get(name)]
+        if pts:
+            color = SPECIES_COLORS[i % len(SPECIES_COLORS)][0]
+            ax.plot([p["fluid_velocity"] for p in pts], [p["species"][name]["mean_height"] for p in pts], "^:",
+                    color=color, ms=3, label=f"species {name}: average")
+            if sp["u_mf"] is not None:
+                ax.axvline(sp["u_mf"], color=color, lw=1, ls="-.", label=f"{name}: u_mf = {sp['u_mf']:.4g} m/s")
     ax.axhline(r["packed_mean_height"], color="0.5", lw=0.8, ls=":", label="packed bed (mean centre)")
     ax.axhline(r["fluidized_mean_height"], color="0.3", lw=0.8, ls="-.", label="fluidized threshold")
     if sc is not None:
@@ -116,16 +125,24 @@ def snapshots_figure(res, path) -> Path:
     fig, axes = plt.subplots(rows, cols, figsize=(1.05 * cols + 0.3, 2.9 * rows + 0.5), squeeze=False)
     for ax in axes.flat:
         ax.axis("off")
-    for ax, p in zip(axes.flat, pts):
+    # Mixed beds: the sizes and species are the scene's (drawn with the scenario's seed), not one radius.
+    scene = build_scene(sc, res.fluid, 0.0) if sc is not None and (sc.particles.mixed or not _one_size(sc)) else None
+    for k, (ax, p) in enumerate(zip(axes.flat, pts)):
         ax.axis("on")
         ax.set_frame_on(False)
         pos = np.load(p["positions_file"])
-        radius = np.full(len(pos), p["radius"])
+        radius = np.full(len(pos), p["radius"]) if scene is None else scene.radius
         tag = "" if p["fluidized"] is None else (" F" if p["fluidized"] else "")
-        draw_bed(ax, pos, radius, sc.box.width, sc.box.height, f"{p['fluid_velocity']:g} m/s{tag}")
+        draw_bed(ax, pos, radius, sc.box.width, sc.box.height, f"{p['fluid_velocity']:g} m/s{tag}",
+                 None if scene is None else scene.species, scene.species_names if scene is not None and k == 0 else None)
     s = res.report["settings"]
     fig.suptitle(f"{res.fluid}: final bed at t = {s['t_end']:g} s (F = fluidized)", fontsize=9)
     return _save(fig, path)
+
+
+def _one_size(sc) -> bool:
+    return sc is None or all(s.sized for s in sc.particles.species) and len(
+        {s.nominal_diameter for s in sc.particles.species}) == 1
 
 
 def pressure_drop_figure(res, path) -> Path:
@@ -140,9 +157,12 @@ def pressure_drop_figure(res, path) -> Path:
     if stokes and sc is not None and len(v):
         fl = sc.fluid(res.fluid)
         p = sc.particles
-        c = 6 * math.pi * fl.viscosity * p.diameter / 2
+        if _one_size(sc):
+            c = p.count * 6 * math.pi * fl.viscosity * p.diameter / 2
+        else:  # Σ 6πμR over the drawn sizes
+            c = 6 * math.pi * fl.viscosity * float(build_scene(sc, res.fluid, 0.0).radius.sum())
         xs = np.linspace(min(0.0, v.min()), v.max(), 50)
-        ax.plot(xs, p.count * c * xs / (sc.box.width * sc.box.thickness), color="0.6", lw=0.8, ls=":",
+        ax.plot(xs, c * xs / (sc.box.width * sc.box.thickness), color="0.6", lw=0.8, ls=":",
                 label="N·6πμR·v_f/(w·t): every particle at rest")
     fit = r.get("pressure_fit") or {}
     u_p = r.get("u_mf_pressure")

@@ -97,5 +97,6 @@ def _pick(s: dict) -> dict:
     """The summary keys a point.json keeps."""
     keys = ("status", "reason", "mean_height", "max_height", "pressure_drop", "wall_time_s", "t_end",
             "t_reached", "dt", "substeps", "engine", "n_particles", "n_in_box", "stokes_terminal_velocity",
-            "bed_weight_pressure", "digest", "max_overlap", "pymunkbed_version", "stopped", "averaged_over")
-    return {k: s.get(k) for k in keys}
+            "bed_weight_pressure", "digest", "max_overlap", "pymunkbed_version", "stopped", "averaged_over",
+            "species", "segregation_index")
+    return {k: s.get(k) for k in keys if k in s or k not in ("species", "segregation_index")}

@@ -17,7 +17,7 @@ from ..drag import archimedes_number, wen_yu_u_mf
 from ..results import write_atomic, write_json
 from ..runner import StabilityWarning, choose_engine, prepare
 from ..scenario import Scenario, ScenarioError
-from ..scene import packed_mean_height
+from ..scene import packed_bed_mean_height
 from .analysis import (OFF_LINE, PAPER, PLATEAU_BAND, REFINE_TOLERANCE, RISING_FRACTION, bracket, criterion_text,
                        fluidized_threshold, pressure_fit)
 from .points import _Job, point_key
@@ -28,6 +28,8 @@ CSV_COLUMNS = ("fluid_velocity", "mean_height", "max_height", "pressure_drop", "
 #: What sweep.json keeps of each point.
 REPORT_POINT_KEYS = ("fluid_velocity", "kind", "mean_height", "max_height", "pressure_drop", "fluidized", "status",
                      "reason", "wall_time_s", "folder")
+#: … and, for a bed of several species, these.
+MIXED_POINT_KEYS = ("species_fluidized", "segregation_index")
 
 
 @dataclass
@@ -81,8 +83,13 @@ class _Fluid:
         self.step = _run_step(scenario, self.scene, engine, dt)
         p = scenario.particles
         self.diameter = p.diameter
-        self.packed = packed_mean_height(p.count, scenario.box.width, p.diameter)
+        self.packed = packed_bed_mean_height(self.scene.radius, scenario.box.width)
         self.threshold = self.packed + fluidized_threshold(self.packed, p.diameter)
+        # A bed of several species: each is fluidized when its own mean centre height is
+        # above the packed bed's top (twice its mean centre height) by the bed's own rise:
+        # a species that sits on top of another at rest is not fluidized.
+        self.species = self.scene.species_names if self.scene.species is not None else ()
+        self.species_threshold = 2 * self.packed + fluidized_threshold(self.packed, p.diameter)
         self.points: dict[float, dict] = {}
         self.computed = self.reused = 0
 
@@ -140,16 +147,31 @@ class _Fluid:
     def refine_targets(self, count: int) -> list[float]:
         """``count`` evenly spaced velocities (m/s) inside the bracket (one: bisection),
         or [] when the bracket is closed to within :data:`REFINE_TOLERANCE`."""
-        lo, hi = bracket(self.sorted_points())
-        if lo is None or hi is None or hi - lo <= REFINE_TOLERANCE * abs(hi):
+        pts = self.sorted_points()
+        brackets = [bracket(pts)] + [bracket(self._species_points(pts, name)) for name in self.species]
+        open_ = list(dict.fromkeys((lo, hi) for lo, hi in brackets
+                                   if lo is not None and hi is not None and hi - lo > REFINE_TOLERANCE * abs(hi)))
+        if not open_:
             return []
-        return [lo + (hi - lo) * (i + 1) / (count + 1) for i in range(count)]
+        # Each open bracket (the bed's, each species') gets its share of the round.
+        share = max(1, count // len(open_))
+        return [lo + (hi - lo) * (i + 1) / (share + 1) for lo, hi in open_ for i in range(share)]
+
+    @staticmethod
+    def _species_points(pts: list[dict], name: str) -> list[dict]:
+        """The points as :func:`bracket` reads them, fluidized meaning species ``name`` is."""
+        return [{"fluid_velocity": q["fluid_velocity"], "fluidized": (q.get("species_fluidized") or {}).get(name)}
+                for q in pts]
 
     # --- points --------------------------------------------------------------------
 
     def add(self, point: dict, reused: bool = False) -> None:
         ok = point["status"] == "ok" and point["mean_height"] is not None and math.isfinite(point["mean_height"])
         point["fluidized"] = bool(point["mean_height"] > self.threshold) if ok else None
+        if self.species:
+            per = point.get("species") or {}
+            point["species_fluidized"] = {name: (bool(per[name]["mean_height"] > self.species_threshold)
+                                                 if ok and name in per else None) for name in self.species}
         point["positions_file"] = str(self.points_dir / point["folder"] / "positions.npy")
         self.points[float(point["fluid_velocity"])] = point
         if reused:
@@ -192,7 +214,10 @@ class _Fluid:
             "u_mf": hi,
             "u_mf_bracket": [lo, hi],
             "verdict": self._verdict(pts, lo, hi, failed),
-            "criterion": criterion_text(self.packed, self.diameter, self.scenario.stop),
+            "criterion": criterion_text(self.packed, self.diameter, self.scenario.stop)
+                         + (f" Each species is fluidized when its own mean centre height is above "
+                            f"{self.species_threshold:.4g} m: the packed bed's top (twice its mean centre height) "
+                            "plus the same rise." if self.species else ""),
             "packed_mean_height": self.packed,
             "fluidized_mean_height": self.threshold,
             "monotonic": all(q["fluidized"] == (hi is not None and q["fluid_velocity"] >= hi)
@@ -202,8 +227,10 @@ class _Fluid:
             "failed_points": failed,
             **self._pressure(pts),
             **self._references(),
+            **self._species_report(pts),
             "settings": self._settings(pts),
-            "points": [{k: q.get(k) for k in REPORT_POINT_KEYS} for q in pts],
+            "points": [{k: q.get(k) for k in REPORT_POINT_KEYS + MIXED_POINT_KEYS if k in q or k in REPORT_POINT_KEYS}
+                       for q in pts],
         }
 
     def _verdict(self, pts: list[dict], lo, hi, failed: list[dict]) -> str:
@@ -258,6 +285,24 @@ class _Fluid:
             "paper": PAPER.get(self.fluid, {"simulation": None, "experiment": None}),
         }
 
+    def _species_report(self, pts: list[dict]) -> dict:
+        """Per species of a mixed bed: its u_mf and bracket (m/s), by its own mean height
+        against the bed's threshold, with its Stokes v_t and Wen–Yu u_mf (m/s)."""
+        if not self.species:
+            return {}
+        fl = self.scenario.fluid(self.fluid)
+        g = self.scenario.gravity
+        v_t = self.scene.species_terminal_velocities() or {}
+        out = {}
+        for i, name in enumerate(self.species):
+            lo, hi = bracket(self._species_points(pts, name))
+            mine = self.scene.species == i
+            d, rho = float(2 * self.scene.radius[mine].mean()), float(self.scene.density[mine].mean())
+            out[name] = {"u_mf": hi, "u_mf_bracket": [lo, hi], "diameter": d, "density": rho,
+                         "stokes_terminal_velocity": v_t.get(name),
+                         "wen_yu_u_mf": wen_yu_u_mf(d, rho, fl.density, fl.viscosity, g) if fl.density > 0 else None}
+        return {"species": out}
+
     def _settings(self, pts: list[dict]) -> dict:
         """The inputs of the sweep, as given (``substeps`` may be "auto"); ``dt`` in s."""
         return {
@@ -283,6 +328,13 @@ def table(result: SweepResult) -> str:
         lines.append(f"{p['fluid_velocity']:>10.6g} {p['mean_height']:>9.4f} {p['max_height']:>9.4f} "
                      f"{p['pressure_drop']:>9.4g}  {fl:>9}  {p['wall_time_s']:>6.2f}{mark}")
     lines.append(u_mf_line(result.report))
+    for name, sp in (result.report.get("species") or {}).items():
+        lo, hi = sp["u_mf_bracket"]
+        where = "none in the range" if hi is None else (f"<= {hi:.6g} m/s" if lo is None
+                                                         else f"{hi:.6g} m/s, bracket [{lo:.6g}, {hi:.6g}]")
+        lines.append(f"  species {name} (d = {sp['diameter']:.3g} m, rho_p = {sp['density']:g} kg/m3): u_mf = {where}"
+                     + (f" | Stokes v_t = {sp['stokes_terminal_velocity']:.4g} m/s"
+                        if sp["stokes_terminal_velocity"] is not None else ""))
     return "\n".join(lines)
 
 

@@ -255,3 +255,96 @@ def minimum_fluidization(scenario: Scenario | None, fluid: str, v_t: float, t_en
         return r
 
     return bisect_fluidization(rise, v_t, iterations, trace), failures
+
+
+# --- species and friction ------------------------------------------------------------
+
+
+def two_species(scenario: Scenario | None, a: tuple[int, float, float], b: tuple[int, float, float],
+                *overrides: str, names: tuple[str, str] = ("A", "B")) -> Scenario:
+    """The scenario's box, contact and fluids with a bed of two species, ``a`` then
+    ``b``, each (count, diameter m, density kg/m³); ``overrides`` as ``--set``."""
+    tables = [{"name": name, "count": n, "diameter": d, "density": rho} for name, (n, d, rho) in zip(names, (a, b))]
+    return _paper(scenario).with_species(tables, *overrides)
+
+
+def unequal_pair_scene(scenario: Scenario | None = None, size_ratio: float = 2.0, gap: float = BOUNCE_GAP) -> Scene:
+    """A head-on pair of one particle of the scenario's and one ``size_ratio`` times
+    as wide, of the same density (mass ratio size_ratio³: 8 for 2), at 1 and −0.5 m/s
+    along x; no gravity, no fluid."""
+    sc = _paper(scenario)
+    d, rho = sc.particles.diameter, sc.particles.density
+    w, h = sc.box.width, sc.box.height
+    two = two_species(sc, (1, d, rho), (1, size_ratio * d, rho), 'particles.packing="explicit"',
+                      f"particles.positions={[[w / 4, h / 2], [3 * w / 4, h / 2]]!r}", "gravity.acceleration=0")
+    base = build_scene(two, "none")
+    r0, r1 = base.radius
+    c = w / 2
+    return place(base, [[c - r0 - gap / 2, h / 2], [c + r1 + gap / 2, h / 2]], [[1.0, 0.0], [-0.5, 0.0]])
+
+
+def species_floor_scene(scenario: Scenario | None = None, size_ratio: float = 2.0, gap: float = BOUNCE_GAP) -> Scene:
+    """The two particles of :func:`unequal_pair_scene`, far apart, each ``gap`` (m)
+    above the floor at 1 m/s down; no gravity, no fluid."""
+    base = unequal_pair_scene(scenario, size_ratio, gap)
+    r = base.radius
+    return place(base, [[base.width / 4, r[0] + gap], [3 * base.width / 4, r[1] + gap]], [[0.0, -1.0], [0.0, -1.0]])
+
+
+def floor_bounces(engine, max_steps: int = 10**6) -> np.ndarray:
+    """e = v_up / v_down of each particle's bounce on the floor, each taken once its
+    contact is over (centre above R, moving up); no gravity, so both speeds are exact."""
+    r = engine.scene.radius
+    v0 = -engine.velocities()[:, 1]
+    done = np.full(len(r), np.nan)
+
+    def over(p, v):
+        up = (p[:, 1] > r) & (v[:, 1] > 0) & np.isnan(done)
+        done[up] = v[up, 1] / v0[up]
+        return not np.isnan(done).any()
+
+    _step_until(engine, over, max_steps)
+    return done
+
+
+def rolling_scene(scenario: Scenario | None = None, friction: float = 0.5, v0: float = 0.5) -> Scene:
+    """One of the scenario's particles resting on the floor (at its static overlap
+    m g/k) and sliding along it at ``v0`` (m/s) with no spin, Coulomb ``friction``;
+    no fluid."""
+    sc = _paper(scenario).with_overrides(f"contact.friction={friction!r}")
+    base = build_scene(few(sc, 1), "none")
+    r, m = float(base.radius[0]), float(base.mass[0])
+    return place(base, [[4 * r, r - m * base.gravity / base.stiffness]], [[v0, 0.0]])
+
+
+def rolling_curve(engine, samples: int, t_end: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, str | None]:
+    """(t s, v_x m/s, spin ω rad/s, failure) of the first particle, ``samples`` times
+    over ``t_end`` s after the start."""
+    sim = Simulation(engine.scene, engine)
+    every = max(1, int(round(t_end / samples / engine.dt)))
+    t, v, w = [0.0], [float(sim.velocities()[0, 0])], [float(engine.angular_velocities()[0])]
+    reason = None
+    while sim.t < t_end and not reason:
+        reason = sim.run(every)
+        t.append(sim.t)
+        v.append(float(sim.velocities()[0, 0]))
+        w.append(float(engine.angular_velocities()[0]))
+    return np.array(t), np.array(v), np.array(w), reason
+
+
+def rolling_start(t, v, w, radius: float, v0: float, tolerance: float = 0.01) -> float:
+    """The first time (s) the contact point's slip v + ωR falls below ``tolerance`` × v0."""
+    slip = np.abs(np.asarray(v) + np.asarray(w) * radius)
+    below = np.flatnonzero(slip < tolerance * v0)
+    return float(t[below[0]]) if len(below) else math.nan
+
+
+def poured_voidage(scenario: Scenario | None, friction: float, engine: str | None = None) -> float:
+    """The mean 3D voidage (:func:`pymunkbed.drag.bed_voidage`) of the scenario's bed
+    poured (packing = "poured") at Coulomb ``friction`` on ``engine``."""
+    from .drag import bed_voidage
+
+    sc = _paper(scenario).with_overrides('particles.packing="poured"', f"contact.friction={friction!r}",
+                                         *((f'run.engine="{engine}"',) if engine else ()))
+    scene = build_scene(sc, "none")
+    return bed_voidage(scene.positions, scene.radius, scene.width)

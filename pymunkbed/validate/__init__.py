@@ -24,6 +24,7 @@ from ..results import jsonable, write_atomic, write_json
 from .checks import (BED_LAWS, EULER_TABLE, TOLERANCES, case_bed_drag, case_bed_height, case_euler,
                      case_expansion, case_floor_bounce, case_pair, case_resting_overlap, case_stokes_rise,
                      case_u_mf, euler_gain, fluidization_curve, record)
+from . import species
 from .figures import bed_figure, figure, markdown
 
 
@@ -42,6 +43,15 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
         ("euler", lambda: case_euler(quick, sweep)),
         ("bed drag", lambda: case_bed_drag(quick, beds)),
         ("expansion", lambda: case_expansion(quick, beds)),
+        # Issue 12: species and friction; the runs of whole beds only in the full suite.
+        ("unequal pair", lambda: species.case_unequal_pair(quick)),
+        ("rolling", lambda: species.case_rolling(quick)),
+        *(() if quick else (
+            ("friction packing", lambda: species.case_friction_packing(quick)),
+            ("two densities", lambda: species.case_two_densities(quick)),
+            ("two sizes", lambda: species.case_two_sizes(quick)),
+            ("segregation", lambda: species.case_segregation(quick)),
+        )),
     )
     for label, fn in cases:
         t0 = time.perf_counter()

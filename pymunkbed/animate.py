@@ -89,8 +89,9 @@ def animate(
     out.parent.mkdir(parents=True, exist_ok=True)
 
     fig, ax = plt.subplots(figsize=(2.4, 5.0))
-    draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height)
-    discs = ax.collections[-1]
+    draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height, species=scene.species,
+             names=scene.species_names if scene.species is not None else None)
+    discs = ax.collections[0]
     title = ax.set_title("", fontsize=8)
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):

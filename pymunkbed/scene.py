@@ -185,6 +185,8 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
             positions = random_positions(n, box.width, box.height, float(diameter[0]), seed)
         else:
             positions = random_positions_mixed(radius, box.width, box.height, seed)
+    except ScenarioError:
+        raise
     except ValueError as err:
         raise ScenarioError(f"{scenario.source}: {where}: {err}") from None
 

@@ -11,6 +11,8 @@
 # - figures/liquid.gif (60 m/s, first 5 s), figures/gas.gif (100 m/s, 100 s)
 # - figures/experiment/{liquid,gas}/: the laboratory case (scenarios/experiment.toml,
 #   Gidaspow drag), and figures/experiment/fluids.png
+# - figures/mixture/: scenarios/densities.toml's sweep (two densities, Stokes), scenarios/mixture.toml's
+#   sweep (d and 2d, Gidaspow) and one run of it at 1.5 × the small u_mf (snapshot, summary, GIF)
 # - figures/validate/: `pymunkbed validate` (full), its report and figures
 #
 # Points are cached in $SWEEP_OUT (default runs/figures), so a rerun only
@@ -31,12 +33,23 @@ done
 cp "$OUT/paper/fluids.png" "$FIG/"
 cp "$OUT/gas-high/gas"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/gas_5000-7000/"
 
-"$PYMUNKBED" sweep experiment --out "$OUT/experiment"
+# The lognormal sizes' fines need two substeps in the fastest gas points.
+"$PYMUNKBED" sweep experiment --substeps auto --out "$OUT/experiment"
 for fluid in liquid gas; do
     mkdir -p "$FIG/experiment/$fluid"
     cp "$OUT/experiment/$fluid"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/experiment/$fluid/"
 done
 cp "$OUT/experiment/fluids.png" "$FIG/experiment/"
+
+# Beds of several species: the two-density sweep, the binary mixture's sweep and its segregation.
+"$PYMUNKBED" sweep densities --refine --out "$OUT/densities"
+"$PYMUNKBED" sweep mixture --fluid liquid --out "$OUT/mixture"
+mkdir -p "$FIG/mixture/densities" "$FIG/mixture/liquid"
+cp "$OUT/densities/liquid"/{bed_height.png,snapshots.png,sweep.json,sweep.csv} "$FIG/mixture/densities/"
+cp "$OUT/mixture/liquid"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/mixture/liquid/"
+"$PYMUNKBED" run mixture --out "$OUT/mixture-run"
+cp "$OUT/mixture-run"/{snapshot.png,summary.json} "$FIG/mixture/"
+"$PYMUNKBED" animate mixture --t-end 20 --out "$FIG/mixture/mixture.gif"
 
 "$PYMUNKBED" validate --out "$FIG/validate"
 

@@ -334,7 +334,8 @@ def table(result: SweepResult) -> str:
                                                          else f"{hi:.6g} m/s, bracket [{lo:.6g}, {hi:.6g}]")
         lines.append(f"  species {name} (d = {sp['diameter']:.3g} m, rho_p = {sp['density']:g} kg/m3): u_mf = {where}"
                      + (f" | Stokes v_t = {sp['stokes_terminal_velocity']:.4g} m/s"
-                        if sp["stokes_terminal_velocity"] is not None else ""))
+                        if sp["stokes_terminal_velocity"] is not None else "")
+                     + (f" | Wen-Yu u_mf = {sp['wen_yu_u_mf']:.3g} m/s" if sp["wen_yu_u_mf"] is not None else ""))
     return "\n".join(lines)
 
 

@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-import math
 import json
+import math
 import re
 import tomllib
 from dataclasses import dataclass
@@ -431,7 +431,7 @@ def _build(raw: dict, source: str) -> Scenario:
     if flow["fluid"] is not None and flow["fluid"] != NO_FLUID and flow["fluid"] not in fluids:
         raise ScenarioError(f"{source}: [flow] fluid: {flow['fluid']!r} is not a defined fluid")
     p, box = dict(values["particles"]), values["box"]  # a copy: raw keeps the particles as given
-    species = _read_species(raw, source, p, box)
+    species = _read_species(raw, source, box)
     if species is not None:
         resolved["species"] = [dict(vars(s)) for s in species]
     else:
@@ -492,7 +492,7 @@ def _diameter(source: str, where: str, value, box: dict):
         raise ScenarioError(f"{source}: {err}") from None
 
 
-def _read_species(raw: dict, source: str, p: dict, box: dict) -> tuple[Species, ...] | None:
+def _read_species(raw: dict, source: str, box: dict) -> tuple[Species, ...] | None:
     """The [[species]] tables, checked; None when the scenario has none."""
     if "species" not in raw:
         return None

@@ -1,3 +1,4 @@
+import os
 from pathlib import Path
 
 import pytest
@@ -9,3 +10,15 @@ SCENARIOS = ROOT / "scenarios"
 @pytest.fixture
 def scenario_dir():
     return SCENARIOS
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _poured_bed_cache(tmp_path_factory):
+    """Poured beds go to a folder of this session's, not the user's cache."""
+    old = os.environ.get("PYMUNKBED_CACHE")
+    os.environ["PYMUNKBED_CACHE"] = str(tmp_path_factory.mktemp("pymunkbed-cache"))
+    yield
+    if old is None:
+        os.environ.pop("PYMUNKBED_CACHE", None)
+    else:
+        os.environ["PYMUNKBED_CACHE"] = old

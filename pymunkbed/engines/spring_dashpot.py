@@ -50,6 +50,7 @@ from . import register
 from .base import Engine, Option
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
+TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n
 INTEGRATORS = tuple(INTEGRATOR_CODES)
 DEFAULT_INTEGRATOR = "semi-implicit-euler"
 #: With threads = 0, beds from this many particles use every core; smaller ones, whose
@@ -399,6 +400,301 @@ def _advance_bed_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f_body,
                              model, refresh)
 
 
+@njit(cache=True)
+def _bed_work(f_body, vnx, vny):
+    """Work arrays of a bed-drag kernel, allocated once per call."""
+    n = f_body.shape[0]
+    return (np.empty_like(f_body), np.empty(n), np.empty((n, 2)), np.zeros((n, 2)), np.zeros((vny + 1, vnx + 1)),
+            np.empty(n, np.int64), np.empty(n, np.int64), np.empty(n), np.empty(n))
+
+
+@njit(cache=True)
+def _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                 grid, i0, j0, tx, ty, kd, target, f0):
+    """Re-linearise the bed law as F = K (u_t − v): K into ``kd``, and K u_t added to the body forces into ``f0``."""
+    _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                           grid, i0, j0, tx, ty, kd, target)
+    for i in range(pos.shape[0]):
+        f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
+        f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
+
+
+# --- unequal pairs and friction ------------------------------------------------
+# A second set of kernels, chosen at construction only where the scene needs it:
+# particles of unequal mass (γ per pair from its m*) or friction (μ > 0: a
+# tangential spring with history, and rotation). A scene of equal, frictionless
+# particles runs the kernels above, untouched.
+#
+# History: each contact's tangential displacement δ (m, along t̂ = ẑ × n̂; a
+# scalar in 2D) is kept by the lower-indexed particle of the pair, in one of its
+# ``slots`` (partner index, δ); each particle keeps one δ per wall. A step builds
+# the new table from the old one, so a contact that ends forgets its δ.
+#
+# error_model="numpy": Python's check for a zero divisor made a pair's m* cost
+# five times its force (no divisor here can be zero: masses and k are positive).
+# Each kernel writes its pair force out in the cell loop: calling a function per
+# pair with the history arrays cost seven times the force.
+
+
+@njit(cache=True, error_model="numpy")
+def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, f):
+    """Frictionless contact forces into ``f`` (N, 2), N, under the unequal-pair rule:
+    γ_ij = gcoef √m*_ij, and ``gwall`` (N,) kg/s against the walls. Returns the
+    number of overlapping pairs. The pair force is written out in the loop, as in
+    :func:`contact_forces_friction`: a call per pair costs more than the force."""
+    f[:, :] = 0.0
+    _build_cells(pos, cell, nx, ny, head, nxt)
+    count = 0
+    for cy in range(ny):
+        for cx in range(nx):
+            i = head[cy * nx + cx]
+            while i >= 0:
+                for o in range(5):  # as contact_forces: the same cell, then E, NW, N, NE
+                    if o == 0:
+                        j = nxt[i]
+                    else:
+                        ex = cx + (1, -1, 0, 1)[o - 1]
+                        ey = cy + (0, 1, 1, 1)[o - 1]
+                        if ex < 0 or ex >= nx or ey >= ny:
+                            continue
+                        j = head[ey * nx + ex]
+                    while j >= 0:
+                        dx = pos[i, 0] - pos[j, 0]
+                        dy = pos[i, 1] - pos[j, 1]
+                        r2 = dx * dx + dy * dy
+                        reach = radius[i] + radius[j]
+                        if r2 < reach * reach and r2 > 0.0:
+                            count += 1
+                            r = math.sqrt(r2)
+                            nx_ = dx / r
+                            ny_ = dy / r
+                            gamma = gcoef * math.sqrt(mass[i] * mass[j] / (mass[i] + mass[j]))
+                            fn = k * (reach - r) - gamma * ((vel[i, 0] - vel[j, 0]) * nx_ + (vel[i, 1] - vel[j, 1]) * ny_)
+                            f[i, 0] += fn * nx_
+                            f[i, 1] += fn * ny_
+                            f[j, 0] -= fn * nx_
+                            f[j, 1] -= fn * ny_
+                        j = nxt[j]
+                i = nxt[i]
+    for i in range(pos.shape[0]):
+        r = radius[i]
+        for a in range(2):
+            top = width if a == 0 else height
+            xi = r - pos[i, a]
+            if xi > 0.0:
+                f[i, a] += k * xi - gwall[i] * vel[i, a]
+            xi = pos[i, a] + r - top
+            if xi > 0.0:
+                f[i, a] -= k * xi + gwall[i] * vel[i, a]
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                            head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+    """:func:`contact_forces_rule` with Cundall–Strack friction: a tangential spring
+    k_t = (2/7) k and dashpot γ_t = (2/7) γ on each contact's slip δ (m), capped at
+    μ max(F_n, 0); when it slides, δ is cut back to the spring that gives the capped
+    force (LAMMPS gran/hooke/history's rule). Torques (N·m) into ``torque`` (N,);
+    this step's history replaces the old one (``slot_j``, ``slot_d``, ``wall_d``).
+    Returns the number of overlapping pairs."""
+    n = pos.shape[0]
+    f[:, :] = 0.0
+    torque[:] = 0.0
+    new_j[:, :] = -1
+    _build_cells(pos, cell, nx, ny, head, nxt)
+    count = 0
+    kt = TANGENTIAL * k
+    slots = slot_j.shape[1]
+    for cy in range(ny):
+        for cx in range(nx):
+            i = head[cy * nx + cx]
+            while i >= 0:
+                for o in range(5):
+                    if o == 0:
+                        j = nxt[i]
+                    else:
+                        ex = cx + (1, -1, 0, 1)[o - 1]
+                        ey = cy + (0, 1, 1, 1)[o - 1]
+                        if ex < 0 or ex >= nx or ey >= ny:
+                            continue
+                        j = head[ey * nx + ex]
+                    while j >= 0:
+                        a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair (lower, higher)
+                        dx = pos[a, 0] - pos[b, 0]
+                        dy = pos[a, 1] - pos[b, 1]
+                        r2 = dx * dx + dy * dy
+                        reach = radius[a] + radius[b]
+                        if r2 < reach * reach and r2 > 0.0:
+                            count += 1
+                            r = math.sqrt(r2)
+                            nx_ = dx / r
+                            ny_ = dy / r
+                            gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
+                            rvx = vel[a, 0] - vel[b, 0]
+                            rvy = vel[a, 1] - vel[b, 1]
+                            fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
+                            # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
+                            vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
+                            delta = 0.0
+                            for s in range(slots):
+                                if slot_j[a, s] == b:
+                                    delta = slot_d[a, s]
+                                    break
+                            delta += vt * dt
+                            gt = TANGENTIAL * gamma
+                            ft = -(kt * delta + gt * vt)
+                            cap = mu * max(fn, 0.0)
+                            if abs(ft) > cap:
+                                ft = cap if ft > 0.0 else -cap
+                                delta = -(ft + gt * vt) / kt
+                            stored = False
+                            for s in range(slots):
+                                if new_j[a, s] < 0:
+                                    new_j[a, s] = b
+                                    new_d[a, s] = delta
+                                    stored = True
+                                    break
+                            if not stored:
+                                overflow[0] += 1  # more contacts than slots: this one's history is lost
+                            fx = fn * nx_ - ft * ny_
+                            fy = fn * ny_ + ft * nx_
+                            f[a, 0] += fx
+                            f[a, 1] += fy
+                            f[b, 0] -= fx
+                            f[b, 1] -= fy
+                            torque[a] -= radius[a] * ft
+                            torque[b] -= radius[b] * ft
+                        j = nxt[j]
+                i = nxt[i]
+    slot_j[:, :] = new_j
+    slot_d[:, :] = new_d
+    for i in range(n):
+        r = radius[i]
+        g = gwall[i]
+        for w in range(4):  # walls x = 0, x = W, y = 0, y = H; n̂ points into the box
+            a = w // 2
+            sign = 1.0 if w % 2 == 0 else -1.0
+            xi = r - pos[i, a] if w % 2 == 0 else pos[i, a] + r - (width if a == 0 else height)
+            if xi <= 0.0:
+                wall_d[i, w] = 0.0
+                continue
+            fn = k * xi - g * sign * vel[i, a]
+            # t̂ = ẑ × n̂: n̂ = ±x̂ gives t̂ = ±ŷ, n̂ = ±ŷ gives t̂ = ∓x̂.
+            tx = 0.0 if a == 0 else -sign
+            ty = sign if a == 0 else 0.0
+            vt = vel[i, 0] * tx + vel[i, 1] * ty - spin[i] * r
+            delta = wall_d[i, w] + vt * dt
+            ft = -(kt * delta + TANGENTIAL * g * vt)
+            cap = mu * max(fn, 0.0)
+            if abs(ft) > cap:
+                ft = cap if ft > 0.0 else -cap
+                delta = -(ft + TANGENTIAL * g * vt) / kt
+            wall_d[i, w] = delta
+            f[i, a] += sign * fn
+            f[i, 0] += ft * tx
+            f[i, 1] += ft * ty
+            torque[i] -= r * ft
+    return count
+
+
+@njit(cache=True, error_model="numpy")
+def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                        head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+    """The contact forces (N, 2) and torques (N,) of the unequal-pair rule, with
+    friction where μ > 0 (see the two kernels). Returns the overlapping pairs."""
+    if mu > 0.0:
+        return contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell,
+                                       nx, ny, head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+    return contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, f)
+
+
+@njit(cache=True, error_model="numpy")
+def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f0, drag, uf,
+                  k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt,
+                  slot_j, slot_d, new_j, new_d, wall_d, overflow):
+    """:func:`_advance` for unequal pairs and friction: the same three integrators,
+    with the spin ω (rad/s, (N,)) integrated as the velocities are when μ > 0
+    (torque ``tq`` (N,) N·m, moment of inertia ``inertia`` (N,) kg·m²)."""
+    n = pos.shape[0]
+    turn = mu > 0.0
+    for taken in range(steps):
+        if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
+            contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+            for i in range(n):
+                inv_m = 1.0 / mass[i]
+                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
+                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
+                pos[i, 0] += vel[i, 0] * dt
+                pos[i, 1] += vel[i, 1] * dt
+                vel[i, 0] += ax * dt
+                vel[i, 1] += ay * dt
+                if turn:
+                    spin[i] += tq[i] / inertia[i] * dt
+        elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
+            contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+            for i in range(n):
+                for a in range(2):
+                    force = fc[i, a] + f0[i, a]
+                    if drag[i] > 0.0:
+                        h = drag[i] * dt / mass[i]
+                        vel[i, a] += (uf[i, a] - vel[i, a] + force / drag[i]) * -math.expm1(-h)
+                    else:
+                        vel[i, a] += force / mass[i] * dt
+                    pos[i, a] += vel[i, a] * dt
+                if turn:
+                    spin[i] += tq[i] / inertia[i] * dt
+        else:  # velocity Verlet: half kick (contact), exact drift (body forces + drag), half kick
+            for i in range(n):
+                for a in range(2):
+                    vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
+                    if drag[i] > 0.0:
+                        tau = mass[i] / drag[i]
+                        h = dt / tau
+                        dv = uf[i, a] + f0[i, a] / drag[i] - vel[i, a]
+                        pos[i, a] += vel[i, a] * dt + dv * tau * _phi(h)
+                        vel[i, a] += dv * -math.expm1(-h)
+                    else:
+                        acc = f0[i, a] / mass[i]
+                        pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
+                        vel[i, a] += acc * dt
+                if turn:
+                    spin[i] += 0.5 * dt * tq[i] / inertia[i]
+            contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
+                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+            for i in range(n):
+                vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
+                vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
+                if turn:
+                    spin[i] += 0.5 * dt * tq[i] / inertia[i]
+        for i in range(n):
+            x = pos[i, 0]
+            y = pos[i, 1]
+            if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
+                return i, taken + 1
+    return -1, steps
+
+
+@njit(cache=True, error_model="numpy")
+def _advance_bed_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f_body, k, gcoef, gwall, mu,
+                      width, height, cell, nx, ny, head, nxt, slot_j, slot_d, new_j, new_d, wall_d, overflow,
+                      diameter, law, rho, mu_f, ux, uy, vnx, vny, model, refresh):
+    """:func:`_advance_bed` on :func:`_advance_full`."""
+    f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
+    for step in range(steps):
+        if step % refresh == 0:
+            _bed_refresh(pos, vel, f_body, diameter, law, rho, mu_f, ux, uy, width, height, vnx, vny, model,
+                         grid, i0, j0, tx, ty, kd, target, f0)
+        bad, _ = _advance_full(pos, vel, spin, fc, tq, 1, dt, scheme, radius, mass, inertia, f0, kd, still,
+                               k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt,
+                               slot_j, slot_d, new_j, new_d, wall_d, overflow)
+        if bad >= 0:
+            return bad, step + 1
+    return -1, steps
+
+
 # --- the engine ---------------------------------------------------------------
 
 
@@ -498,6 +794,10 @@ class SpringDashpotEngine(Engine):
         self._ny = max(1, int(math.ceil(scene.height / self._cell)))
         self._cells = (np.empty(self._nx * self._ny, np.int64), np.empty(n, np.int64))  # head, nxt
         self._fc = np.zeros((n, 2))
+        # Unequal masses or friction: the second set of kernels; otherwise today's.
+        self._full = None if scene.equal_masses and scene.friction == 0 else _Full(scene)
+        if self._full is not None:
+            self.threads = 1  # the unequal-pair and friction kernels run on one core
         self._refresh_contact()
 
     def set_drag(self, coefficient, fluid_velocity) -> None:
@@ -514,6 +814,13 @@ class SpringDashpotEngine(Engine):
         return getattr(operation, "drag", None) is self.scene.drag and self._bed is not None
 
     def _refresh_contact(self) -> None:
+        if self._full is not None:
+            u = self._full  # on copies of the history: looking at the forces moves no contact on
+            contact_forces_full(self._pos, self._vel, u.spin, self._radius, self._mass, self._k, u.gcoef, u.gwall,
+                                u.mu, self.dt, self.scene.width, self.scene.height, self._cell, self._nx, self._ny,
+                                *self._cells, self._fc, u.torque, u.slot_j.copy(), u.slot_d.copy(),
+                                u.new_j, u.new_d, u.wall_d.copy(), u.overflow.copy())
+            return
         contact_forces(self._pos, self._vel, self._radius, self._k, self._gamma, self.scene.width,
                        self.scene.height, self._cell, self._nx, self._ny, *self._cells, self._fc)
 
@@ -536,6 +843,15 @@ class SpringDashpotEngine(Engine):
         refresh = int(min(10, max(1, 0.01 * tau // self.dt)))
         self.drag_refresh = refresh
         law, rho, mu, ux, uy, nx, ny, model = b.kernel_args()
+        if self._full is not None:
+            u = self._full
+            bad, self.steps_taken = _advance_bed_full(
+                self._pos, self._vel, u.spin, self._fc, u.torque, int(steps), self.dt,
+                INTEGRATOR_CODES[self.integrator], self._radius, self._mass, u.inertia, self._f0_body, self._k,
+                u.gcoef, u.gwall, u.mu, s.width, s.height, self._cell, self._nx, self._ny, *self._cells,
+                u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow,
+                b.diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
+            return self._reason(bad)
         kernel = self._kernel(_advance_bed, _advance_bed_parallel)
         bad, self.steps_taken = kernel(self._pos, self._vel, self._fc, int(steps), self.dt,
                                        INTEGRATOR_CODES[self.integrator], self._radius, self._mass, self._f0_body,
@@ -545,6 +861,14 @@ class SpringDashpotEngine(Engine):
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
+        if self._full is not None:
+            u = self._full
+            bad, self.steps_taken = _advance_full(
+                self._pos, self._vel, u.spin, self._fc, u.torque, int(steps), self.dt,
+                INTEGRATOR_CODES[self.integrator], self._radius, self._mass, u.inertia, self._f0, self._drag, self._uf,
+                self._k, u.gcoef, u.gwall, u.mu, s.width, s.height, self._cell, self._nx, self._ny,
+                *self._cells, u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow)
+            return self._reason(bad)
         kernel = self._kernel(_advance, _advance_parallel)
         bad, self.steps_taken = kernel(self._pos, self._vel, self._fc, int(steps), self.dt,
                                        INTEGRATOR_CODES[self.integrator], self._radius, self._mass, self._f0,
@@ -565,6 +889,10 @@ class SpringDashpotEngine(Engine):
 
     def velocities(self) -> np.ndarray:
         return self._vel.copy()
+
+    def angular_velocities(self) -> np.ndarray:
+        """Spin ω (N,), rad/s, counter-clockwise: zero unless the scene has friction."""
+        return np.zeros(self.scene.n) if self._full is None else self._full.spin.copy()
 
     def contact_forces(self) -> np.ndarray:
         """Contact forces (N, 2), N, at the current state."""
@@ -589,7 +917,38 @@ class SpringDashpotEngine(Engine):
             "cells": [self._nx, self._ny],
             "threads": self.threads,
             "numba_version": numba.__version__,
+            # Only scenes that need the second set of kernels say so: a paper scene's summary is as it was.
+            **({} if self._full is None else self._full.info()),
         }
+
+
+class _Full:
+    """The state the unequal-pair and friction kernels carry: spin and torque,
+    moments of inertia, the damping rule's coefficients and the contact history."""
+
+    def __init__(self, scene):
+        n = scene.n
+        m_ref = float(scene.mass.min()) / 2
+        self.mu = float(scene.friction)
+        self.gcoef = float(scene.damping) / math.sqrt(m_ref)  # γ_ij = gcoef √m*_ij (kg/s)
+        self.gwall = np.ascontiguousarray(scene.wall_damping(), dtype=float)
+        self.inertia = np.ascontiguousarray(scene.moment_of_inertia, dtype=float)
+        self.spin = np.zeros(n)
+        self.torque = np.zeros(n)
+        # Slots per particle: the most discs of the smallest radius that touch one of the largest.
+        r_min, r_max = float(scene.radius.min()), float(scene.radius.max())
+        slots = int(math.pi / math.asin(r_min / (r_max + r_min))) + 2 if self.mu > 0 else 0
+        self.slot_j = np.full((n, slots), -1, dtype=np.int64)
+        self.slot_d = np.zeros((n, slots))
+        self.new_j = np.full((n, slots), -1, dtype=np.int64)
+        self.new_d = np.zeros((n, slots))
+        self.wall_d = np.zeros((n if self.mu > 0 else 0, 4))
+        self.overflow = np.zeros(1, dtype=np.int64)
+
+    def info(self) -> dict:
+        return {"damping_rule": "e fixed per pair kind, gamma from each pair's m*", "friction": self.mu,
+                "rotation": self.mu > 0, "history_slots": self.slot_j.shape[1],
+                "history_overflows": int(self.overflow[0])}
 
 
 register("spring-dashpot", SpringDashpotEngine)

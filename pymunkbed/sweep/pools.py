@@ -4,6 +4,7 @@ Both take a :class:`~pymunkbed.sweep.points._Job` and return a future of
 
 from __future__ import annotations
 
+import multiprocessing
 import signal
 from concurrent.futures import ProcessPoolExecutor
 
@@ -30,11 +31,27 @@ def _worker_version() -> str:
     return __version__
 
 
+def _start_method():
+    """Workers are forked from this process (fast), unless it has started numba's
+    threads: GNU OpenMP cannot fork, so they then come from a fork server, which
+    imports the run code once."""
+    import numba
+
+    try:
+        numba.threading_layer()
+    except ValueError:  # no parallel kernel has run here
+        return multiprocessing.get_context("fork")
+    context = multiprocessing.get_context("forkserver")
+    context.set_forkserver_preload(["pymunkbed.sweep.points"])
+    return context
+
+
 class _LocalPool:
     """Points in local worker processes."""
 
     def __init__(self, workers: int):
-        self.executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        self.executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint,
+                                            mp_context=_start_method())
 
     def submit(self, job: _Job):
         return self.executor.submit(run_point, job)

@@ -138,10 +138,13 @@ def _pool(scheduler, workers: int | None, refine: bool, n_jobs: int):
 def _spare_threads(engine: str, pool, busy: int) -> tuple:
     """The engine option that gives each point the cores no other point uses: threads =
     cores // points running at once (at least 1, so that points never fight over
-    cores), for an engine that has a ``threads`` option, on local processes. Results
-    do not depend on it, so it is not part of a point's key."""
-    if not isinstance(pool, _LocalPool) or "threads" not in {o.key for o in engines.get(engine).options}:
+    cores), for an engine that has a ``threads`` option; 1 on a Dask cluster, whose
+    workers already run a point per thread. Results do not depend on it, so it is
+    not part of a point's key."""
+    if "threads" not in {o.key for o in engines.get(engine).options}:
         return ()
+    if not isinstance(pool, _LocalPool):
+        return (("threads", 1),)
     return (("threads", max(1, (os.cpu_count() or 1) // max(1, busy))),)
 
 

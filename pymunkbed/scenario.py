@@ -278,6 +278,8 @@ def _check(source: str, where: str, kind: Any, value: Any) -> Any:
     if kind == "engine":
         from . import engines
 
+        if value in engines.unavailable():
+            raise ScenarioError(f"{source}: {where}: {engines.unavailable()[value]}")
         if value not in engines.available():
             raise bad("must be one of " + ", ".join(repr(k) for k in engines.available()))
         return value

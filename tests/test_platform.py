@@ -187,3 +187,22 @@ def test_an_installed_package_registers_its_engine_through_the_entry_point_group
         assert engines.get("ep-engine").section == "ep_engine"
     finally:
         engines.unregister("ep-engine")
+
+
+class _Ghost(Engine):
+    section = "ghost_engine"
+
+
+def test_an_engine_that_cannot_run_here_is_known_but_refused_in_one_line():
+    why = "engine 'ghost' cannot run: no module named 'ghost'; install it with pip install ghost"
+    engines.register("ghost", _Ghost, missing=why)
+    try:
+        assert "ghost" not in engines.available() and engines.unavailable()["ghost"] == why
+        assert engines.sections()["ghost_engine"] is _Ghost  # a scenario that sets [ghost_engine] still loads
+        with pytest.raises(engines.EngineUnavailable, match="pip install ghost"):
+            engines.get("ghost")
+        res = CliRunner().invoke(main, ["run", "--engine", "ghost", "--t-end", "0.01"])
+        assert res.exit_code == 2 and res.output.count("\n") == 1 and "pip install ghost" in res.output
+    finally:
+        engines.unregister("ghost")
+    assert "ghost" not in engines.unavailable()

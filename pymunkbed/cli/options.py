@@ -65,6 +65,8 @@ class EngineName(click.ParamType):
         return "[" + "|".join(engines.available()) + "]"
 
     def convert(self, value, param, ctx):
+        if value in engines.unavailable():  # registered, but its extra is not installed: say what to install
+            self.fail(engines.unavailable()[value], param, ctx)
         if value not in engines.available():
             self.fail(f"{value!r} is not one of {', '.join(map(repr, engines.available()))}", param, ctx)
         return value

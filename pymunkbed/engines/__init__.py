@@ -11,6 +11,11 @@ registered by name::
 Packages register theirs through the entry-point group ``pymunkbed.engines``
 (``my-engine = "mypkg.engine:MyEngine"``). Only engine modules import pymunk;
 nothing outside this package names an engine.
+
+An engine that cannot run here (an optional extra not installed) is registered
+with ``missing=`` the one-line reason: its scenario section is still known, it is
+left out of :func:`available`, and :func:`get` raises :class:`EngineUnavailable`
+with that reason.
 """
 
 from __future__ import annotations
@@ -23,13 +28,20 @@ ENTRY_POINT_GROUP = "pymunkbed.engines"
 DEFAULT = "pymunk"  # a scenario's [run] engine when it names none: the paper's scene on Chipmunk
 
 _REGISTRY: dict[str, type[Engine]] = {}
+_MISSING: dict[str, str] = {}  # engines registered but unable to run here, with the reason
 _BUILTIN = ("pymunkbed.engines.pymunk_engine", "pymunkbed.engines.spring_dashpot")
 _loaded = False
 
 
-def register(name: str, cls: type[Engine]) -> type[Engine]:
+class EngineUnavailable(ValueError):
+    """An engine that is registered but cannot run here; the message says why and
+    what to install."""
+
+
+def register(name: str, cls: type[Engine], missing: str | None = None) -> type[Engine]:
     """Make ``cls`` available as engine ``name`` (``cls.name`` is set to it).
-    Returns ``cls``, so it can be used as ``register("x", X)`` at a module's end."""
+    Returns ``cls``, so it can be used as ``register("x", X)`` at a module's end.
+    ``missing``: the one-line reason it cannot run here (None: it can)."""
     if not (isinstance(cls, type) and issubclass(cls, Engine)):
         raise TypeError(f"engine {name!r}: {cls!r} is not a subclass of pymunkbed.engines.Engine")
     if not cls.section:
@@ -39,12 +51,16 @@ def register(name: str, cls: type[Engine]) -> type[Engine]:
             raise ValueError(f"engine {name!r}: section [{cls.section}] is already engine {other!r}'s")
     cls.name = name
     _REGISTRY[name] = cls
+    _MISSING.pop(name, None)
+    if missing:
+        _MISSING[name] = missing
     return cls
 
 
 def unregister(name: str) -> None:
     """Remove engine ``name`` (a test's or a notebook's); unknown names are ignored."""
     _REGISTRY.pop(name, None)
+    _MISSING.pop(name, None)
 
 
 def _load() -> None:
@@ -63,16 +79,25 @@ def _load() -> None:
 def available() -> tuple[str, ...]:
     """The names of every engine that can run, in registration order."""
     _load()
-    return tuple(_REGISTRY)
+    return tuple(name for name in _REGISTRY if name not in _MISSING)
+
+
+def unavailable() -> dict[str, str]:
+    """Engines registered but unable to run here, each with the one-line reason."""
+    _load()
+    return dict(_MISSING)
 
 
 def get(name: str) -> type[Engine]:
-    """The engine class registered as ``name``; ValueError for an unknown one."""
+    """The engine class registered as ``name``; ValueError for an unknown one,
+    :class:`EngineUnavailable` (a ValueError) for one that cannot run here."""
     _load()
+    if name in _MISSING:
+        raise EngineUnavailable(_MISSING[name])
     try:
         return _REGISTRY[name]
     except KeyError:
-        raise ValueError(f"unknown engine {name!r}; known: {', '.join(_REGISTRY)}") from None
+        raise ValueError(f"unknown engine {name!r}; known: {', '.join(available())}") from None
 
 
 def make_engine(name: str, scene, dt: float, **options) -> Engine:
@@ -83,9 +108,11 @@ def make_engine(name: str, scene, dt: float, **options) -> Engine:
 
 
 def sections() -> dict[str, type[Engine]]:
-    """Every engine by the scenario section it owns."""
+    """Every engine by the scenario section it owns (those that cannot run here too,
+    so a scenario file that sets one still loads)."""
     _load()
     return {cls.section: cls for cls in _REGISTRY.values()}
 
 
-__all__ = ["Engine", "Option", "DEFAULT", "register", "unregister", "available", "get", "make_engine", "sections", "ENTRY_POINT_GROUP"]
+__all__ = ["Engine", "Option", "DEFAULT", "EngineUnavailable", "register", "unregister", "available", "unavailable",
+           "get", "make_engine", "sections", "ENTRY_POINT_GROUP"]

@@ -46,19 +46,20 @@ def measure(engine: str, n: int, seconds: float = 2.0, velocity: float = 30.0) -
     sim.run(2)
     per_step = (time.perf_counter() - t0) / 2
     steps = max(3, int(seconds / max(per_step, 1e-9)))
-    # Time inside the engine's own library step, where the engine measures it (Chipmunk's).
-    inside0 = getattr(sim.engine, "chipmunk_seconds", None)
+    # Time inside the engine's own library step, where the engine measures it (Chipmunk's, LAMMPS's).
+    inside0 = getattr(sim.engine, "library_seconds", None)
     t0 = time.perf_counter()
     reason = sim.run(steps)
     wall = time.perf_counter() - t0
     record = {
         "engine": engine, "n": n, "steps": steps, "dt": dt, "wall_time_s": wall,
-        "particle_steps_per_s": n * steps / wall, "status": reason or "ok",
+        "particle_steps_per_s": n * steps / wall, "status": reason or "ok", "ranks": sim.engine.ranks,
     }
     if inside0 is not None:
-        inside = sim.engine.chipmunk_seconds - inside0
-        record["chipmunk_step_s"] = inside
-        record["outside_chipmunk_fraction"] = max(0.0, 1 - inside / wall)
+        inside = sim.engine.library_seconds - inside0
+        record["library_step_s"] = inside
+        record["outside_library_fraction"] = max(0.0, 1 - inside / wall)
+    record["writes_output"] = sim.engine.writes_output
     return record
 
 
@@ -73,30 +74,33 @@ def scaling_exponent(records: list[dict], engine: str, n_min: int = 1000) -> flo
 
 def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | None = None, progress=None) -> dict:
     """Measure every engine (default: every one available) at every N; write
-    ``bench.json`` into ``out``."""
+    ``bench.json`` into ``out``. Under MPI every rank measures; ``result["writer"]``
+    says whether this one wrote (and should print)."""
     engines = tuple(engines or registry.available())
-    records = []
+    records, writer = [], True
     for engine in engines:
         for n in ns:
             records.append(measure(engine, n, seconds))
-            if progress:
+            writer = records[-1].pop("writes_output") and writer
+            if progress and writer:
                 progress(records[-1])
     result = {
         "records": records,
         "scaling_exponent": {e: scaling_exponent(records, e) for e in engines},
     }
-    if out is not None:
+    if out is not None and writer:
         Path(out).mkdir(parents=True, exist_ok=True)
         write_json(Path(out) / "bench.json", result)
-    return result
+    return {**result, "writer": writer}
 
 
 def table(result: dict) -> str:
-    lines = [f"{'engine':16s} {'N':>8s} {'steps':>7s} {'dt (s)':>9s} {'wall (s)':>9s} {'particle-steps/s':>17s} {'outside Chipmunk':>17s}"]
+    lines = [f"{'engine':16s} {'N':>8s} {'ranks':>5s} {'steps':>7s} {'dt (s)':>9s} {'wall (s)':>9s} "
+             f"{'particle-steps/s':>17s} {'outside library':>16s}"]
     for r in result["records"]:
-        frac = f"{100 * r['outside_chipmunk_fraction']:.1f} %" if "outside_chipmunk_fraction" in r else "-"
-        lines.append(f"{r['engine']:16s} {r['n']:8d} {r['steps']:7d} {r['dt']:9.2e} {r['wall_time_s']:9.2f} "
-                     f"{r['particle_steps_per_s']:17.3e} {frac:>17s}")
+        frac = f"{100 * r['outside_library_fraction']:.1f} %" if "outside_library_fraction" in r else "-"
+        lines.append(f"{r['engine']:16s} {r['n']:8d} {r['ranks']:5d} {r['steps']:7d} {r['dt']:9.2e} "
+                     f"{r['wall_time_s']:9.2f} {r['particle_steps_per_s']:17.3e} {frac:>16s}")
     for e, k in result["scaling_exponent"].items():
         if k is not None:
             lines.append(f"{e}: cost per step grows as N^{k:.2f} (N ≥ 1000)")

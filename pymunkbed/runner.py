@@ -31,13 +31,15 @@ class RunResult:
     """What a run produced. ``timeseries`` maps each of
     :data:`pymunkbed.reporters.COLUMNS` to an
     array; ``summary`` is what ``summary.json`` holds; ``positions`` is the
-    final state (N, 2) in m. ``status`` is ``"ok"`` or ``"failed"``."""
+    final state (N, 2) in m. ``status`` is ``"ok"`` or ``"failed"``.
+    ``writer``: whether this process wrote the files (under MPI, one rank does)."""
 
     summary: dict
     timeseries: dict[str, np.ndarray]
     positions: np.ndarray
     velocities: np.ndarray
     scene: Scene = field(repr=False)
+    writer: bool = True
 
     @property
     def ok(self) -> bool:
@@ -124,9 +126,11 @@ class Prepared:
     def dt(self) -> float:
         return self.choice.dt
 
-    def simulation(self, operations=(), reporters=()) -> Simulation:
-        """A :class:`~pymunkbed.simulation.Simulation` of this scene on its engine."""
-        engine = self.choice.build(self.scene, self.substeps)
+    def simulation(self, operations=(), reporters=(), engine=None) -> Simulation:
+        """A :class:`~pymunkbed.simulation.Simulation` of this scene on its engine
+        (``engine``, when it is already built)."""
+        if engine is None:
+            engine = self.choice.build(self.scene, self.substeps)
         return Simulation(self.scene, engine, substeps=self.substeps, operations=operations, reporters=reporters)
 
 
@@ -203,7 +207,8 @@ def run(
     velocity in m/s, ``t_end`` and ``dt`` in s. ``engine`` by name (default
     ``[run] engine``); ``options`` are that engine's own, on top of its scenario
     section (``integrator="euler"`` for spring-dashpot). With ``out``, writes
-    ``timeseries.csv`` as it goes, then ``summary.json`` and ``snapshot.png``.
+    ``timeseries.csv`` as it goes, then ``summary.json`` and ``snapshot.png``
+    (only from the process whose engine ``writes_output``: rank 0 under MPI).
     A run that hits a non-finite or escaped particle stops there, keeps what it
     has, and reports ``status = "failed"`` with the reason.
 
@@ -221,7 +226,9 @@ def run(
     if scenario.sample_interval > prep.t_end:
         per_sample = steps
 
-    out_dir = Path(out) if out is not None else None
+    engine = prep.choice.build(prep.scene, prep.substeps)
+    # Under MPI every rank steps the same loop; one of them writes.
+    out_dir = Path(out) if out is not None and engine.writes_output else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
     series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
@@ -230,13 +237,14 @@ def run(
     reporters = [series] + ([Progress(progress, per_sample, steps)] if progress else []) + [summary]
     if out_dir is not None and snapshot:
         reporters.append(Snapshot(out_dir / "snapshot.png", summary))
-    sim = prep.simulation(reporters=reporters)
+    sim = prep.simulation(reporters=reporters, engine=engine)
     try:
         sim.run(steps)
     finally:
         series.close()
     sim.finish()
-    return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene)
+    return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene,
+                     engine.writes_output)
 
 
 def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed, unsafe: bool) -> dict:

@@ -20,5 +20,6 @@ def bench_command(engines, ns, seconds, out):
         click.echo(f"  {r['engine']} N={r['n']}: {r['particle_steps_per_s']:.3e} particle-steps/s", err=True)
 
     result = bench(engines or None, ns or DEFAULT_NS, seconds, out, progress)
-    click.echo(table(result))
-    click.echo(f"wrote {out}/bench.json")
+    if result["writer"]:  # under MPI, one rank speaks for all
+        click.echo(table(result))
+        click.echo(f"wrote {out}/bench.json")

@@ -65,8 +65,9 @@ def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, engine_optio
                          on_warning=lambda m: click.echo(f"Warning: {m}", err=True), **options)
         finally:
             close()
-    click.echo(one_line(result.summary))
-    click.echo(f"wrote {out}/summary.json, timeseries.csv, snapshot.png")
+    if result.writer:  # under MPI, one rank speaks for all
+        click.echo(one_line(result.summary))
+        click.echo(f"wrote {out}/summary.json, timeseries.csv, snapshot.png")
     if not result.ok:
         sys.exit(1)
 

@@ -24,7 +24,12 @@ A built engine has:
 - ``fuse(operation) -> bool``: take an every-N-steps operation into the engine's
   own loop (a compiled kernel, say) instead of having the
   :class:`~pymunkbed.simulation.Simulation` call it between chunks;
-- ``info() -> dict``: settings worth recording in a summary.
+- ``info() -> dict``: settings worth recording in a summary;
+- ``writes_output``: whether this process writes the run's files (False on all
+  but one rank of an engine that runs under MPI, where every rank steps the
+  same loop); ``ranks``: how many processes step the scene;
+- ``library_seconds`` (optional): wall time spent inside the wrapped library's
+  own step, so that ``pymunkbed bench`` can tell the engine's overhead from it.
 """
 
 from __future__ import annotations
@@ -116,6 +121,8 @@ class Engine:
     # --- a built engine ----------------------------------------------------------
 
     steps_taken: int = 0
+    writes_output: bool = True
+    ranks: int = 1
 
     def fuse(self, operation) -> bool:
         """Run ``operation`` inside this engine's own loop; False: it cannot."""

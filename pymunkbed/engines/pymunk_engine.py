@@ -140,7 +140,7 @@ class PymunkEngine(Engine):
         batch.get_space_bodies(space, _GET, self._buf)
         self._state = np.frombuffer(self._buf.float_buf()).reshape(rows, 4).copy()
         # Seconds spent inside Chipmunk's own step: the rest of advance() is ours.
-        self.chipmunk_seconds = 0.0
+        self.library_seconds = 0.0
 
     def advance(self, steps: int) -> str | None:
         space, dt, buf, fbuf, force = self.space, self.dt, self._buf, self._force_buf, self._force
@@ -168,7 +168,7 @@ class PymunkEngine(Engine):
             batch.set_space_bodies(space, _SET, fbuf)
             t0 = clock()
             space.step(dt)
-            self.chipmunk_seconds += clock() - t0
+            self.library_seconds += clock() - t0
         buf.clear()
         batch.get_space_bodies(space, _GET, buf)
         self._state = np.frombuffer(buf.float_buf()).reshape(rows, 4).copy()

@@ -42,7 +42,7 @@ def test_quick_cli_writes_csv_png_json(quick_run):
     assert {"engine", "integrator", "dt", "iterations", "wall_time_s", "max_error"} <= set(header)
     assert {f"error_{o}" for o in OBSERVABLES} <= set(header)
     rows = _rows(out)
-    assert {r["engine"] for r in rows} == {"pymunk", "spring-dashpot"}
+    assert {r["engine"] for r in rows} == set(engines.available())  # every engine that can run here
     assert {r["integrator"] for r in rows if r["engine"] == "spring-dashpot"} == {
         "euler", "semi-implicit-euler", "velocity-verlet"}
     assert len({r["iterations"] for r in rows if r["engine"] == "pymunk"}) >= 2

@@ -29,7 +29,8 @@ DEFAULT = "pymunk"  # a scenario's [run] engine when it names none: the paper's 
 
 _REGISTRY: dict[str, type[Engine]] = {}
 _MISSING: dict[str, str] = {}  # engines registered but unable to run here, with the reason
-_BUILTIN = ("pymunkbed.engines.pymunk_engine", "pymunkbed.engines.spring_dashpot")
+_BUILTIN = ("pymunkbed.engines.pymunk_engine", "pymunkbed.engines.spring_dashpot",
+            "pymunkbed.engines.lammps_engine")
 _loaded = False
 
 

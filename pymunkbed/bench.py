@@ -38,13 +38,14 @@ def measure(engine: str, n: int, seconds: float = 2.0, velocity: float = 30.0) -
     dt = choice.dt
     sim = Simulation(scene, choice.build(scene))
     # Settle into contact (the lattice starts with a hair of clearance) and warm up.
+    # Step counts come from the clock: shared(), so that under MPI every rank takes the same ones.
     t0 = time.perf_counter()
     sim.run(5)
-    per_step = (time.perf_counter() - t0) / 5
+    per_step = sim.engine.shared((time.perf_counter() - t0) / 5)
     sim.run(max(5, min(int(0.5 / max(per_step, 1e-9)), int(0.02 / dt))))
     t0 = time.perf_counter()
     sim.run(2)
-    per_step = (time.perf_counter() - t0) / 2
+    per_step = sim.engine.shared((time.perf_counter() - t0) / 2)
     steps = max(3, int(seconds / max(per_step, 1e-9)))
     # Time inside the engine's own library step, where the engine measures it (Chipmunk's, LAMMPS's).
     inside0 = getattr(sim.engine, "library_seconds", None)

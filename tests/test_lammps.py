@@ -230,3 +230,19 @@ def test_two_mpi_ranks_run_the_same_bed_and_write_once_from_rank_0(tmp_path):
     assert b["engine_info"]["mpi_ranks"] == 2
     assert b["mean_height"] == pytest.approx(a["mean_height"], rel=1e-6)
     assert math.isclose(b["max_overlap"], a["max_overlap"], rel_tol=1e-3)
+
+
+@needs_lammps
+@pytest.mark.skipif(not _mpirun().exists(), reason="no mpirun beside this Python (the mpich wheel)")
+def test_bench_on_two_ranks_agrees_on_its_step_counts_and_prints_once(tmp_path):
+    # bench picks its step counts from the clock; each rank's clock differs, so they must share
+    # rank 0's, or the ranks call `run` with different N and wait on each other for ever.
+    pymunkbed = Path(sys.executable).parent / "pymunkbed"
+    env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    res = subprocess.run([str(_mpirun()), "-np", "2", str(pymunkbed), "bench", "--engine", "lammps", "--n", "90",
+                          "--seconds", "0.2", "--out", str(tmp_path)], env=env, capture_output=True, text=True,
+                         timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert res.stdout.count("wrote ") == 1
+    record = json.loads((tmp_path / "bench.json").read_text())["records"][0]
+    assert record["ranks"] == 2 and record["status"] == "ok"

@@ -29,7 +29,10 @@ A built engine has:
   but one rank of an engine that runs under MPI, where every rank steps the
   same loop); ``ranks``: how many processes step the scene;
 - ``library_seconds`` (optional): wall time spent inside the wrapped library's
-  own step, so that ``pymunkbed bench`` can tell the engine's overhead from it.
+  own step, so that ``pymunkbed bench`` can tell the engine's overhead from it;
+- ``shared(value)``: ``value`` as the writing process has it, for a decision each
+  process would otherwise take from its own clock (how many steps to time): under
+  MPI every rank must take the same steps.
 """
 
 from __future__ import annotations
@@ -133,3 +136,6 @@ class Engine:
 
     def info(self) -> dict:
         return {}
+
+    def shared(self, value: float) -> float:
+        return value

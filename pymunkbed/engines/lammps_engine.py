@@ -44,6 +44,7 @@ import time
 from importlib import metadata, util
 
 import numpy as np
+from numba import njit
 
 from .. import contact
 from ..forces import constant_force
@@ -55,6 +56,8 @@ from .base import Engine, Option
 INSTALL = "pip install 'pymunkbed[lammps]'"
 #: Neighbour skin, in diameters: a list is rebuilt when any particle has moved half of it.
 SKIN = 0.1
+#: MPICH's ABI (libmpi.so.12, the one the wheel links): handles are ints.
+_MPI_COMM_WORLD, _MPI_DOUBLE = 0x44000000, 0x4C00080B
 #: Room between the walls and the edges of LAMMPS's (fixed) box, in diameters, so that
 #: a particle past a wall is still in the box when fix halt stops the run.
 PAD = 2.0
@@ -87,6 +90,17 @@ def _missing() -> str | None:
     except (ImportError, OSError) as err:
         return f"engine 'lammps' cannot run: {str(err).splitlines()[0]}; install it with {INSTALL}"
     return None
+
+
+@njit(cache=True)
+def _drag_into(f, tag, v, push, gain):
+    """The callback's work, one pass over a rank's own atoms: f_j = A_i − K_i v_j for
+    local atom j with ID i + 1 (N), in numba, since numpy's temporaries cost ~5×."""
+    for j in range(f.shape[0]):
+        i = tag[j] - 1
+        f[j, 0] = push[i, 0] - gain[i] * v[j, 0]
+        f[j, 1] = push[i, 1] - gain[i] * v[j, 1]
+        f[j, 2] = 0.0
 
 
 def step_matrix(omega: float, zeta: float, dt: float) -> np.ndarray:
@@ -242,10 +256,7 @@ class LammpsEngine(Engine):
     @staticmethod
     def _callback(self, step, nlocal, tag, x, f) -> None:
         t0 = time.perf_counter()
-        i = tag - 1
-        v = self._lmp.numpy.extract_atom("v")[:nlocal, :2]
-        f[:, :2] = self._push[i] - self._gain[i, None] * v
-        f[:, 2] = 0.0
+        _drag_into(f, tag, self._lmp.numpy.extract_atom("v"), self._push, self._gain)
         self._callback_seconds += time.perf_counter() - t0
 
     def advance(self, steps: int) -> str | None:
@@ -311,6 +322,14 @@ class LammpsEngine(Engine):
             "mpi_ranks": self.ranks,
             "lammps_version": int(self._lmp.version()),
         }
+
+    def shared(self, value: float) -> float:
+        """``value`` as rank 0 has it (MPI_Bcast over MPI_COMM_WORLD, which LAMMPS initialised)."""
+        if self.ranks == 1:
+            return value
+        buf = ctypes.c_double(value)
+        ctypes.CDLL(None).MPI_Bcast(ctypes.byref(buf), 1, _MPI_DOUBLE, 0, _MPI_COMM_WORLD)
+        return buf.value
 
     def __del__(self):
         lmp = getattr(self, "_lmp", None)

@@ -114,7 +114,10 @@ class LammpsEngine(Engine):
     """LAMMPS gran/hooke with velocity Verlet, on as many MPI ranks as it is started on.
 
     ``dt`` in s; k (N/m) and γ (kg/s) come from the scene. Built with
-    ``Engine(scene, dt)``; the MPI communicator is MPI_COMM_WORLD.
+    ``Engine(scene, dt)``; the MPI communicator is MPI_COMM_WORLD. Built, ``lmp`` is
+    the ``lammps.lammps`` instance, and :meth:`command` adds input of your own
+    (a compute, a dump); ``library_seconds`` is the wall time inside LAMMPS's
+    ``run`` less ``callback_seconds``, the time in pymunkbed's fix external callback.
     """
 
     section = "lammps"
@@ -167,11 +170,11 @@ class LammpsEngine(Engine):
         import lammps  # after load_library: liblammps finds libmpi.so.12 already loaded
 
         self.scene, self.dt, self.n = scene, float(dt), scene.n
-        self._lmp = lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        self.lmp = lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
         self.ranks = int(lmp.extract_setting("world_size"))
         self.writes_output = lmp.extract_setting("world_rank") == 0
         self.library_seconds = 0.0  # inside LAMMPS's run, less our own callback
-        self._callback_seconds = 0.0
+        self.callback_seconds = 0.0
         m, d = float(mass[0]), scene.diameter
         w, h, pad = scene.width, scene.height, PAD * d
         k, gamma = float(scene.stiffness), float(scene.damping)
@@ -221,9 +224,15 @@ class LammpsEngine(Engine):
         self._setup = True  # the next run sets LAMMPS up (forces at the current state)
         self._state = None
 
+    def command(self, text: str) -> None:
+        """Run LAMMPS input ``text`` (every rank must); the next run sets LAMMPS up
+        again, as it must after a fix is added or removed."""
+        self.lmp.commands_string(text)
+        self._setup = True
+
     def _scatter(self, name: str, values: np.ndarray) -> None:
         data = np.ascontiguousarray(values, dtype=float)
-        self._lmp.scatter_atoms(name, 1, 1, data.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
+        self.lmp.scatter_atoms(name, 1, 1, data.ctypes.data_as(ctypes.POINTER(ctypes.c_double)))
 
     def set_drag(self, coefficient, fluid_velocity) -> None:
         """Per particle K (N,) in kg/s and u (N, 2) in m/s: F = K (u − v) from now on,
@@ -243,36 +252,36 @@ class LammpsEngine(Engine):
         elif self._mode != "callback":
             # Per particle: a callback adds A_i − K_i v_i to each rank's own atoms every step.
             self._use("callback", ["fix external all external pf/callback 1 1"])
-            self._lmp.set_fix_external_callback("external", LammpsEngine._callback, self)
+            self.lmp.set_fix_external_callback("external", LammpsEngine._callback, self)
 
     def _use(self, mode, commands: list[str]) -> None:
         """Replace the body-force and drag fixes with ``commands``; the next run sets up."""
         for fix in ("body", "drag", "external"):
-            if self._lmp.has_id("fix", fix):
-                self._lmp.command(f"unfix {fix}")
-        self._lmp.commands_list(commands)
+            if self.lmp.has_id("fix", fix):
+                self.lmp.command(f"unfix {fix}")
+        self.lmp.commands_list(commands)
         self._mode, self._setup = mode, True
 
     @staticmethod
     def _callback(self, step, nlocal, tag, x, f) -> None:
         t0 = time.perf_counter()
-        _drag_into(f, tag, self._lmp.numpy.extract_atom("v"), self._push, self._gain)
-        self._callback_seconds += time.perf_counter() - t0
+        _drag_into(f, tag, self.lmp.numpy.extract_atom("v"), self._push, self._gain)
+        self.callback_seconds += time.perf_counter() - t0
 
     def advance(self, steps: int) -> str | None:
-        lmp = self._lmp
+        lmp = self.lmp
         start = lmp.extract_global("ntimestep")
         self._state = None
         cmd = f"run {int(steps)} pre {'yes' if self._setup else 'no'} post no"
         self._setup = False
-        callback0 = self._callback_seconds
+        callback0 = self.callback_seconds
         t0 = time.perf_counter()
         try:
             lmp.command(cmd)
             error = None
         except Exception as err:  # a LAMMPS error (lost or non-numeric atoms): stop here
             error = str(err).splitlines()[0] if str(err) else type(err).__name__
-        self.library_seconds += time.perf_counter() - t0 - (self._callback_seconds - callback0)
+        self.library_seconds += time.perf_counter() - t0 - (self.callback_seconds - callback0)
         self.steps_taken = lmp.extract_global("ntimestep") - start
         if error is not None:
             return f"LAMMPS stopped at step {self.steps_taken}: {error}"
@@ -293,8 +302,8 @@ class LammpsEngine(Engine):
     def _gather(self):
         # Collective: under MPI every rank calls it at the same point of the same loop.
         if self._state is None:
-            x = np.ctypeslib.as_array(self._lmp.gather_atoms("x", 1, 3)).reshape(self.n, 3)[:, :2]
-            v = np.ctypeslib.as_array(self._lmp.gather_atoms("v", 1, 3)).reshape(self.n, 3)[:, :2]
+            x = np.ctypeslib.as_array(self.lmp.gather_atoms("x", 1, 3)).reshape(self.n, 3)[:, :2]
+            v = np.ctypeslib.as_array(self.lmp.gather_atoms("v", 1, 3)).reshape(self.n, 3)[:, :2]
             self._state = (x.copy(), v.copy())
         return self._state
 
@@ -320,7 +329,7 @@ class LammpsEngine(Engine):
                     + ", explicit (velocity Verlet)",
             "neighbor_skin_m": SKIN * s.diameter,
             "mpi_ranks": self.ranks,
-            "lammps_version": int(self._lmp.version()),
+            "lammps_version": int(self.lmp.version()),
         }
 
     def shared(self, value: float) -> float:
@@ -332,7 +341,7 @@ class LammpsEngine(Engine):
         return buf.value
 
     def __del__(self):
-        lmp = getattr(self, "_lmp", None)
+        lmp = getattr(self, "lmp", None)
         if lmp is not None:
             lmp.close()
 

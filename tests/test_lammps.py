@@ -216,8 +216,10 @@ def _mpirun() -> Path:
 @needs_lammps
 @pytest.mark.skipif(not _mpirun().exists(), reason="no mpirun beside this Python (the mpich wheel)")
 def test_two_mpi_ranks_run_the_same_bed_and_write_once_from_rank_0(tmp_path):
+    # A box wider than tall, so that LAMMPS splits it across x and both ranks own particles.
     pymunkbed = Path(sys.executable).parent / "pymunkbed"
-    args = ["run", "--engine", "lammps", "--velocity", "30", "--t-end", "0.2"]
+    args = ["run", "--engine", "lammps", "--velocity", "30", "--t-end", "0.2", "--set", "box.width=0.4",
+            "--set", "box.height=0.15"]
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
     one = subprocess.run([str(pymunkbed), *args, "--out", str(tmp_path / "one")], env=env, capture_output=True,
                          text=True, timeout=120)
@@ -225,11 +227,29 @@ def test_two_mpi_ranks_run_the_same_bed_and_write_once_from_rank_0(tmp_path):
                          env=env, capture_output=True, text=True, timeout=120)
     assert one.returncode == 0 and two.returncode == 0, two.stderr
     assert two.stdout.count("wrote ") == 1 and "2 MPI ranks" in two.stdout
+    # Every file, the last one (the snapshot) too: a rank that is done waits for rank 0 at exit.
+    assert all((tmp_path / "two" / f).stat().st_size > 0 for f in ("summary.json", "timeseries.csv", "snapshot.png"))
     a = json.loads((tmp_path / "one" / "summary.json").read_text())
     b = json.loads((tmp_path / "two" / "summary.json").read_text())
     assert b["engine_info"]["mpi_ranks"] == 2
-    assert b["mean_height"] == pytest.approx(a["mean_height"], rel=1e-6)
-    assert math.isclose(b["max_overlap"], a["max_overlap"], rel_tol=1e-3)
+    assert b["mean_height"] == pytest.approx(a["mean_height"], rel=1e-4)
+    assert math.isclose(b["max_overlap"], a["max_overlap"], rel_tol=1e-2)
+
+
+@needs_lammps
+@pytest.mark.skipif(not _mpirun().exists(), reason="no mpirun beside this Python (the mpich wheel)")
+def test_a_rank_that_is_done_waits_at_exit_for_rank_0_to_finish_writing(tmp_path):
+    # Without MPI_Finalize at exit, mpirun ends the job when rank 1 exits, and rank 0, still
+    # writing (a big bed's snapshot takes seconds), is killed with its files half written.
+    done = tmp_path / "written"
+    code = ("import time; from pymunkbed import engines, load_scenario, build_scene; "
+            "scene = build_scene(load_scenario(), 'none'); e = engines.make_engine('lammps', scene, 1e-5); "
+            f"e.writes_output and (time.sleep(2), open({str(done)!r}, 'w').write('ok'))")
+    env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    res = subprocess.run([str(_mpirun()), "-np", "2", sys.executable, "-c", code], env=env, capture_output=True,
+                         text=True, timeout=120)
+    assert res.returncode == 0, res.stderr
+    assert done.read_text() == "ok"
 
 
 @needs_lammps

@@ -37,10 +37,12 @@ loaded from there first (:func:`load_library`).
 
 from __future__ import annotations
 
+import atexit
 import ctypes
 import math
 import os
 import time
+import weakref
 from importlib import metadata, util
 
 import numpy as np
@@ -81,6 +83,17 @@ def load_library() -> ctypes.CDLL:
     if not lib.lammps_config_has_package(b"GRANULAR"):
         raise ImportError("this LAMMPS has no GRANULAR package")
     return lib
+
+
+_LIVE: weakref.WeakSet = weakref.WeakSet()  # built engines, closed before MPI is finalised
+
+
+def _finalize() -> None:
+    """At exit: close every LAMMPS instance, then MPI_Finalize, which waits for every
+    rank, so that a rank that is done cannot end the job while rank 0 still writes."""
+    for engine in list(_LIVE):
+        engine.close()
+    load_library().lammps_mpi_finalize()
 
 
 def _missing() -> str | None:
@@ -170,7 +183,10 @@ class LammpsEngine(Engine):
         import lammps  # after load_library: liblammps finds libmpi.so.12 already loaded
 
         self.scene, self.dt, self.n = scene, float(dt), scene.n
+        atexit.unregister(_finalize)  # exactly once, however many engines are built
+        atexit.register(_finalize)
         self.lmp = lmp = lammps.lammps(cmdargs=["-log", "none", "-screen", "none", "-nocite"])
+        _LIVE.add(self)
         self.ranks = int(lmp.extract_setting("world_size"))
         self.writes_output = lmp.extract_setting("world_rank") == 0
         self.library_seconds = 0.0  # inside LAMMPS's run, less our own callback
@@ -340,10 +356,14 @@ class LammpsEngine(Engine):
         ctypes.CDLL(None).MPI_Bcast(ctypes.byref(buf), 1, _MPI_DOUBLE, 0, _MPI_COMM_WORLD)
         return buf.value
 
-    def __del__(self):
-        lmp = getattr(self, "lmp", None)
+    def close(self) -> None:
+        """Free the LAMMPS instance (every rank must); the engine cannot step after it."""
+        lmp, self.lmp = getattr(self, "lmp", None), None
         if lmp is not None:
             lmp.close()
+
+    def __del__(self):
+        self.close()
 
 
 register("lammps", LammpsEngine, missing=_missing())

@@ -67,13 +67,14 @@ def test_without_the_extra_the_cli_refuses_in_one_line_with_exit_2(no_lammps, co
 
 
 @needs_lammps
-def test_the_wheel_has_granular_and_loads_from_a_plain_environment():
+def test_the_wheel_has_granular_and_loads_from_a_plain_environment(tmp_path):
     # No LD_LIBRARY_PATH: liblammps finds libmpi.so.12 because the engine loads it first.
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
     code = ("from pymunkbed import engines; e = engines.get('lammps'); "
             "import lammps; L = lammps.lammps(cmdargs=['-log', 'none', '-screen', 'none']); "
             "print(L.has_package('GRANULAR'))")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True)
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
+                         cwd=tmp_path)
     assert out.stdout.strip() == "True"
 
 
@@ -246,8 +247,9 @@ def test_a_rank_that_is_done_waits_at_exit_for_rank_0_to_finish_writing(tmp_path
             "scene = build_scene(load_scenario(), 'none'); e = engines.make_engine('lammps', scene, 1e-5); "
             f"e.writes_output and (time.sleep(2), open({str(done)!r}, 'w').write('ok'))")
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
+    # cwd: the installed pymunkbed, not a checkout's sources (CI installs it, not in editable mode).
     res = subprocess.run([str(_mpirun()), "-np", "2", sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, timeout=120)
+                         text=True, timeout=120, cwd=tmp_path)
     assert res.returncode == 0, res.stderr
     assert done.read_text() == "ok"
 

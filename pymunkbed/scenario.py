@@ -340,6 +340,13 @@ def _build(raw: dict, source: str) -> Scenario:
 
     values = {section: _read_section(raw, source, section, keys) for section, keys in schema.items()}
     resolved: dict[str, Any] = dict(values)
+    from . import engines
+
+    # An engine that says so joins the resolved inputs (and so the digest) only where the file
+    # sets its section: adding it leaves the digests of existing scenarios as they were.
+    for section, cls in engines.sections().items():
+        if not cls.digest_defaults and section not in raw:
+            resolved.pop(section, None)
     fluids = _read_fluids(raw, source)
     resolved["fluids"] = {n: {"density": f.density, "viscosity": f.viscosity} for n, f in fluids.items()}
 

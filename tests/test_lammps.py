@@ -63,6 +63,16 @@ def test_without_the_extra_the_cli_refuses_in_one_line_with_exit_2(no_lammps, co
     assert len(lines) == 1 and INSTALL in lines[0], res.output
 
 
+def test_the_lammps_section_changes_no_scenario_digest_unless_a_file_sets_it(monkeypatch):
+    # Summaries record the scenario's digest: adding the engine must leave existing ones as they were.
+    with_lammps = {name: load_scenario(name).digest() for name in ("paper", "drop", "rise")}
+    monkeypatch.delitem(engines._REGISTRY, "lammps")
+    monkeypatch.delitem(engines._MISSING, "lammps", raising=False)
+    assert {name: load_scenario(name).digest() for name in with_lammps} == with_lammps
+    monkeypatch.undo()
+    assert load_scenario(overrides=["lammps.steps_per_contact=20"]).digest() != with_lammps["paper"]
+
+
 # --- with the extra --------------------------------------------------------------------
 
 

@@ -64,6 +64,10 @@ class Engine:
     name: ClassVar[str] = ""
     section: ClassVar[str] = ""
     options: ClassVar[tuple[Option, ...]] = ()
+    #: Whether the section's defaults enter every scenario's digest (False: only where a
+    #: scenario file sets the section). An engine added later says False, so that adding it
+    #: changes no existing scenario's digest, nor the summaries that record it.
+    digest_defaults: ClassVar[bool] = True
 
     # --- declared before a run -------------------------------------------------
 

@@ -134,6 +134,7 @@ class LammpsEngine(Engine):
     """
 
     section = "lammps"
+    digest_defaults = False  # added after scenarios' digests were recorded
     options = (
         Option("dt", "dt_or_auto", "auto", "time step, s, or \"auto\": t_c / steps_per_contact", init=False),
         Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",

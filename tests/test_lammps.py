@@ -9,6 +9,7 @@ import math
 import os
 import subprocess
 import sys
+import types
 from pathlib import Path
 
 import numpy as np
@@ -204,13 +205,15 @@ def test_a_particle_that_leaves_the_box_stops_the_run_at_that_step():
     assert stops["lammps"] == stops["spring-dashpot"] == 8
 
 
-@needs_lammps
-def test_particles_of_unequal_mass_are_refused_not_approximated():
-    sc = load_scenario("pair")
-    scene = build_scene(sc, "none")
+def test_what_lammps_cannot_do_yet_is_refused_not_approximated():
+    # Refused before LAMMPS is loaded, so this runs without the extra too.
+    scene = build_scene(load_scenario("pair"), "none")
     heavy = place(scene, scene.positions, scene.velocities, mass=scene.mass * np.array([1.0, 2.0]))
     with pytest.raises(ScenarioError, match=r"\[particles\].*one mass"):
-        engines.make_engine("lammps", heavy, 1e-4)
+        lammps_engine.LammpsEngine(heavy, 1e-4)
+    rough = types.SimpleNamespace(mass=scene.mass, friction=0.3)  # a scene with Coulomb friction
+    with pytest.raises(ScenarioError, match=r"\[contact\] friction"):
+        lammps_engine.LammpsEngine(rough, 1e-4)
 
 
 @needs_lammps

@@ -180,6 +180,9 @@ class LammpsEngine(Engine):
             raise ScenarioError("[particles]: the lammps engine needs particles of one mass: gran/hooke's "
                                 "damping is per unit effective mass, so unequal masses cannot all get the "
                                 "scene's damping (kg/s)")
+        if getattr(scene, "friction", 0.0) > 0:  # scenes with Coulomb friction (main's [contact] friction)
+            raise ScenarioError("[contact] friction: the lammps engine is frictionless (gran/hooke with "
+                                "K_t = γ_t = xmu = 0); set friction = 0 or use another engine")
         load_library()
         import lammps  # after load_library: liblammps finds libmpi.so.12 already loaded
 

@@ -1,6 +1,7 @@
 """pymunkbed's overhead around LAMMPS's own step, on bench's bed.
 
-    .venv/bin/python benchmarks/bench_lammps.py [--n 90 10000 100000] [--seconds 1]
+    .venv/bin/python benchmarks/bench_lammps.py [--n 90 10000 100000] [--seconds 1] [--log PATH]
+    .venv/bin/mpirun -np 2 .venv/bin/python benchmarks/bench_lammps.py --n 100000 --log runs/np2.log
 
 The bed is ``pymunkbed bench``'s: the paper's liquid bed at v_f = 30 m/s (packed on
 the floor), widened to N particles, dt = t_c/50. One engine, first settled for
@@ -13,6 +14,10 @@ the floor), widened to N particles, dt = t_c/50. One engine, first settled for
   gathered at the end; Stokes drag and the body forces by fix addforce + fix viscous;
 - ``callback``: ``ours`` with the same drag handed over per particle, so that it
   goes through the fix external callback (the path a bed drag law takes).
+
+With ``--log``, 300 more steps write LAMMPS's own timing breakdown (Pair, Comm,
+Modify …, and its CPU use per rank) to PATH.N. Under mpirun every rank runs the
+same steps (rank 0's counts) and rank 0 prints.
 """
 
 from __future__ import annotations
@@ -34,7 +39,7 @@ def clock(fn) -> float:
     return time.perf_counter() - t0
 
 
-def measure(n: int, seconds: float) -> dict:
+def measure(n: int, seconds: float, log: str | None = None) -> dict:
     """ms per step of each way (see the module notes) at N = ``n``."""
     sc = bed_scenario(n)
     scene = build_scene(sc, "liquid", 30.0)
@@ -43,7 +48,7 @@ def measure(n: int, seconds: float) -> dict:
     k, u = scene.drag.coefficients(scene.positions, scene.velocities)
     per_particle = k * (1 + 1e-12 * (np.arange(n) == 0))  # the same drag, no longer uniform
     sim.run(int(0.05 / eng.dt))  # the lattice slumps into contact first
-    steps = max(20, int(seconds / (clock(lambda: sim.run(3)) / 3)))
+    steps = max(20, int(seconds / eng.shared(clock(lambda: sim.run(3)) / 3)))
     times = {"bare": [], "ours": [], "callback": []}
     in_callback = 0.0
     for _ in range(4):
@@ -59,7 +64,11 @@ def measure(n: int, seconds: float) -> dict:
         times["callback"].append(clock(lambda: (sim.run(steps), sim.positions())))
         in_callback = eng.callback_seconds - before
     out = {key: 1e3 * min(v) / steps for key, v in times.items()}
-    out.update(n=n, steps=steps, in_callback=1e3 * in_callback / steps)
+    out.update(n=n, steps=steps, in_callback=1e3 * in_callback / steps, writer=eng.writes_output)
+    if log:
+        eng.set_drag(k, u)
+        eng.command(f"log {log}.{n}")
+        eng.lmp.command("run 300 pre yes post yes")
     return out
 
 
@@ -67,11 +76,16 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, nargs="+", default=[90, 10_000, 100_000])
     ap.add_argument("--seconds", type=float, default=1.0, help="wall time per timed run")
+    ap.add_argument("--log", help="write LAMMPS's timing breakdown to LOG.N")
     args = ap.parse_args()
-    print(f"{'N':>7} {'steps':>6} {'bare ms':>9} {'ours ms':>9} {'overhead':>9} {'callback ms':>12} "
-          f"{'overhead':>9} {'in Python':>10}")
-    for n in args.n:
-        r = measure(n, args.seconds)
+    header = (f"{'N':>7} {'steps':>6} {'bare ms':>9} {'ours ms':>9} {'overhead':>9} {'callback ms':>12} "
+              f"{'overhead':>9} {'in Python':>10}")
+    for i, n in enumerate(args.n):
+        r = measure(n, args.seconds, args.log)
+        if not r["writer"]:
+            continue
+        if i == 0:
+            print(header)
         print(f"{n:7d} {r['steps']:6d} {r['bare']:9.4f} {r['ours']:9.4f} {100 * (r['ours'] / r['bare'] - 1):+8.1f}% "
               f"{r['callback']:12.4f} {100 * (r['callback'] / r['bare'] - 1):+8.1f}% {r['in_callback']:10.4f}",
               flush=True)

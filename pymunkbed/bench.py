@@ -59,30 +59,32 @@ def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", opt
     dt = choice.dt
     sim = Simulation(scene, choice.build(scene))
     # Settle into contact (the lattice starts with a hair of clearance) and warm up.
+    # Step counts come from the clock: shared(), so that under MPI every rank takes the same ones.
     t0 = time.perf_counter()
     sim.run(5)
-    per_step = (time.perf_counter() - t0) / 5
+    per_step = sim.engine.shared((time.perf_counter() - t0) / 5)
     # The active bed needs 0.1 s to get moving (at most 5 s of wall time here).
     settle, wall_cap = (0.02, 0.5) if bed == "resting" else (0.1, 5.0)
     sim.run(max(5, min(int(wall_cap / max(per_step, 1e-9)), int(settle / dt))))
     t0 = time.perf_counter()
     sim.run(2)
-    per_step = (time.perf_counter() - t0) / 2
+    per_step = sim.engine.shared((time.perf_counter() - t0) / 2)
     steps = max(3, int(seconds / max(per_step, 1e-9)))
-    # Time inside the engine's own library step, where the engine measures it (Chipmunk's).
-    inside0 = getattr(sim.engine, "chipmunk_seconds", None)
+    # Time inside the engine's own library step, where the engine measures it (Chipmunk's, LAMMPS's).
+    inside0 = getattr(sim.engine, "library_seconds", None)
     t0 = time.perf_counter()
     reason = sim.run(steps)
     wall = time.perf_counter() - t0
     record = {
         "engine": engine, "bed": bed, "options": dict(options or {}), "n": n, "steps": steps, "dt": dt,
         "wall_time_s": wall,
-        "particle_steps_per_s": n * steps / wall, "status": reason or "ok",
+        "particle_steps_per_s": n * steps / wall, "status": reason or "ok", "ranks": sim.engine.ranks,
     }
     if inside0 is not None:
-        inside = sim.engine.chipmunk_seconds - inside0
-        record["chipmunk_step_s"] = inside
-        record["outside_chipmunk_fraction"] = max(0.0, 1 - inside / wall)
+        inside = sim.engine.library_seconds - inside0
+        record["library_step_s"] = inside
+        record["outside_library_fraction"] = max(0.0, 1 - inside / wall)
+    record["writes_output"] = sim.engine.writes_output
     return record
 
 
@@ -100,36 +102,39 @@ def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | N
           beds=BEDS, options: dict | None = None) -> dict:
     """Measure every engine (default: every one available) at every N on every bed;
     ``options`` (an engine's own, e.g. ``{"threads": 2}``) go to the engines that
-    have them. Writes ``bench.json`` into ``out``."""
+    have them. Writes ``bench.json`` into ``out``. Under MPI every rank measures;
+    ``result["writer"]`` says whether this one wrote (and should print)."""
     engines = tuple(engines or registry.available())
-    records = []
+    records, writer = [], True
     for engine in engines:
         own = {k: v for k, v in (options or {}).items()
                if k in {o.key for o in registry.get(engine).options}}
         for bed in beds:
             for n in ns:
                 records.append(measure(engine, n, seconds, bed, own))
-                if progress:
+                writer = records[-1].pop("writes_output") and writer
+                if progress and writer:
                     progress(records[-1])
     result = {
         "records": records,
         "scaling_exponent": {e: scaling_exponent(records, e) for e in engines},
         "scaling_exponent_active": {e: scaling_exponent(records, e, bed="active") for e in engines},
     }
-    if out is not None:
+    if out is not None and writer:
         Path(out).mkdir(parents=True, exist_ok=True)
         write_json(Path(out) / "bench.json", result)
-    return result
+    return {**result, "writer": writer}
 
 
 def table(result: dict) -> str:
-    lines = [f"{'engine':16s} {'bed':8s} {'options':16s} {'N':>8s} {'steps':>7s} {'dt (s)':>9s} {'wall (s)':>9s} "
-             f"{'particle-steps/s':>17s} {'outside Chipmunk':>17s}"]
+    lines = [f"{'engine':16s} {'bed':8s} {'options':16s} {'N':>8s} {'ranks':>5s} {'steps':>7s} {'dt (s)':>9s} "
+             f"{'wall (s)':>9s} {'particle-steps/s':>17s} {'outside library':>16s}"]
     for r in result["records"]:
-        frac = f"{100 * r['outside_chipmunk_fraction']:.1f} %" if "outside_chipmunk_fraction" in r else "-"
+        frac = f"{100 * r['outside_library_fraction']:.1f} %" if "outside_library_fraction" in r else "-"
         opts = ",".join(f"{k}={v}" for k, v in r.get("options", {}).items()) or "-"
-        lines.append(f"{r['engine']:16s} {r.get('bed', 'resting'):8s} {opts:16s} {r['n']:8d} {r['steps']:7d} "
-                     f"{r['dt']:9.2e} {r['wall_time_s']:9.2f} {r['particle_steps_per_s']:17.3e} {frac:>17s}")
+        lines.append(f"{r['engine']:16s} {r.get('bed', 'resting'):8s} {opts:16s} {r['n']:8d} {r['ranks']:5d} "
+                     f"{r['steps']:7d} {r['dt']:9.2e} {r['wall_time_s']:9.2f} {r['particle_steps_per_s']:17.3e} "
+                     f"{frac:>16s}")
     for key, bed in (("scaling_exponent", "resting"), ("scaling_exponent_active", "active")):
         for e, k in result.get(key, {}).items():
             if k is not None:

@@ -26,5 +26,6 @@ def bench_command(engines, ns, beds, engine_options, seconds, out):
 
     options = {key: value for key, value, _ in engine_options.values()}
     result = bench(engines or None, ns or DEFAULT_NS, seconds, out, progress, beds or BEDS, options)
-    click.echo(table(result))
-    click.echo(f"wrote {out}/bench.json")
+    if result["writer"]:  # under MPI, one rank speaks for all
+        click.echo(table(result))
+        click.echo(f"wrote {out}/bench.json")

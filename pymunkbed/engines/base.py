@@ -25,7 +25,15 @@ A built engine has:
 - ``fuse(operation) -> bool``: take an every-N-steps operation into the engine's
   own loop (a compiled kernel, say) instead of having the
   :class:`~pymunkbed.simulation.Simulation` call it between chunks;
-- ``info() -> dict``: settings worth recording in a summary.
+- ``info() -> dict``: settings worth recording in a summary;
+- ``writes_output``: whether this process writes the run's files (False on all
+  but one rank of an engine that runs under MPI, where every rank steps the
+  same loop); ``ranks``: how many processes step the scene;
+- ``library_seconds`` (optional): wall time spent inside the wrapped library's
+  own step, so that ``pymunkbed bench`` can tell the engine's overhead from it;
+- ``shared(value)``: ``value`` as the writing process has it, for a decision each
+  process would otherwise take from its own clock (how many steps to time): under
+  MPI every rank must take the same steps.
 """
 
 from __future__ import annotations
@@ -63,6 +71,10 @@ class Engine:
     name: ClassVar[str] = ""
     section: ClassVar[str] = ""
     options: ClassVar[tuple[Option, ...]] = ()
+    #: Whether the section's defaults enter every scenario's digest (False: only where a
+    #: scenario file sets the section). An engine added later says False, so that adding it
+    #: changes no existing scenario's digest, nor the summaries that record it.
+    digest_defaults: ClassVar[bool] = True
 
     # --- declared before a run -------------------------------------------------
 
@@ -123,6 +135,8 @@ class Engine:
     # --- a built engine ----------------------------------------------------------
 
     steps_taken: int = 0
+    writes_output: bool = True
+    ranks: int = 1
 
     def fuse(self, operation) -> bool:
         """Run ``operation`` inside this engine's own loop; False: it cannot."""
@@ -137,3 +151,6 @@ class Engine:
 
     def info(self) -> dict:
         return {}
+
+    def shared(self, value: float) -> float:
+        return value

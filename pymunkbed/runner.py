@@ -163,6 +163,9 @@ def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None
     t_end = scenario.t_end if t_end is None else float(t_end)
     scene = build_scene(scenario, fluid, velocity, seed)
     choice = choose_engine(scenario, scene, engine, dt, t_end, options)
+    why = choice.cls.refusal(scene, choice.options)
+    if why:
+        raise ScenarioError(f"{scenario.source}: {why}")
     step = choice.dt
     if not step > 0:
         raise ScenarioError(f"{scenario.source}: {choice.dt_source}: must be positive, got {step!r}")

@@ -7,13 +7,16 @@ from pymunkbed.cli import main
 
 
 def test_bench_measures_a_resting_and_an_active_bed_on_every_engine(tmp_path):
+    from pymunkbed import engines
+
     result = bench(ns=(90,), seconds=0.02, out=tmp_path, options={"spatial_hash": 2.0})
     beds = {(r["engine"], r["bed"]) for r in result["records"]}
-    assert beds == {(e, b) for e in ("pymunk", "spring-dashpot") for b in ("resting", "active")}
+    assert beds == {(e, b) for e in engines.available() for b in ("resting", "active")}
     for r in result["records"]:
         assert r["status"] == "ok" and r["particle_steps_per_s"] > 0
         # The spatial hash is pymunk's option: spring-dashpot runs without it.
         assert r["options"] == ({"spatial_hash": 2.0} if r["engine"] == "pymunk" else {})
+    assert {"pymunk", "spring-dashpot"} <= {r["engine"] for r in result["records"]}
     assert (tmp_path / "bench.json").exists()
 
 

@@ -209,7 +209,7 @@ def test_what_lammps_cannot_do_yet_is_refused_not_approximated():
     # Refused before LAMMPS is loaded, so this runs without the extra too.
     scene = build_scene(load_scenario("pair"), "none")
     heavy = place(scene, scene.positions, scene.velocities, mass=scene.mass * np.array([1.0, 2.0]))
-    with pytest.raises(ScenarioError, match=r"\[particles\].*one mass"):
+    with pytest.raises(ScenarioError, match=r"\[species\].*one mass"):
         lammps_engine.LammpsEngine(heavy, 1e-4)
     rough = types.SimpleNamespace(mass=scene.mass, friction=0.3)  # a scene with Coulomb friction
     with pytest.raises(ScenarioError, match=r"\[contact\] friction"):

@@ -104,6 +104,12 @@ class Engine:
         return {k: v for k, v in options.items() if k in keep}
 
     @classmethod
+    def refusal(cls, scene, options: dict) -> str | None:
+        """What of ``scene`` this engine cannot do, as a one-line reason naming the key
+        at fault, or None. Refused scenes are never approximated silently."""
+        return None
+
+    @classmethod
     def default_dt(cls, scene, options: dict, run_dt: float, t_end: float | None = None) -> tuple[float, str]:
         """(dt in s, the key that set it) for ``scene``: by default the scenario's
         ``[run] dt`` (``run_dt``). ``t_end`` (s) lets an automatic dt land on it."""

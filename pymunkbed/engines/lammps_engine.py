@@ -174,15 +174,21 @@ class LammpsEngine(Engine):
 
     # --- a built engine ----------------------------------------------------------
 
-    def __init__(self, scene, dt: float):
+    @classmethod
+    def refusal(cls, scene, options: dict) -> str | None:
         mass = np.asarray(scene.mass, dtype=float)
         if not np.all(mass == mass[0]):
-            raise ScenarioError("[particles]: the lammps engine needs particles of one mass: gran/hooke's "
-                                "damping is per unit effective mass, so unequal masses cannot all get the "
-                                "scene's damping (kg/s)")
-        if getattr(scene, "friction", 0.0) > 0:  # scenes with Coulomb friction (main's [contact] friction)
-            raise ScenarioError("[contact] friction: the lammps engine is frictionless (gran/hooke with "
-                                "K_t = γ_t = xmu = 0); set friction = 0 or use another engine")
+            return ("[species]: the lammps engine needs particles of one mass: gran/hooke's damping is per "
+                    "unit effective mass, so unequal masses cannot all get the scene's damping (kg/s)")
+        if getattr(scene, "friction", 0.0) > 0:
+            return ("[contact] friction: the lammps engine is frictionless (gran/hooke with K_t = γ_t = "
+                    "xmu = 0); set friction = 0 or use another engine")
+        return None
+
+    def __init__(self, scene, dt: float):
+        why = self.refusal(scene, {})
+        if why:
+            raise ScenarioError(why)
         load_library()
         import lammps  # after load_library: liblammps finds libmpi.so.12 already loaded
 
@@ -195,7 +201,7 @@ class LammpsEngine(Engine):
         self.writes_output = lmp.extract_setting("world_rank") == 0
         self.library_seconds = 0.0  # inside LAMMPS's run, less our own callback
         self.callback_seconds = 0.0
-        m, d = float(mass[0]), scene.diameter
+        m, d = float(scene.mass[0]), scene.diameter
         w, h, pad = scene.width, scene.height, PAD * d
         k, gamma = float(scene.stiffness), float(scene.damping)
         # Per unit effective mass: m* = m/2 between two particles, m against a wall.
@@ -220,7 +226,7 @@ class LammpsEngine(Engine):
         v[:, :2] = scene.velocities
         lmp.create_atoms(self.n, list(range(1, self.n + 1)), [1] * self.n, x.ravel().tolist(), v.ravel().tolist())
         self._scatter("radius", np.asarray(scene.radius, dtype=float))
-        self._scatter("rmass", mass)
+        self._scatter("rmass", np.asarray(scene.mass, dtype=float))
         lmp.commands_string(f"""
             pair_style gran/hooke {k!r} 0.0 {self.gamma_n_pair!r} 0.0 0.0 0
             pair_coeff * *

@@ -37,6 +37,21 @@ TOLERANCES.update({
 })
 
 ROLLING_FRICTION, ROLLING_V0 = 0.5, 0.5  # μ, and m/s
+
+
+def _capable(scene) -> list[str]:
+    """The engines that take ``scene`` (one that refuses its species or friction is left out)."""
+    return [n for n in engines.available() if engines.get(n).refusal(scene, {}) is None]
+
+
+def _mixed_engines() -> list[str]:
+    """The engines that take beds of particles of unequal mass."""
+    return _capable(unequal_pair_scene(load_scenario()))
+
+
+def _friction_engines() -> list[str]:
+    """The engines that take contacts with friction."""
+    return _capable(rolling_scene(load_scenario(), ROLLING_FRICTION, ROLLING_V0))
 #: Two densities of the paper's particle in its liquid, one row each (the heavy one on
 #: the floor, where the light one cannot push it up), and two sizes d and 2d.
 TWO_DENSITIES = ((14, 0.01, 3000.0), (14, 0.01, 2000.0), ("heavy", "light"))
@@ -49,7 +64,7 @@ def case_unequal_pair(quick: bool) -> list[dict]:
     scene = unequal_pair_scene(sc)
     ratio = float(scene.mass[1] / scene.mass[0])
     out = []
-    for name in engines.available():
+    for name in _capable(scene):
         eng = Method(name).build(sc, scene)
         e, dp = pair_bounce(eng, float(scene.radius.mean()), scene.mass)
         note = f"d and 2d, same density (mass ratio {ratio:g}), 1 and −0.5 m/s head-on, dt={eng.dt:.3g} s"
@@ -58,7 +73,7 @@ def case_unequal_pair(quick: bool) -> list[dict]:
         out.append(record("unequal_pair_momentum", name, dp, 0.0, TOLERANCES["pair_momentum"], mode="absolute",
                           note="|ΔP|/|P| across the collision"))
     scene = species_floor_scene(sc)
-    for name in engines.available():
+    for name in _capable(scene):
         e = floor_bounces(Method(name).build(sc, scene))
         for i, kind in enumerate(("small", "large")):
             out.append(record(f"species_wall_e {kind}", name, e[i], scene.restitution_wall(),
@@ -72,7 +87,7 @@ def case_rolling(quick: bool, curves: dict | None = None) -> list[dict]:
     mu, v0 = ROLLING_FRICTION, ROLLING_V0
     t_roll = 2 * v0 / (7 * mu * sc.gravity)
     out = []
-    for name in engines.available():
+    for name in _friction_engines():
         for friction in (mu, 0.0):
             scene = rolling_scene(sc, friction, v0)
             r = float(scene.radius[0])
@@ -99,7 +114,7 @@ def case_friction_packing(quick: bool) -> list[dict]:
     the mean centre height, :func:`pymunkbed.drag.bed_voidage`)."""
     sc = load_scenario(overrides=['particles.packing="poured"'])
     out = []
-    for name in engines.available():
+    for name in _friction_engines():
         loose, dense = poured_voidage(sc, 0.5, name), poured_voidage(sc, 0.0, name)
         out.append(record("friction: poured bed looser", name, loose, dense, 0.0, mode="above",
                           note=f"voidage at μ = 0.5 vs μ = 0: {loose:.4f} vs {dense:.4f}; the paper's 90 particles "
@@ -125,7 +140,7 @@ def lift_records(case: str, scenario, which: str, factors, expect: dict, t_end: 
     threshold = _lift_threshold(scenario)
     v_t = build_scene(scenario, "liquid", 0.0).species_terminal_velocities()
     out = []
-    for name in engines.available():
+    for name in _mixed_engines():
         for f in factors:
             s = run(scenario, "liquid", f * v_t[which], t_end=t_end, engine=name).summary
             lifted = species_fluidized(s, threshold)
@@ -151,7 +166,7 @@ def case_two_densities(quick: bool) -> list[dict]:
     from ..sweep import sweep
 
     out = []
-    for name in engines.available():
+    for name in _mixed_engines():
         with tempfile.TemporaryDirectory(prefix="pymunkbed-validate-") as tmp:
             res = sweep(sc, ["liquid"], (50.0, 60.0, 100.0, 120.0), t_end=LIFT_T_END, engine=name, refine=True,
                         out=tmp, figures=False, workers=2)["liquid"]
@@ -190,7 +205,7 @@ def segregation_run(engine: str, t_end: float = 20.0):
 
 def case_segregation(quick: bool) -> list[dict]:
     out = []
-    for name in engines.available():
+    for name in _mixed_engines():
         start, end, s = segregation_run(name, 5.0 if quick else 20.0)
         out.append(record("segregation: large species lower", name, end, 0.0, 0.0, mode="above",
                           passed=s["status"] == "ok" and end > 0 and end > start,

@@ -38,6 +38,7 @@ A built engine has:
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
 
@@ -62,6 +63,18 @@ class Option:
     flag: str | None = None
     init: bool = True
     added_later: bool = False
+
+
+def contact_dt(section: str, scene, options: dict, t_end: float | None = None) -> tuple[float, str]:
+    """(dt in s, the key that set it) for an engine that resolves each contact in time:
+    ``[section] dt``, or when it is "auto" t_c / steps_per_contact, brought down to the
+    nearest step that lands on ``t_end``."""
+    if options["dt"] != "auto":
+        return float(options["dt"]), f"[{section}] dt"
+    step = scene.contact_duration() / options["steps_per_contact"]
+    if t_end is not None and 0 < step < t_end:
+        step = t_end / math.ceil(t_end / step)
+    return step, f"[{section}] dt (auto: t_c/steps_per_contact)"
 
 
 class Engine:

@@ -39,7 +39,6 @@ from __future__ import annotations
 
 import atexit
 import ctypes
-import math
 import os
 import time
 import weakref
@@ -53,7 +52,7 @@ from ..forces import constant_force
 from ..scenario import ScenarioError
 from ..stability import Limits
 from . import register
-from .base import Engine, Option
+from .base import Engine, Option, contact_dt
 
 INSTALL = "pip install 'pymunkbed[lammps]'"
 #: Neighbour skin, in diameters: a list is rebuilt when any particle has moved half of it.
@@ -145,12 +144,7 @@ class LammpsEngine(Engine):
     def default_dt(cls, scene, options: dict, run_dt: float, t_end: float | None = None) -> tuple[float, str]:
         """``[lammps] dt``, or when it is "auto" t_c / steps_per_contact, brought down
         to the nearest step that lands on ``t_end``."""
-        if options["dt"] != "auto":
-            return float(options["dt"]), "[lammps] dt"
-        step = scene.contact_duration() / options["steps_per_contact"]
-        if t_end is not None and 0 < step < t_end:
-            step = t_end / math.ceil(t_end / step)
-        return step, "[lammps] dt (auto: t_c/steps_per_contact)"
+        return contact_dt(cls.section, scene, options, t_end)
 
     @classmethod
     def stability_limits(cls, scene, options: dict) -> Limits:

@@ -47,7 +47,7 @@ from ..drag import _bed_coefficients_into
 from ..forces import constant_force
 from ..stability import Limits
 from . import register
-from .base import Engine, Option
+from .base import Engine, Option, contact_dt
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
 TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n
@@ -722,12 +722,7 @@ class SpringDashpotEngine(Engine):
     def default_dt(cls, scene, options: dict, run_dt: float, t_end: float | None = None) -> tuple[float, str]:
         """``[spring_dashpot] dt``, or when it is "auto" t_c / steps_per_contact,
         brought down to the nearest step that lands on ``t_end``."""
-        if options["dt"] != "auto":
-            return float(options["dt"]), "[spring_dashpot] dt"
-        step = scene.contact_duration() / options["steps_per_contact"]
-        if t_end is not None and 0 < step < t_end:
-            step = t_end / math.ceil(t_end / step)
-        return step, "[spring_dashpot] dt (auto: t_c/steps_per_contact)"
+        return contact_dt(cls.section, scene, options, t_end)
 
     @classmethod
     def stability_limits(cls, scene, options: dict) -> Limits:

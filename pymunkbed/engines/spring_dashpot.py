@@ -53,9 +53,12 @@ INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
 TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n
 INTEGRATORS = tuple(INTEGRATOR_CODES)
 DEFAULT_INTEGRATOR = "semi-implicit-euler"
-#: With threads = 0, beds from this many particles use every core; smaller ones, whose
-#: step takes microseconds, lose more to waking threads than they gain.
-PARALLEL_FROM = 2000
+#: With threads = 0, beds from this many particles use every core. A smaller bed's step
+#: is so short that waking threads costs more than they give, and on a busy machine a
+#: woken thread can wait a scheduler tick: at 10,000 particles 2 threads then ran 20–70
+#: times slower than 1, at 100,000 they still ran 1.5 times faster.
+PARALLEL_FROM = 20_000
+PARALLEL_CHUNK = 64  # particles (or blocks of cell columns) a thread takes at a time
 
 
 def step_matrix(omega: float, zeta: float, dt: float, integrator: str) -> np.ndarray:
@@ -824,6 +827,9 @@ class SpringDashpotEngine(Engine):
         if self.threads <= 1:
             return serial
         numba.set_num_threads(self.threads)
+        # Small chunks handed out as threads come free: on a shared machine a thread that
+        # the system holds back leaves its work to the others instead of stalling them.
+        numba.set_parallel_chunksize(PARALLEL_CHUNK)
         return parallel
 
     def advance(self, steps: int) -> str | None:

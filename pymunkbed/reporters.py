@@ -29,11 +29,14 @@ class Timeseries(Reporter):
     diameters) every ``every`` steps, streamed to CSV at ``path`` if given."""
 
     def __init__(self, scene, every: int, path: Path | None = None):
-        self.scene, self.every = scene, every
+        self.scene, self.every, self.path = scene, every, path
         self.rows: list[tuple] = []
         self._file = None
-        if path is not None:
-            self._file = open(path, "w", newline="")
+        self._open()
+
+    def _open(self) -> None:
+        if self.path is not None:
+            self._file = open(self.path, "w", newline="")
             self._csv = csv.writer(self._file)
             self._csv.writerow(COLUMNS)
 
@@ -54,10 +57,29 @@ class Timeseries(Reporter):
             metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos),
             metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
         )
+        self._write(row)
+        if self._file:
+            self._file.flush()  # written as it is produced: a killed run keeps its rows
+
+    def _write(self, row: tuple) -> None:
         self.rows.append(row)
         if self._file:
             self._csv.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
-            self._file.flush()  # written as it is produced: a killed run keeps its rows
+
+    def state(self) -> dict:
+        return {"rows": np.array(self.rows, dtype=float).reshape(-1, len(COLUMNS))}
+
+    def restore(self, state: dict) -> None:
+        """The rows up to the checkpoint, and the CSV rewritten from them: the same
+        bytes an uninterrupted run wrote, whatever a killed run left after them."""
+        self.close()
+        self.rows = []
+        self._open()
+        count = COLUMNS.index("n_in_box")
+        for values in np.asarray(state["rows"], dtype=float):
+            self._write(tuple(int(v) if i == count else float(v) for i, v in enumerate(values)))
+        if self._file:
+            self._file.flush()
 
     def finish(self, sim) -> None:
         self.close()
@@ -84,6 +106,9 @@ class Progress(Reporter):
             self._first = False
             return
         self.callback(sim.done, self.total)
+
+    def restore(self, state: dict) -> None:
+        self._first = False  # resumed past step 0
 
 
 class Summary(Reporter):

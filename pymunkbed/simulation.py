@@ -37,7 +37,9 @@ class Reporter:
 
     ``every`` is in steps of dt (0: only at the start and the end). ``report(sim)``
     runs at step 0, every ``every`` steps, at the last step, and where a run stops
-    early; ``finish(sim)`` once at the end, in the order reporters were attached."""
+    early; ``finish(sim)`` once at the end, in the order reporters were attached.
+    ``state()`` is what a checkpoint keeps of it (a dict: numpy arrays, or plain
+    JSON values), and ``restore(state)`` takes it back when a run resumes."""
 
     every: int = 0
 
@@ -51,6 +53,12 @@ class Reporter:
         pass
 
     def finish(self, sim) -> None:
+        pass
+
+    def state(self) -> dict:
+        return {}
+
+    def restore(self, state: dict) -> None:
         pass
 
 
@@ -117,6 +125,26 @@ class Simulation:
         except KeyboardInterrupt:
             self.reason = "interrupted"
         return self.reason
+
+    def state(self) -> dict:
+        """Where the run is (steps, wall time, when each operation is next due), the
+        engine's state and each reporter's: all a checkpoint needs to continue it."""
+        return {"taken": self.taken, "done": self.done, "wall": self.wall,
+                "due": [self._due[id(op)] for op in self.operations],
+                "engine": self.engine.state(), "reporters": [r.state() for r in self.reporters]}
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state`` (of a simulation built the same way): the next
+        :meth:`run` goes on from there, without reporting step 0 again."""
+        if len(state["due"]) != len(self.operations) or len(state["reporters"]) != len(self.reporters):
+            raise ValueError("the checkpoint was taken with other operations or reporters")
+        self.engine.restore(state["engine"])
+        self.taken, self.done, self.wall = int(state["taken"]), int(state["done"]), float(state["wall"])
+        for op, due in zip(self.operations, state["due"]):
+            self._due[id(op)] = int(due)
+        for r, st in zip(self.reporters, state["reporters"]):
+            r.restore(st)
+        self._started = True
 
     def finish(self) -> None:
         """Call every reporter's ``finish`` (once, after the last :meth:`run`)."""

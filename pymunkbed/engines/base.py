@@ -24,7 +24,9 @@ A built engine has:
 - ``fuse(operation) -> bool``: take an every-N-steps operation into the engine's
   own loop (a compiled kernel, say) instead of having the
   :class:`~pymunkbed.simulation.Simulation` call it between chunks;
-- ``info() -> dict``: settings worth recording in a summary.
+- ``info() -> dict``: settings worth recording in a summary;
+- ``state() -> dict`` and ``restore(state)``: everything needed to continue a run
+  from where it is (a checkpoint), as a dict of numpy arrays, and back.
 """
 
 from __future__ import annotations
@@ -126,3 +128,14 @@ class Engine:
 
     def info(self) -> dict:
         return {}
+
+    def state(self) -> dict:
+        """Everything this engine needs to continue from where it is, as a dict of
+        numpy arrays (a checkpoint holds it). An engine that draws random numbers
+        while stepping includes its generator's state; the built-in ones draw none."""
+        raise NotImplementedError(f"engine {self.name!r} cannot save its state (no checkpoints)")
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state``, taken by :meth:`state` from an engine built for the
+        same scene, dt and options."""
+        raise NotImplementedError(f"engine {self.name!r} cannot restore a state (no checkpoints)")

@@ -17,6 +17,7 @@ F = K (u − v) into the force that moves v exactly over one step. A bed drag la
 
 from __future__ import annotations
 
+import pickle
 import time
 
 import numpy as np
@@ -36,6 +37,15 @@ _SET = batch.BodyFields.FORCE
 #: Half the thickness of the four walls, in particle diameters: their inner faces
 #: are the box edges, so a fast particle must cross two diameters of wall to escape.
 WALL_HALF_THICKNESS = 1.0
+
+
+def _row_order(space, bodies, buf) -> np.ndarray:
+    """For each row of the batch calls (the space's own body order, static body
+    included), the particle index of its body, −1 for the static body."""
+    batch.get_space_bodies(space, _IDS, buf)
+    ids = np.frombuffer(buf.int_buf(), dtype=np.uintp).copy()
+    index_of = {b.id: i for i, b in enumerate(bodies)}
+    return np.array([index_of.get(int(i), -1) for i in ids])
 
 
 class PymunkEngine(Engine):
@@ -103,11 +113,8 @@ class PymunkEngine(Engine):
         # The batch calls return bodies in the space's own order, static body
         # included: map that order to particle indices once.
         self._buf = batch.Buffer()
-        batch.get_space_bodies(space, _IDS, self._buf)
-        ids = np.frombuffer(self._buf.int_buf(), dtype=np.uintp).copy()
-        index_of = {b.id: i for i, b in enumerate(self.bodies)}
-        rows = len(ids)
-        self._order = np.array([index_of.get(int(i), -1) for i in ids])
+        self._order = _row_order(space, self.bodies, self._buf)
+        rows = len(self._order)
         self._live = np.flatnonzero(self._order >= 0)  # rows holding particles
         if len(self._live) and self._live[-1] - self._live[0] + 1 == len(self._live):
             self._live = slice(int(self._live[0]), int(self._live[-1]) + 1)  # a view, not a copy, per step
@@ -136,11 +143,14 @@ class PymunkEngine(Engine):
         self._force_buf.set_float_buf(self._force.reshape(-1))
         self._lo = np.zeros(2)
         self._hi = np.array([w, h])
-        self._buf.clear()
-        batch.get_space_bodies(space, _GET, self._buf)
-        self._state = np.frombuffer(self._buf.float_buf()).reshape(rows, 4).copy()
+        self._read_state()
         # Seconds spent inside Chipmunk's own step: the rest of advance() is ours.
         self.chipmunk_seconds = 0.0
+
+    def _read_state(self) -> None:
+        self._buf.clear()
+        batch.get_space_bodies(self.space, _GET, self._buf)
+        self._state = np.frombuffer(self._buf.float_buf()).reshape(len(self._order), 4).copy()
 
     def advance(self, steps: int) -> str | None:
         space, dt, buf, fbuf, force = self.space, self.dt, self._buf, self._force_buf, self._force
@@ -224,6 +234,34 @@ class PymunkEngine(Engine):
 
     def velocities(self) -> np.ndarray:
         return self._state[self._particle_rows, 2:4].copy()
+
+    def state(self) -> dict:
+        """The whole Chipmunk space as pymunk pickles it: bodies, shapes and the
+        cached contacts with their accumulated impulses (Chipmunk's warm start), its
+        timestamp and last step. A space rebuilt from it steps bit for bit as the
+        original did; only its spatial index is rebuilt, from the shapes. Also the
+        drag set through :meth:`set_drag`, where one was."""
+        out = {"space": np.frombuffer(pickle.dumps(self.space), dtype=np.uint8).copy(),
+               "bed": np.array(self._bed is not None)}
+        if self._drag_terms is not None:
+            out["drag_gain"], out["drag_target"] = (np.array(a) for a in self._drag_terms)
+        return out
+
+    def restore(self, state: dict) -> None:
+        try:
+            space = pickle.loads(np.asarray(state["space"], dtype=np.uint8).tobytes())
+        except AssertionError as err:  # pymunk refuses a space pickled by another pymunk version
+            raise ValueError(f"the checkpoint's Chipmunk space: {err}") from None
+        bodies = list(space.bodies)
+        buf = batch.Buffer()
+        if len(bodies) != len(self.bodies) or not np.array_equal(_row_order(space, bodies, buf), self._order):
+            raise ValueError("the checkpoint's Chipmunk space does not hold this scene's particles")
+        self.space, self.bodies, self._buf = space, bodies, buf
+        if not bool(state["bed"]):
+            self._bed = None  # set_drag had taken over from the bed law
+        if "drag_gain" in state:
+            self._drag_terms = (np.array(state["drag_gain"], dtype=float), np.array(state["drag_target"], dtype=float))
+        self._read_state()
 
     def info(self) -> dict:
         return {

@@ -436,6 +436,27 @@ class SpringDashpotEngine(Engine):
     def velocities(self) -> np.ndarray:
         return self._vel.copy()
 
+    def state(self) -> dict:
+        """Positions (m), velocities (m/s), the contact force (N) velocity Verlet starts
+        a step from, and the drag K (kg/s) and u (m/s): with them the next step is
+        the one an uninterrupted run takes, bit for bit (the cell list is rebuilt
+        every step anyway)."""
+        return {"positions": self._pos.copy(), "velocities": self._vel.copy(), "contact_force": self._fc.copy(),
+                "drag": self._drag.copy(), "fluid_velocity": self._uf.copy(), "bed": np.array(self._bed is not None)}
+
+    def restore(self, state: dict) -> None:
+        new = {}
+        for name, now in (("positions", self._pos), ("velocities", self._vel), ("contact_force", self._fc),
+                          ("drag", self._drag), ("fluid_velocity", self._uf)):
+            value = np.ascontiguousarray(state[name], dtype=float).copy()
+            if value.shape != now.shape:
+                raise ValueError(f"checkpoint {name} has shape {value.shape}, this engine {now.shape}")
+            new[name] = value
+        self._pos, self._vel, self._fc = new["positions"], new["velocities"], new["contact_force"]
+        self._drag, self._uf = new["drag"], new["fluid_velocity"]
+        if not bool(state["bed"]):
+            self._bed = None  # set_drag had taken over from the bed law
+
     def contact_forces(self) -> np.ndarray:
         """Contact forces (N, 2), N, at the current state."""
         self._refresh_contact()

@@ -202,6 +202,20 @@ class BedDrag:
             return np.ones(len(positions))
         return particle_voidage(positions, self.diameter / 2, self.box[0], self.box[1], self.cell, self.voidage_model)
 
+    def grid_fields(self, positions):
+        """The fluid on the voidage grid's nodes, for trajectories: ``(spacing, fields)``
+        with spacing (dx, dy) in m from the origin (0, 0) and ``fields`` the voidage
+        ε (ny+1, nx+1) and the interstitial fluid velocity U/ε (ny+1, nx+1, 3), m/s.
+        None for ``schiller-naumann``, which sees no voidage. (No pressure field:
+        there is no fluid solver.)"""
+        if self.law == "schiller-naumann":
+            return None
+        frac, dx, dy = node_area_fraction(positions, self.diameter / 2, self.box[0], self.box[1], self.cell)
+        eps = voidage_3d(frac, self.voidage_model)
+        u = np.zeros(eps.shape + (3,))
+        u[..., 0], u[..., 1] = self.fluid_velocity[0] / eps, self.fluid_velocity[1] / eps
+        return (dx, dy), {"voidage": eps, "fluid_velocity": u}
+
     def coefficients(self, positions, velocities):
         """(K (n,), u_t (n, 2)) such that F = K (u_t − v). Compiled; equal to
         :meth:`coefficients_reference` to rounding."""

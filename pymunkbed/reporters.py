@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from pathlib import Path
 from typing import Callable
 
@@ -112,7 +113,9 @@ class Progress(Reporter):
 
 
 class Summary(Reporter):
-    """At the end, ``summary = build(sim)``, written to ``path`` as JSON if given."""
+    """At the end, ``summary = build(sim)``; :meth:`write` puts it at ``path`` as
+    JSON. The runner writes it last, after the snapshot, so that a summary on disk
+    never speaks of files that are not there."""
 
     def __init__(self, build: Callable, path: Path | None = None):
         self.build, self.path = build, path
@@ -120,17 +123,24 @@ class Summary(Reporter):
 
     def finish(self, sim) -> None:
         self.summary = self.build(sim)
-        if self.path is not None:
+
+    def write(self) -> None:
+        if self.path is not None and self.summary is not None:
             write_json(self.path, self.summary)
 
 
 class Snapshot(Reporter):
-    """At the end, the final bed as a PNG at ``path``, titled from ``summary``'s record."""
+    """At the end, the final bed as a PNG at ``path``, titled from ``summary``'s record;
+    written whole or not at all."""
 
     def __init__(self, path: Path, summary: Summary):
         self.path, self.summary = path, summary
 
     def finish(self, sim) -> None:
+        if sim.reason == "interrupted":  # Ctrl-C: stop now (the summary says it was not drawn)
+            return
         from .plotting import snapshot_figure
 
-        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), self.path)
+        tmp = self.path.with_name(self.path.name + ".tmp.png")
+        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp)
+        os.replace(tmp, self.path)

@@ -39,8 +39,9 @@ def json_default(x):
 
 
 def dumps(obj) -> str:
-    """Indented JSON with a final newline."""
-    return json.dumps(obj, indent=2, default=json_default) + "\n"
+    """Indented JSON with a final newline; a non-finite float is null (:func:`jsonable`),
+    never the invalid ``Infinity`` or ``NaN``."""
+    return json.dumps(jsonable(obj), indent=2, default=json_default, allow_nan=False) + "\n"
 
 
 def write_atomic(path: str | Path, data: str | bytes) -> Path:

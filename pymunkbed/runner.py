@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import math
+import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -18,9 +19,9 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__, engines, metrics, stability
+from . import __version__, checkpoint, contact, engines, metrics, stability, trajectory
 from .reporters import Progress, Snapshot, Summary, Timeseries
-from .scenario import Scenario, ScenarioError
+from .scenario import Scenario, ScenarioError, scenario_from_raw
 from .scene import Scene, build_scene
 from .simulation import Simulation
 from .stability import MAX_SUBSTEPS
@@ -107,11 +108,16 @@ def stability_check(scenario: Scenario, scene: Scene, choice: EngineChoice,
     return n, findings, stability.refusal(findings, scenario.source, choice.dt_source, step, n)
 
 
+#: ``--max-steps``: a run of more engine steps than this is refused before it starts.
+MAX_STEPS = 1e9
+
+
 @dataclass
 class Prepared:
-    """A scene checked and ready to step: the engine ``choice`` (with ``dt`` in s),
-    ``t_end`` in s, the ``substeps`` per dt, the stability ``findings`` and the
-    ``refused`` line (None when safe)."""
+    """A scene checked and ready to step: the ``scenario`` and the ``inputs`` it was
+    prepared with, the engine ``choice`` (with ``dt`` in s), ``t_end`` in s, the
+    ``substeps`` per dt, the stability ``findings`` and the ``refused`` line (None
+    when safe)."""
 
     scene: Scene
     choice: EngineChoice
@@ -119,10 +125,17 @@ class Prepared:
     substeps: int
     findings: list
     refused: str | None
+    scenario: Scenario | None = None
+    inputs: dict = field(default_factory=dict)
 
     @property
     def dt(self) -> float:
         return self.choice.dt
+
+    @property
+    def steps(self) -> int:
+        """Steps of dt to t_end."""
+        return int(round(self.t_end / self.dt))
 
     def simulation(self, operations=(), reporters=()) -> Simulation:
         """A :class:`~pymunkbed.simulation.Simulation` of this scene on its engine."""
@@ -138,10 +151,11 @@ def _check_number(name: str, value, positive: bool = False) -> None:
         raise ScenarioError(f"{name}: must be {'a positive' if positive else 'a finite'} number, got {value!r}")
 
 
-def _check_inputs(velocity, t_end, dt, seed) -> None:
+def _check_inputs(velocity, t_end, dt, seed, max_steps) -> None:
     _check_number("--velocity", velocity)
     _check_number("--t-end", t_end, positive=True)
     _check_number("--dt", dt, positive=True)
+    _check_number("--max-steps", max_steps, positive=True)
     if seed is not None and (not isinstance(seed, int) or seed < 0):
         raise ScenarioError(f"--seed: must be a non-negative integer, got {seed!r}")
 
@@ -149,35 +163,73 @@ def _check_inputs(velocity, t_end, dt, seed) -> None:
 def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None = None, *,
             t_end: float | None = None, dt: float | None = None, seed: int | None = None,
             engine: str | None = None, substeps: int | str | None = None, unsafe: bool = False,
-            on_warning: Callable[[str], None] | None = None, **options) -> Prepared:
+            on_warning: Callable[[str], None] | None = None, max_steps: float = MAX_STEPS,
+            **options) -> Prepared:
     """Check the run's own inputs, build the scene, choose the engine and its dt,
     and make the stability check: what :func:`run` and
     :func:`pymunkbed.animate.animate` do before they step. ``options`` are the
-    engine's own (e.g. ``integrator="euler"``), on top of its scenario section."""
-    _check_inputs(velocity, t_end, dt, seed)
+    engine's own (e.g. ``integrator="euler"``), on top of its scenario section.
+    A run of more than ``max_steps`` engine steps is refused, naming dt and the
+    key that set it."""
+    _check_inputs(velocity, t_end, dt, seed, max_steps)
+    inputs = dict(fluid=fluid, velocity=velocity, t_end=t_end, dt=dt, seed=seed, engine=engine,
+                  substeps=substeps, unsafe=bool(unsafe), max_steps=max_steps, options=options)
+    t_src = "--t-end" if t_end is not None and float(t_end) != scenario.t_end else "[run] t_end"
     t_end = scenario.t_end if t_end is None else float(t_end)
     scene = build_scene(scenario, fluid, velocity, seed)
     choice = choose_engine(scenario, scene, engine, dt, t_end, options)
     step = choice.dt
+    where = f"{scenario.source}: {choice.dt_source}"
     if not step > 0:
-        raise ScenarioError(f"{scenario.source}: {choice.dt_source}: must be positive, got {step!r}")
-    if step >= t_end:
-        where = "--t-end" if t_end != scenario.t_end else f"{scenario.source}: [run] dt"
-        raise ScenarioError(f"{where}: dt ({step:g} s) must be less than t_end ({t_end:g} s)")
+        raise ScenarioError(f"{where}: must be positive, got {step!r}")
     if isinstance(substeps, int) and substeps > MAX_SUBSTEPS:
         raise ScenarioError(f"--substeps: at most {MAX_SUBSTEPS}, got {substeps}")
+    _check_steps(where, step, 1, t_end, max_steps)  # before the check: a tiny dt must not cost its time
     n_sub, findings, refused = stability_check(scenario, scene, choice, substeps)
     if n_sub > MAX_SUBSTEPS:
         raise ScenarioError(f"--substeps: the step needs {n_sub} substeps, more than {MAX_SUBSTEPS}; lower dt")
+    _check_steps(where, step, n_sub, t_end, max_steps)
     if refused and not unsafe:
         raise ScenarioError(refused)
+    # After the stability check, which names the key at fault when dt is too long for the scene.
+    if step >= t_end:
+        raise ScenarioError(f"{where}: dt ({step:g} s) must be less than t_end ({t_end:g} s, {t_src})")
     if refused:
         message = "unsafe run: " + refused
         if on_warning is not None:
             on_warning(message)
         else:
             warnings.warn(message, StabilityWarning, stacklevel=3)
-    return Prepared(scene, choice, t_end, n_sub, findings, refused)
+    return Prepared(scene, choice, t_end, n_sub, findings, refused, scenario, inputs)
+
+
+def _check_steps(where: str, step: float, substeps: int, t_end: float, max_steps: float) -> None:
+    count = t_end / step * substeps
+    if count > max_steps:
+        sub = f" in {substeps} substeps" if substeps > 1 else ""
+        raise ScenarioError(f"{where}: {step:.3g} s{sub} gives {count:.3g} engine steps to t_end = {t_end:g} s, "
+                            f"more than --max-steps {max_steps:.3g}")
+
+
+def estimate(prep: Prepared, seconds: float = 0.2) -> tuple[float, int]:
+    """``(wall seconds per step of dt, steps timed)``: the engine stepped on a copy of
+    the scene for about ``seconds`` (never more steps than the run has), after one
+    step that compiles what needs compiling, and at most a tenth of the run's steps.
+    Reporters and sampling are not timed."""
+    engine = prep.choice.build(prep.scene, prep.substeps)
+    if engine.advance(prep.substeps):
+        return math.nan, 0
+    timed, spent, chunk, most = 0, 0.0, 1, max(1, prep.steps // 10)
+    while spent < seconds and timed < most:
+        chunk = min(chunk, most - timed)
+        t0 = time.perf_counter()
+        stopped = engine.advance(chunk * prep.substeps)
+        spent += time.perf_counter() - t0
+        timed += chunk
+        if stopped:
+            break
+        chunk *= 2
+    return spent / max(timed, 1), timed
 
 
 def run(
@@ -195,6 +247,9 @@ def run(
     substeps: int | str | None = None,
     unsafe: bool = False,
     on_warning: Callable[[str], None] | None = None,
+    dump: float | None = None,
+    checkpoint_every: float | None = None,
+    max_steps: float = MAX_STEPS,
     **options,
 ) -> RunResult:
     """Run one scene and return its :class:`RunResult`.
@@ -203,53 +258,143 @@ def run(
     velocity in m/s, ``t_end`` and ``dt`` in s. ``engine`` by name (default
     ``[run] engine``); ``options`` are that engine's own, on top of its scenario
     section (``integrator="euler"`` for spring-dashpot). With ``out``, writes
-    ``timeseries.csv`` as it goes, then ``summary.json`` and ``snapshot.png``.
+    ``timeseries.csv`` as it goes, then ``snapshot.png`` and ``summary.json``.
     A run that hits a non-finite or escaped particle stops there, keeps what it
-    has, and reports ``status = "failed"`` with the reason.
+    has, and reports ``status = "failed"`` with the reason; Ctrl-C stops it with
+    ``status = "interrupted"``.
+
+    ``dump`` (s of bed time) writes the trajectory every ``dump`` seconds
+    (:mod:`pymunkbed.trajectory`: ``trajectory.extxyz``, ``trajectory.xdmf`` and
+    ``trajectory.h5``; needs ``pymunkbed[io]``). ``checkpoint_every`` (s) writes
+    ``checkpoint.npz`` (:mod:`pymunkbed.checkpoint`), rounded up to whole sample
+    intervals; :func:`resume` continues a killed run from it. Both need ``out``.
 
     Before it starts, the settings are checked (:func:`pymunkbed.stability.check`):
     unstable or tunnelling ones raise :class:`ScenarioError`, naming the parameter
-    and the largest safe dt (or the smallest safe stiffness). ``substeps`` (an int
+    and the largest safe dt (or the smallest safe stiffness), and so does a run of
+    more than ``max_steps`` engine steps. ``substeps`` (an int
     N, or ``"auto"`` for the smallest N that passes) makes the engine take N steps
     of dt/N per dt. ``unsafe=True`` runs anyway, with a :class:`StabilityWarning`
     (or ``on_warning(message)`` if given).
     """
     prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, substeps=substeps,
-                   unsafe=unsafe, on_warning=on_warning, **options)
-    steps = int(round(prep.t_end / prep.dt))
+                   unsafe=unsafe, on_warning=on_warning, max_steps=max_steps, **options)
+    return run_prepared(prep, out=out, snapshot=snapshot, progress=progress, dump=dump,
+                        checkpoint_every=checkpoint_every)
+
+
+#: What a fresh run into a folder replaces: none of it may outlive the run it came from.
+RUN_FILES = ("summary.json", "snapshot.png", checkpoint.CHECKPOINT) + (
+    trajectory.EXTXYZ, trajectory.XDMF, trajectory.HDF5)
+
+
+def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: bool = True,
+                 progress: Callable[[int, int], None] | None = None, dump: float | None = None,
+                 checkpoint_every: float | None = None, resume_state: dict | None = None,
+                 tag: str | None = None) -> RunResult:
+    """Step a :class:`Prepared` scene to t_end with its reporters (see :func:`run`).
+    ``resume_state`` continues from a checkpoint's state (see :func:`resume`);
+    ``tag`` is kept in the checkpoint for whoever resumes it (a sweep's point key)."""
+    scenario, steps = prep.scenario, prep.steps
     per_sample = max(1, int(round(scenario.sample_interval / prep.dt)))
     if scenario.sample_interval > prep.t_end:
         per_sample = steps
+    for name, value in (("--dump", dump), ("--checkpoint-every", checkpoint_every)):
+        _check_number(name, value, positive=True)
+        if value is not None and out is None:
+            raise ScenarioError(f"{name}: needs an output folder (out)")
+    if dump is not None:
+        trajectory.require()
 
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
+        for name in RUN_FILES:  # a fresh run's outputs, or a resumed one's that it rewrites
+            if resume_state is None or name in ("summary.json", "snapshot.png"):
+                (out_dir / name).unlink(missing_ok=True)
     series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
-    summary = Summary(lambda sim: _summary(scenario, prep, sim, series.arrays(), seed, unsafe),
+    resumed = {"step": int(resume_state["done"]), "t": resume_state["taken"] * prep.dt / prep.substeps} \
+        if resume_state is not None else None
+    summary = Summary(lambda sim: _summary(prep, sim, series.arrays(), resumed, out_dir),
                       out_dir / "summary.json" if out_dir else None)
-    reporters = [series] + ([Progress(progress, per_sample, steps)] if progress else []) + [summary]
+    # Progress at every sample, as the series: neither adds a stop to the step loop.
+    reporters = [series, Progress(progress or (lambda done, total: None), per_sample, steps)]
+    if dump is not None:
+        reporters.append(trajectory.Dump(prep.scene, max(1, int(round(dump / prep.dt))), out_dir))
+    reporters.append(summary)
     if out_dir is not None and snapshot:
         reporters.append(Snapshot(out_dir / "snapshot.png", summary))
+    if checkpoint_every is not None:
+        inputs = {"scenario": scenario.raw, "source": scenario.source, "digest": scenario.digest(),
+                  "pymunkbed_version": __version__, **prep.inputs,
+                  "snapshot": snapshot, "dump": dump, "checkpoint_every": checkpoint_every, "tag": tag}
+        reporters.append(checkpoint.Checkpoint(out_dir / checkpoint.CHECKPOINT,
+                                               checkpoint.interval(checkpoint_every, prep.dt, per_sample), inputs))
     sim = prep.simulation(reporters=reporters)
+    if resume_state is not None:
+        try:
+            sim.restore(resume_state)
+        except (ValueError, KeyError) as err:
+            series.close()
+            raise ScenarioError(f"--resume {out_dir}: the checkpoint does not fit this run ({err})") from None
     try:
-        sim.run(steps)
+        sim.run(steps - sim.done)
     finally:
         series.close()
-    sim.finish()
+    try:
+        sim.finish()  # trajectories closed, the summary made, the snapshot drawn
+    except KeyboardInterrupt:
+        if summary.summary is not None:  # say what is there, then stop
+            summary.summary.update(status="interrupted",
+                                   reason="interrupted while drawing snapshot.png, which was not written")
+            summary.write()
+        raise
+    summary.write()  # last: a summary on disk is of a run whose files are all there
+    if out_dir is not None and sim.reason != "interrupted":
+        (out_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)  # finished: nothing left to resume
     return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene)
 
 
-def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed, unsafe: bool) -> dict:
+def resume(folder: str | Path, *, progress: Callable[[int, int], None] | None = None,
+           on_warning: Callable[[str], None] | None = None) -> RunResult:
+    """Continue the run in ``folder`` from its last checkpoint (``checkpoint.npz``,
+    written with ``checkpoint_every``) to its end, with the same outputs as an
+    uninterrupted run. Everything the run needs comes from the checkpoint."""
+    inputs, state = checkpoint.read(folder)
+    if inputs.get("pymunkbed_version", __version__) != __version__:
+        raise ScenarioError(f"--resume {folder}: written by pymunkbed {inputs['pymunkbed_version']}, "
+                            f"this is {__version__}")
+    sc = scenario_from_raw(inputs["scenario"], inputs["source"])
+    if sc.digest() != inputs["digest"]:
+        raise ScenarioError(f"--resume {folder}: the checkpoint's scenario reads differently in this pymunkbed")
+    opts = dict(inputs["options"])
+    prep = prepare(sc, inputs["fluid"], inputs["velocity"], t_end=inputs["t_end"], dt=inputs["dt"],
+                   seed=inputs["seed"], engine=inputs["engine"], substeps=inputs["substeps"],
+                   unsafe=inputs["unsafe"], on_warning=on_warning or (lambda m: None),
+                   max_steps=inputs["max_steps"], **opts)
+    return run_prepared(prep, out=folder, snapshot=inputs["snapshot"], progress=progress, dump=inputs["dump"],
+                        checkpoint_every=inputs["checkpoint_every"], resume_state=state, tag=inputs.get("tag"))
+
+
+def _summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | None, out_dir: Path | None) -> dict:
     """What ``summary.json`` holds: the run's settings, its status and the averages
-    of the last fifth of the run (SI)."""
-    scene, choice, findings, refused = prep.scene, prep.choice, prep.findings, prep.refused
+    of the last fifth of the run (SI). A value that is not finite is written as
+    null, and ``nulls`` says why."""
+    scenario, scene, choice, findings, refused = prep.scenario, prep.scene, prep.choice, prep.findings, prep.refused
+    seed, unsafe = prep.inputs.get("seed"), prep.inputs.get("unsafe", False)
     pos = sim.positions()
     engine_dt = sim.engine.dt
     fl = scene.fluid
     late = ts["t"] >= 0.8 * sim.t - 1e-12
-    return {
-        "status": "failed" if sim.reason else "ok",
-        "reason": sim.reason,
+    status, reason = ("ok", None) if not sim.reason else ("failed", sim.reason)
+    if sim.reason == "interrupted":
+        status = "interrupted"
+        reason = f"interrupted at step {sim.done} of {prep.steps} (t = {sim.t:.6g} s); snapshot.png not drawn"
+        if out_dir is not None and (out_dir / checkpoint.CHECKPOINT).exists():
+            reason += f"; checkpoint.npz is there: pymunkbed run --resume {out_dir}"
+    out = {
+        "status": status,
+        "reason": reason,
         "scenario": scenario.source,
         "digest": scenario.digest(),
         "engine": choice.name,
@@ -290,6 +435,31 @@ def _summary(scenario: Scenario, prep: Prepared, sim: Simulation, ts: dict, seed
         "pymunkbed_version": __version__,
         "pymunk_version": _pymunk_version(),
     }
+    if resumed is not None:
+        out["resumed_from"] = resumed
+    nulls = _nulls(out, scene)
+    if nulls:
+        out["nulls"] = nulls
+    return out
+
+
+def _nulls(summary: dict, scene: Scene) -> dict:
+    """Why each value that JSON will hold as null (not finite) is so, by its path."""
+    zeta = contact.damping_ratio(scene.stiffness, scene.damping, float(scene.mass.min()) / 2)
+    over = (f"the pair contact is over-damped (damping ratio {zeta:.3g} >= 1): it never rebounds, "
+            "so its duration is infinite")
+    why = {"contact_duration": over, "steps_per_contact": over, "contact_duration_wall": over}
+    out = {}
+
+    def walk(value, path, leaf):
+        if isinstance(value, dict):
+            for k, v in value.items():
+                walk(v, f"{path}.{k}" if path else k, k)
+        elif isinstance(value, float) and not math.isfinite(value):
+            out[path] = why.get(leaf, f"not finite ({value}): no value to record")
+
+    walk({k: v for k, v in summary.items() if k != "stability"}, "", "")
+    return out
 
 
 def _pymunk_version() -> str:
@@ -302,14 +472,28 @@ def _finite(x: float) -> float | None:
     return x if math.isfinite(x) else None
 
 
+def cost_line(prep: Prepared, per_step: float, timed: int) -> str:
+    """The steps of a run and its estimated wall time (:func:`estimate`), in one line."""
+    c = prep.choice
+    sub = f" in {prep.substeps} substeps" if prep.substeps > 1 else ""
+    head = (f"{prep.steps:,} steps of dt = {c.dt:.3g} s{sub} ({c.dt_source}) to t_end = {prep.t_end:g} s")
+    if not timed or not math.isfinite(per_step):
+        return head + "; no estimate (the scene stops at once)"
+    wall = per_step * prep.steps
+    shown = f"{wall:.2g} s" if wall < 90 else (f"{wall / 60:.2g} min" if wall < 5400 else f"{wall / 3600:.3g} h")
+    return f"{head}: about {shown} of wall time ({per_step * 1e6:.3g} us a step over {timed:,} timed steps)"
+
+
 def one_line(summary: dict) -> str:
     """The line ``pymunkbed run`` prints at the end."""
     s = summary
-    head = "FAILED: " + s["reason"] + " | " if s["status"] != "ok" else ""
+    head = {"ok": "", "interrupted": "INTERRUPTED: "}.get(s["status"], "FAILED: ")
+    head = head + s["reason"] + " | " if s["status"] != "ok" else ""
     return (
         f"{head}{s['engine']} {s['fluid']} v_f={s['fluid_velocity']:g} m/s: "
         f"mean height {s['mean_height']:.4g} m, max {s['max_height']:.4g} m, "
         f"{s['n_in_box']}/{s['n_particles']} in box, max overlap {100 * s['max_overlap']:.2f}% d, "
         f"{s['steps']} steps in {s['wall_time_s']:.2f} s"
+        + (f" (resumed from t = {s['resumed_from']['t']:.6g} s)" if "resumed_from" in s else "")
         + engines.get(s["engine"]).summary_note(s)
     )

@@ -184,13 +184,19 @@ class Scenario:
 
     def with_overrides(self, *assignments: str) -> Scenario:
         """A new scenario with ``section.key=value`` assignments applied."""
-        raw = json.loads(json.dumps(self.raw))
-        # Resolved defaults of None mean "absent": drop them before re-checking.
-        raw = {sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
-               for sec, t in raw.items()}
-        for text in assignments:
-            apply_assignment(raw, text)
-        return _build(raw, self.source)
+        return scenario_from_raw(self.raw, self.source, assignments)
+
+
+def scenario_from_raw(raw: dict, source: str, assignments=()) -> Scenario:
+    """The scenario whose resolved inputs are ``raw`` (a :attr:`Scenario.raw`, as a
+    checkpoint keeps it), with ``section.key=value`` assignments applied."""
+    raw = json.loads(json.dumps(raw))
+    # Resolved defaults of None mean "absent": drop them before re-checking.
+    raw = {sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
+           for sec, t in raw.items()}
+    for text in assignments:
+        apply_assignment(raw, text)
+    return _build(raw, source)
 
 
 # --- loading ----------------------------------------------------------------

@@ -1,0 +1,78 @@
+"""What ``--dump`` costs: the paper's run with and without a trajectory frame every
+0.01 s of bed time (trajectory.extxyz, trajectory.xdmf and trajectory.h5).
+
+    python benchmarks/bench_dump.py [--t-end 100] [--every 0.01] [--repeat 3] [--engine pymunk]
+
+The two runs alternate in one process, so both see the same machine; the medians
+of their whole ``run()`` wall times are compared. Each writer is also timed alone,
+per frame.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import tempfile
+import time
+from pathlib import Path
+
+from pymunkbed import load_scenario, run
+from pymunkbed import trajectory
+
+
+def timed_run(sc, args, out, dump):
+    t0 = time.perf_counter()
+    res = run(sc, engine=args.engine, t_end=args.t_end, out=out, snapshot=False, dump=dump)
+    return time.perf_counter() - t0, res
+
+
+def per_frame(res, frames: int = 2000) -> float:
+    """CPU seconds per frame of the two writers, in this process, on the run's final state."""
+    class Sim:  # what a reporter reads
+        t = 0.0
+
+        def positions(self):
+            return res.positions
+
+        def velocities(self):
+            return res.velocities
+
+    with tempfile.TemporaryDirectory() as d:
+        w = trajectory.Dump(res.scene, 1, Path(d), background=False)
+        sim = Sim()
+        t0 = time.process_time()
+        for k in range(frames):
+            sim.t = k * 0.01
+            w.report(sim)
+        w.finish(sim)
+        return (time.process_time() - t0) / frames
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--t-end", type=float, default=100.0)
+    ap.add_argument("--every", type=float, default=0.01)
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--engine", default="pymunk")
+    args = ap.parse_args()
+    sc = load_scenario()
+    plain, dumped = [], []
+    with tempfile.TemporaryDirectory() as d:
+        timed_run(sc, argparse.Namespace(**{**vars(args), "t_end": 1.0}), Path(d) / "warm", args.every)
+        for i in range(args.repeat):
+            plain.append(timed_run(sc, args, Path(d) / f"a{i}", None)[0])
+            w, res = timed_run(sc, args, Path(d) / f"b{i}", args.every)
+            dumped.append(w)
+            size = sum(f.stat().st_size for f in (Path(d) / f"b{i}").glob("trajectory.*"))
+            print(f"  pair {i}: {plain[-1]:.2f} s plain, {w:.2f} s with --dump {args.every:g} "
+                  f"({size / 1e6:.0f} MB of trajectory)")
+    a, b = statistics.median(plain), statistics.median(dumped)
+    frames = round(args.t_end / args.every) + 1
+    print(f"{args.engine}, paper's run to t_end = {args.t_end:g} s, a frame every {args.every:g} s ({frames} frames):")
+    print(f"  median wall time {a:.2f} s plain, {b:.2f} s with --dump: +{100 * (b - a) / a:.1f} %"
+          f" ({1e6 * (b - a) / frames:.0f} us a frame)")
+    print(f"  the writers' own CPU time: {1e6 * per_frame(res):.0f} us a frame (in the writer process)")
+
+
+if __name__ == "__main__":
+    main()

@@ -10,8 +10,10 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import math
 import re
 import tomllib
+import warnings
 from dataclasses import dataclass
 from importlib import resources
 from pathlib import Path
@@ -23,6 +25,51 @@ NO_FLUID = "none"
 
 class ScenarioError(ValueError):
     """Bad input: the message names the file (or --set) and the key."""
+
+
+class ScenarioWarning(UserWarning):
+    """A value outside its key's physical range (:data:`RANGES`): the run goes on."""
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """A key's documented physical range, SI: outside [``lo``, ``hi``] loading warns
+    (:class:`ScenarioWarning`), naming the key; outside [``refuse_lo``,
+    ``refuse_hi``] it refuses, because the run would be meaningless (``why``).
+    ``zero``: 0 is allowed as "none" (no gravity, no buoyancy)."""
+
+    lo: float
+    hi: float
+    unit: str = ""
+    refuse_lo: float = -math.inf
+    refuse_hi: float = math.inf
+    zero: bool = False
+    why: str = ""
+
+    def check(self, source: str, where: str, value) -> None:
+        if not isinstance(value, (int, float)) or isinstance(value, bool) or (self.zero and value == 0):
+            return
+        unit = f" {self.unit}" if self.unit else ""
+        if not self.refuse_lo <= value <= self.refuse_hi:
+            edge = (f"at least {self.refuse_lo:g}" if value < self.refuse_lo else f"at most {self.refuse_hi:g}")
+            raise ScenarioError(f"{source}: {where}: must be {edge}{unit} ({self.why}), got {value!r}")
+        if not self.lo <= value <= self.hi:
+            warnings.warn(f"{source}: {where}: {value:g}{unit} is outside its physical range "
+                          f"{self.lo:g} to {self.hi:g}{unit}", ScenarioWarning, stacklevel=2)
+
+
+#: The physical range of each key (SI). Engines declare their own options' ranges
+#: (``Option.bounds``); a few limits between keys are checked in :func:`_check_derived`.
+RANGES: dict[str, dict[str, Bounds]] = {
+    "box": {"height": Bounds(1e-3, 100.0, "m"), "width": Bounds(1e-3, 100.0, "m"),
+            "thickness": Bounds(1e-3, 100.0, "m")},
+    "particles": {"diameter": Bounds(1e-6, 1.0, "m", refuse_lo=1e-9, why="below a nanometre a grain is no longer "
+                                     "a solid sphere, and its mass and moment underflow"),
+                  "density": Bounds(10.0, 3e4, "kg/m^3")},
+    "contact": {"stiffness": Bounds(1e-3, 1e9, "N/m")},
+    "gravity": {"acceleration": Bounds(0.1, 1e3, "m/s^2", zero=True)},
+}
+FLUID_RANGES = {"density": Bounds(1e-2, 2e4, "kg/m^3", zero=True), "viscosity": Bounds(1e-6, 1e3, "Pa s")}
 
 
 # --- schema -----------------------------------------------------------------
@@ -78,6 +125,16 @@ def _schema() -> dict[str, dict[str, tuple[Any, bool, Any]]]:
     out = dict(_SCHEMA)
     for section, cls in engines.sections().items():
         out[section] = {o.key: (o.kind, False, o.default) for o in cls.options}
+    return out
+
+
+def _ranges() -> dict[str, dict[str, Bounds]]:
+    """:data:`RANGES` and every engine's declared option ranges."""
+    from . import engines
+
+    out = dict(RANGES)
+    for section, cls in engines.sections().items():
+        out[section] = {o.key: o.bounds for o in cls.options if getattr(o, "bounds", None) is not None}
     return out
 
 
@@ -237,6 +294,8 @@ def load_scenario(path: str | Path | None = None, overrides: tuple[str, ...] | l
         raw = tomllib.loads(text)
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(f"{source}: not valid TOML ({err})") from None
+    except RecursionError:
+        raise ScenarioError(f"{source}: not valid TOML here (arrays or tables nested too deeply)") from None
     for text in overrides:
         apply_assignment(raw, text)
     return _build(raw, source)
@@ -249,6 +308,8 @@ def parse_value(text: str) -> Any:
     """A ``--set`` value: a TOML value, or else a bare word taken as a string."""
     try:
         return tomllib.loads(f"v = {text}")["v"]
+    except RecursionError:
+        raise ScenarioError(f"--set: cannot read value {text[:40]!r}...: nested too deeply") from None
     except tomllib.TOMLDecodeError:
         if _BARE_WORD.match(text.strip()):
             return text.strip()
@@ -362,6 +423,7 @@ def _build(raw: dict, source: str) -> Scenario:
     p, box = values["particles"], values["box"]
     _check_fits(source, p, box)
     _check_explicit(source, p, box)
+    _check_derived(source, p, box, contact)
     return Scenario(
         source=source,
         box=Box(**box),
@@ -385,18 +447,22 @@ def _build(raw: dict, source: str) -> Scenario:
 
 
 def _read_section(raw: dict, source: str, section: str, keys: dict) -> dict:
-    """One section's values, checked, with defaults for the keys not given."""
+    """One section's values, checked against their kind and range, with defaults
+    for the keys not given."""
     table = raw.get(section, {})
     if not isinstance(table, dict):
         raise ScenarioError(f"{source}: [{section}] must be a table")
     for key in table:
         if key not in keys:
             raise ScenarioError(f"{source}: [{section}] unknown key {key!r}")
+    ranges = _ranges().get(section, {})
     out = {}
     for key, (kind, required, default) in keys.items():
         where = f"[{section}] {key}"
         if key in table:
             out[key] = _check(source, where, kind, table[key])
+            if key in ranges:
+                ranges[key].check(source, where, out[key])
         elif required:
             raise ScenarioError(f"{source}: {where}: missing")
         else:
@@ -422,6 +488,7 @@ def _read_fluids(raw: dict, source: str) -> dict[str, Fluid]:
             if key not in table:
                 raise ScenarioError(f"{source}: [fluids.{name}] {key}: missing")
             kw[key] = _check(source, f"[fluids.{name}] {key}", kind, table[key])
+            FLUID_RANGES[key].check(source, f"[fluids.{name}] {key}", kw[key])
         fluids[name] = Fluid(name=name, **kw)
     return fluids
 
@@ -472,3 +539,23 @@ def _check_explicit(source: str, p: dict, box: dict) -> None:
                     raise ScenarioError(f"{where} positions: particles {j} and {i} overlap")
     if p["velocities"] is not None and len(p["velocities"]) != p["count"]:
         raise ScenarioError(f"{where} velocities: {len(p['velocities'])} given for count = {p['count']}")
+
+
+def _check_derived(source: str, p: dict, box: dict, contact: dict) -> None:
+    """Limits between keys: a particle whose mass or moment underflows, a box
+    thinner than a particle, a contact damped past critical."""
+    d, rho = p["diameter"], p["density"]
+    mass = rho * math.pi * d**3 / 6
+    if not (math.isfinite(mass) and mass * d * d / 8 > 1e-290):  # the moment m r²/2 too, for pymunk
+        raise ScenarioError(f"{source}: [particles] diameter, density: a particle of {d:g} m at {rho:g} kg/m^3 "
+                            f"has a mass of {mass:g} kg, which underflows in the contact and drag laws")
+    if box["thickness"] < d:
+        raise ScenarioError(f"{source}: [box] thickness: {box['thickness']:g} m is thinner than a particle "
+                            f"(diameter {d:g} m)")
+    k, gamma = contact["stiffness"], contact["damping"]
+    critical = 2 * math.sqrt(k * mass / 2)  # of a pair, m* = m/2
+    if gamma is not None and gamma >= critical:
+        warnings.warn(f"{source}: [contact] damping: {gamma:g} kg/s over-damps a pair contact (critical damping "
+                      f"{critical:.3g} kg/s): it never rebounds (e = 0) and its duration is infinite",
+                      ScenarioWarning, stacklevel=2)
+

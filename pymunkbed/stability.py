@@ -192,6 +192,8 @@ def discrete_restitution(step: np.ndarray) -> float:
     grows without bound, 0 when it does not turn back). Tends to the model's
     e = exp(−ζπ/√(1−ζ²)) as dt → 0. For explicit Euler |λ|² = 1 − 2ζωdt + (ωdt)²
     and tan θ = ωdt√(1−ζ²)/(1 − ζωdt)."""
+    if not np.isfinite(step).all():  # a dashpot so strong its step overflows
+        return math.inf
     lam = np.linalg.eigvals(step)
     radius = float(np.abs(lam).max())
     if radius > 1 + 1e-12 and abs(lam[0].imag) < 1e-15:

@@ -41,7 +41,9 @@ class Option:
     (a scenario schema kind such as ``"posint"``, or a tuple of allowed strings),
     its ``default``, a ``help`` line (units included) and, if the command line
     has one, its ``flag`` (``"--integrator"``). ``init=False`` marks an option that
-    only chooses dt (read by :meth:`Engine.default_dt`), not passed to the engine."""
+    only chooses dt (read by :meth:`Engine.default_dt`), not passed to the engine.
+    ``bounds``: its physical range (a :class:`pymunkbed.scenario.Bounds`), where it
+    has one: outside it a scenario warns, or refuses."""
 
     key: str
     kind: Any
@@ -49,6 +51,7 @@ class Option:
     help: str
     flag: str | None = None
     init: bool = True
+    bounds: Any = None
 
 
 class Engine:

@@ -26,6 +26,7 @@ import pymunk.batch as batch
 
 from .. import contact
 from ..forces import constant_force, exact_drag_velocity
+from ..scenario import Bounds
 from ..stability import Limits
 from . import register
 from .base import Engine, Option
@@ -60,8 +61,12 @@ class PymunkEngine(Engine):
 
     section = "pymunk"
     options = (
-        Option("iterations", "posint", 10, "Chipmunk solver iterations per step"),
-        Option("slop", "nonneg", 1e-3, "allowed overlap before positional correction, in particle diameters"),
+        Option("iterations", "posint", 10, "Chipmunk solver iterations per step",
+               bounds=Bounds(1, 100, refuse_hi=10_000, why="a step costs an iteration over every contact, and "
+                             "Chipmunk's solver has converged within about 30")),
+        Option("slop", "nonneg", 1e-3, "allowed overlap before positional correction, in particle diameters",
+               bounds=Bounds(0.0, 0.1, "d", refuse_hi=1.0, why="an allowed overlap of a diameter lets particles "
+                             "pass through each other")),
     )
 
     @classmethod

@@ -43,6 +43,7 @@ from numba import njit
 from .. import contact
 from ..drag import _bed_coefficients_into
 from ..forces import constant_force
+from ..scenario import Bounds
 from ..stability import Limits
 from . import register
 from .base import Engine, Option
@@ -300,7 +301,7 @@ class SpringDashpotEngine(Engine):
         Option("integrator", INTEGRATORS, DEFAULT_INTEGRATOR,
                "spring-dashpot integrator (default: [spring_dashpot] integrator)", flag="--integrator"),
         Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",
-               init=False),
+               init=False, bounds=Bounds(10.0, 1e4)),
     )
 
     @classmethod
@@ -309,10 +310,15 @@ class SpringDashpotEngine(Engine):
         brought down to the nearest step that lands on ``t_end``."""
         if options["dt"] != "auto":
             return float(options["dt"]), "[spring_dashpot] dt"
-        step = scene.contact_duration() / options["steps_per_contact"]
+        t_c, n = scene.contact_duration(), options["steps_per_contact"]
+        if not math.isfinite(t_c):  # over-damped: no rebound, so resolve the undamped half period
+            t_c = math.pi / math.sqrt(scene.stiffness / (float(scene.mass.min()) / 2))
+        step = t_c / n
         if t_end is not None and 0 < step < t_end:
             step = t_end / math.ceil(t_end / step)
-        return step, "[spring_dashpot] dt (auto: t_c/steps_per_contact)"
+        # Named by the keys that set it: a message about this dt is about them.
+        return step, (f"[spring_dashpot] steps_per_contact (dt = \"auto\": t_c/{n:g}, "
+                      f"t_c {t_c:.3g} s from [contact] stiffness)")
 
     @classmethod
     def stability_limits(cls, scene, options: dict) -> Limits:

@@ -53,9 +53,10 @@ def _range(item: str) -> list[float]:
         raise ValueError(f"range {item!r}: STEP must be positive")
     if end < start:
         raise ValueError(f"range {item!r}: END must not be below START")
-    count = int(math.floor((end - start) / step * (1 + 1e-12) + 1e-9)) + 1
-    if count > 10000:
-        raise ValueError(f"range {item!r} has {count} points (at most 10000)")
+    span = (end - start) / step  # a float first: it may be huge, or infinite
+    if not span < 10000:
+        raise ValueError(f"range {item!r} has {span + 1:.3g} points (at most 10000)")
+    count = int(math.floor(span * (1 + 1e-12) + 1e-9)) + 1
     # Round off the float error of start + i·step at 12 significant digits of
     # the range's scale, so that sub-m/s (or 1e-6 m/s) steps keep every point.
     digits = 11 - math.floor(math.log10(max(abs(start), abs(end), step)))
@@ -128,6 +129,9 @@ def ergun_fit(velocities, pressure_drops) -> tuple[float, float]:
     dp = np.asarray(pressure_drops, dtype=float)
     if len(u) == 0 or not np.any(u):
         return 0.0, 0.0
+    u2 = u * u
+    if not u @ u > 0:
+        return 0.0, 0.0  # velocities so small that their squares underflow: nothing to fit
     line = (max(0.0, float(u @ dp / (u @ u))), 0.0)
     if len(u) < 3:
         return line
@@ -136,8 +140,7 @@ def ergun_fit(velocities, pressure_drops) -> tuple[float, float]:
     if a >= 0 and b >= 0:
         return float(a), float(b)
     # The constrained optimum of two coefficients lies on an edge: one of them is zero.
-    u2 = u * u
-    square = (0.0, max(0.0, float(u2 @ dp / (u2 @ u2))))
+    square = (0.0, max(0.0, float(u2 @ dp / (u2 @ u2)))) if u2 @ u2 > 0 else (0.0, 0.0)
     return min(line, square, key=lambda ab: float(np.sum((ab[0] * u + ab[1] * u2 - dp) ** 2)))
 
 

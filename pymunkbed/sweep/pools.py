@@ -4,10 +4,13 @@ Both take a :class:`~pymunkbed.sweep.points._Job` and return a future of
 
 from __future__ import annotations
 
+import multiprocessing
+import queue
 import signal
 from concurrent.futures import ProcessPoolExecutor
 
 from .. import __version__
+from . import points
 from .points import _Job, run_point
 
 #: What ``pip install`` line makes ``--scheduler`` work.
@@ -19,10 +22,11 @@ class SchedulerError(RuntimeError):
     scheduler does not answer, or its workers cannot run this pymunkbed."""
 
 
-def _ignore_sigint() -> None:
+def _init_worker(progress) -> None:
     # Workers leave Ctrl-C to the parent, which stops them; a point is either
     # finished (point.json written) or not, never half-written.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    points.PROGRESS_QUEUE = progress
 
 
 def _worker_version() -> str:
@@ -31,13 +35,25 @@ def _worker_version() -> str:
 
 
 class _LocalPool:
-    """Points in local worker processes."""
+    """Points in local worker processes, which tell their steps to a queue as they go."""
+
+    persist = True  # points run in their own folders: the workers share this filesystem
 
     def __init__(self, workers: int):
-        self.executor = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint)
+        self.queue = multiprocessing.get_context().Queue()
+        self.executor = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(self.queue,))
 
     def submit(self, job: _Job):
         return self.executor.submit(run_point, job)
+
+    def progress(self) -> list[tuple[str, int]]:
+        """(point key, steps done) told by the running points since the last call."""
+        out = []
+        while True:
+            try:
+                out.append(self.queue.get_nowait())
+            except (queue.Empty, OSError, ValueError):
+                return out
 
     def close(self) -> None:
         self.executor.shutdown()
@@ -56,7 +72,12 @@ class _LocalPool:
 
 class _DaskPool:
     """Points on a Dask distributed cluster: ``scheduler`` is its address, or a
-    ``distributed.Client`` (left open at the end). ``timeout`` (s) bounds the connection."""
+    ``distributed.Client`` (left open at the end). ``timeout`` (s) bounds the connection.
+    A point there runs in a scratch folder on its worker (no shared filesystem is
+    assumed): it cannot resume from a checkpoint, and tells its progress only when
+    it finishes."""
+
+    persist = False
 
     def __init__(self, scheduler, timeout: float = 10.0):
         try:
@@ -98,6 +119,9 @@ class _DaskPool:
 
     def threads(self) -> int:
         return sum(self.client.nthreads().values())
+
+    def progress(self) -> list[tuple[str, int]]:
+        return []
 
     def submit(self, job: _Job):
         return self.executor.submit(run_point, job)

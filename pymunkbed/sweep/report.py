@@ -15,7 +15,7 @@ from typing import Callable
 from .. import __version__
 from ..drag import archimedes_number, wen_yu_u_mf
 from ..results import write_atomic, write_json
-from ..runner import StabilityWarning, choose_engine, prepare
+from ..runner import MAX_STEPS, StabilityWarning, choose_engine, prepare
 from ..scenario import Scenario, ScenarioError
 from ..scene import packed_mean_height
 from .analysis import (OFF_LINE, PAPER, PLATEAU_BAND, REFINE_TOLERANCE, RISING_FRACTION, bracket, criterion_text,
@@ -71,14 +71,17 @@ class _Fluid:
     velocity (m/s), the jobs still to run, sweep.csv and sweep.json."""
 
     def __init__(self, scenario, fluid, t_end, dt, engine, root: Path, substeps=None, unsafe=False,
-                 on_warning: Callable[[str], None] | None = None):
+                 on_warning: Callable[[str], None] | None = None, dump=None, checkpoint_every=None,
+                 persist: bool = False, max_steps=MAX_STEPS):
         self.scenario, self.fluid, self.t_end, self.dt, self.engine = scenario, fluid, t_end, dt, engine
         self.substeps, self.unsafe, self.on_warning, self.warned = substeps, bool(unsafe), on_warning, False
+        self.dump, self.checkpoint_every, self.persist, self.max_steps = dump, checkpoint_every, persist, max_steps
         self.folder = root / fluid
         self.points_dir = self.folder / "points"
         # The bed at rest: bad inputs raise here; its v_t and bed weight go in the report.
         self.scene = self._prepare(0.0).scene
         self.step = _run_step(scenario, self.scene, engine, dt)
+        self.steps = int(round(t_end / self.step))  # of each point: what the progress counts
         p = scenario.particles
         self.diameter = p.diameter
         self.packed = packed_mean_height(p.count, scenario.box.width, p.diameter)
@@ -95,13 +98,15 @@ class _Fluid:
         if velocity in self.points:
             return None
         n_sub = self.check(velocity)
-        key = point_key(self.scenario, self.fluid, velocity, self.t_end, self.step, self.engine, n_sub, self.unsafe)
+        key = point_key(self.scenario, self.fluid, velocity, self.t_end, self.step, self.engine, n_sub, self.unsafe,
+                        self.dump)
         folder = self.points_dir / f"v{velocity:.10g}_{key}"
         if not force and self._reuse(folder, key, kind):
             return None
         (folder / "point.json").unlink(missing_ok=True)  # it is run again: not finished until rewritten
         return _Job(self.scenario, self.fluid, velocity, self.t_end, self.step, self.engine, key,
-                    str(folder), kind, n_sub, self.unsafe)
+                    str(folder), kind, n_sub, self.unsafe, self.steps, self.dump, self.checkpoint_every,
+                    self.persist)
 
     def _reuse(self, folder: Path, key: str, kind: str) -> bool:
         """Take the finished point in ``folder`` if its key is ``key``."""
@@ -119,7 +124,7 @@ class _Fluid:
     def _prepare(self, velocity: float):
         # unsafe=True: prepare returns the refusal rather than raising it; check() decides.
         return prepare(self.scenario, self.fluid, velocity, t_end=self.t_end, dt=self.dt, engine=self.engine,
-                       substeps=self.substeps, unsafe=True, on_warning=_ignore)
+                       substeps=self.substeps, unsafe=True, on_warning=_ignore, max_steps=self.max_steps)
 
     def check(self, velocity: float) -> int:
         """The stability check of :func:`pymunkbed.runner.run`, here in the parent
@@ -174,13 +179,14 @@ class _Fluid:
         # Bytes, so the csv module's \r\n line ends are written as they are.
         write_atomic(self.folder / "sweep.csv", buf.getvalue().encode())
 
-    def write_report(self, refined: bool, complete: bool) -> dict:
-        rep = self.report(refined, complete)
+    def write_report(self, refined: bool, complete: bool, figures: dict | None = None) -> dict:
+        rep = self.report(refined, complete, figures)
         write_json(self.folder / "sweep.json", rep)
         return rep
 
-    def report(self, refined: bool, complete: bool) -> dict:
-        """What sweep.json holds (its keys in this order)."""
+    def report(self, refined: bool, complete: bool, figures: dict | None = None) -> dict:
+        """What sweep.json holds (its keys in this order). ``figures`` says which of
+        the fluid's figures exist: ``{"status": ..., "files": [...]}``."""
         pts = self.sorted_points()
         lo, hi = bracket(pts)
         # A point whose run failed (a particle lost or non-finite) says nothing about
@@ -199,6 +205,7 @@ class _Fluid:
                              for q in pts if q["fluidized"] is not None),
             "refined": refined,
             "complete": complete,
+            "figures": figures or {"status": "not drawn: the sweep stopped before its figures", "files": []},
             "failed_points": failed,
             **self._pressure(pts),
             **self._references(),

@@ -4,12 +4,14 @@ pool of workers, every point written as it finishes."""
 from __future__ import annotations
 
 import os
+import warnings
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
 from pathlib import Path
 from typing import Callable
 
-from .. import __version__
+from .. import __version__, trajectory
+from ..runner import MAX_STEPS
 from ..scenario import Scenario, ScenarioError
 from .analysis import REFINE_MAX_ROUNDS
 from .points import _Job, _write_point
@@ -35,6 +37,9 @@ def sweep(
     figures: bool = True,
     progress: Callable[[int, int], None] | None = None,
     on_warning: Callable[[str], None] | None = None,
+    dump: float | None = None,
+    checkpoint_every: float | None = None,
+    max_steps: float = MAX_STEPS,
 ) -> dict[str, SweepResult]:
     """Sweep every fluid over ``velocities`` (m/s; default ``[flow] velocities``)
     and return a :class:`SweepResult` per fluid. ``t_end`` and ``dt`` are in s.
@@ -51,25 +56,43 @@ def sweep(
     points at a time, until it is narrower than 0.1 % of u_mf. ``force``
     recomputes finished points. ``figures`` draws bed_height.png,
     snapshots.png and pressure_drop.png per fluid, and fluids.png in ``out``
-    when there are several. ``progress(done, total)`` counts points.
-    Raises :class:`SchedulerError` when the scheduler cannot be used.
+    when there are several; sweep.json says which exist. ``progress(done,
+    total)`` counts steps of dt over all points, and moves within a point as it
+    runs on local workers (on Dask, as each point finishes).
+
+    ``dump`` (s) writes each point's trajectory into its folder (see
+    :func:`pymunkbed.runner.run`). ``checkpoint_every`` (s) checkpoints each point
+    on local workers in its folder's ``partial/``, so that the same sweep run
+    again resumes a killed point from its last checkpoint; points on a Dask
+    cluster restart instead. A point of more than ``max_steps`` engine steps is
+    refused before any runs. Raises :class:`SchedulerError` when the scheduler
+    cannot be used.
     """
     names = _fluid_names(scenario, fluids)
     grid = tuple(sorted(set(float(v) for v in (velocities if velocities else scenario.velocities))))
     t_end = scenario.t_end if t_end is None else float(t_end)
     if not t_end > 0:
         raise ScenarioError(f"{scenario.source}: [run] t_end: must be positive, got {t_end!r}")
+    if dump is not None:
+        trajectory.require()
     engine = engine or scenario.engine
     root = Path(out)
+    persist = scheduler is None  # local workers share this filesystem; Dask workers may not
+    if not persist and checkpoint_every is not None:
+        (on_warning or (lambda m: warnings.warn(m, stacklevel=3)))(
+            "--checkpoint-every: points on a Dask cluster run in scratch folders on their workers, so a "
+            "killed point restarts there instead of resuming")
+        checkpoint_every = None
     # Every fluid and grid point is checked (and finished points reused) before a pool starts.
-    states = {name: _Fluid(scenario, name, t_end, dt, engine, root, substeps, unsafe, on_warning) for name in names}
+    states = {name: _Fluid(scenario, name, t_end, dt, engine, root, substeps, unsafe, on_warning, dump,
+                           checkpoint_every, persist, max_steps) for name in names}
     jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
     pool, workers = _pool(scheduler, workers, refine, len(jobs))
 
     for st in states.values():
         st.points_dir.mkdir(parents=True, exist_ok=True)
-    total = len(grid) * len(states)
-    count = _Progress(progress, total - len(jobs), total)
+    total = sum(st.steps for st in states.values()) * len(grid)
+    count = _Progress(progress, total - sum(j.steps for j in jobs), total)
     try:
         for st in states.values():
             st.write_csv()
@@ -80,11 +103,15 @@ def sweep(
                 if not new:
                     break
                 pending = {pool.submit(j): j for j in new}
-                count.more(len(new))
-            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+                count.more(sum(j.steps for j in new))
+            # Wake every half second to pass on the running points' steps.
+            finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
+            for key, done in pool.progress():
+                count.running(key, done)
             for fut in finished:
-                _finish(states, pending.pop(fut), fut)
-                count.one_done()
+                job = pending.pop(fut)
+                _finish(states, job, fut)
+                count.finished(job)
     except BaseException as err:
         if _stopped(err):
             # What finished is on disk; say so in the report.
@@ -96,13 +123,27 @@ def sweep(
     pool.close()
 
     results = {}
+    # sweep.json says which figures exist at every moment, a kill included.
+    status = {"status": "being drawn", "files": []} if figures else {"status": "not drawn (figures=False)",
+                                                                       "files": []}
     for name, st in states.items():
-        rep = st.write_report(refine, complete=True)
+        rep = st.write_report(refine, complete=True, figures=status)
         results[name] = SweepResult(name, st.folder, st.sorted_points(), rep, st.computed, st.reused, scenario)
     if figures:
         from .figures import write_figures  # matplotlib, only when drawing
 
-        write_figures(results, root)
+        try:
+            paths = write_figures(results, root)
+        except KeyboardInterrupt:
+            for st in states.values():
+                drawn = sorted(p.name for p in st.folder.glob("*.png"))
+                st.write_report(refine, complete=True, figures={
+                    "status": "interrupted while drawing: only these were written", "files": drawn})
+            raise
+        for name, st in states.items():
+            files = [p.name for p in paths if p.parent == st.folder]
+            results[name].report = st.write_report(refine, complete=True,
+                                                   figures={"status": "drawn", "files": files})
     return results
 
 
@@ -164,20 +205,27 @@ def _stopped(err: BaseException) -> bool:
 
 
 class _Progress:
-    """Points ``done`` of ``total``, told to ``callback(done, total)`` at every change."""
+    """Steps ``done`` of ``total`` over all points, finished points and running ones,
+    told to ``callback(done, total)`` at every change."""
 
     def __init__(self, callback: Callable[[int, int], None] | None, done: int, total: int):
         self.callback, self.done, self.total = callback, done, total
+        self._running: dict[str, int] = {}  # point key → its steps done so far
         self._tell()
 
-    def more(self, n: int) -> None:
-        self.total += n
+    def more(self, steps: int) -> None:
+        self.total += steps
         self._tell()
 
-    def one_done(self) -> None:
-        self.done += 1
+    def running(self, key: str, done: int) -> None:
+        self._running[key] = done
+        self._tell()
+
+    def finished(self, job) -> None:
+        self._running.pop(job.key, None)
+        self.done += job.steps
         self._tell()
 
     def _tell(self) -> None:
         if self.callback:
-            self.callback(self.done, self.total)
+            self.callback(self.done + sum(self._running.values()), self.total)

@@ -17,7 +17,7 @@ from matplotlib.animation import PillowWriter
 
 from . import metrics
 from .plotting import draw_bed, plt
-from .runner import prepare
+from .runner import MAX_STEPS, prepare
 from .scenario import Scenario
 from .simulation import Reporter
 
@@ -67,6 +67,7 @@ def animate(
     substeps: int | str | None = None,
     unsafe: bool = False,
     on_warning: Callable[[str], None] | None = None,
+    max_steps: float = MAX_STEPS,
     **options,
 ) -> dict:
     """Write a GIF of ``frames`` evenly spaced states from t = 0 to ``t_end`` (s).
@@ -75,7 +76,7 @@ def animate(
     ``options`` are the engine's own, as for :func:`pymunkbed.runner.run`."""
     # The same input and stability checks as a run: an unstable scene is refused here too.
     prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps,
-                   unsafe=unsafe, on_warning=on_warning, **options)
+                   unsafe=unsafe, on_warning=on_warning, max_steps=max_steps, **options)
     scene, step = prep.scene, prep.dt
     frames = max(2, int(frames))
     steps = int(round(prep.t_end / step))

@@ -137,6 +137,9 @@ def test_undecodable_and_bom_files(tmp_path):
 
 def test_tiny_particles_do_not_hang_the_lattice():
     # A 1e-9 m particle in the paper's box: 1.5e8 sites a row; only the 90 needed are built.
-    sc = load_scenario(overrides=["particles.diameter=1e-9"])
+    from pymunkbed.scenario import ScenarioWarning
+
+    with pytest.warns(ScenarioWarning, match=r"\[particles\] diameter: 1e-09 m is outside its physical range"):
+        sc = load_scenario(overrides=["particles.diameter=1e-9"])
     from pymunkbed import build_scene
     assert build_scene(sc).positions.shape == (90, 2)

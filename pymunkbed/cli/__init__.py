@@ -33,9 +33,9 @@ class _OneLineErrors(click.Group):
         except click.ClickException as err:
             err.show()
             sys.exit(err.exit_code)
-        except click.exceptions.Abort:
-            click.echo("Aborted!", err=True)
-            sys.exit(1)
+        except click.exceptions.Abort:  # Ctrl-C (click turns KeyboardInterrupt into Abort)
+            click.echo("Interrupted.", err=True)
+            sys.exit(130)
         except OSError as err:  # an --out folder that cannot be made, a full disk: say which file
             click.echo(f"Error: {err.filename or ''}: cannot write ({err.strerror or err})", err=True)
             sys.exit(2)

@@ -7,8 +7,8 @@ import sys
 import click
 
 from ..animate import animate
-from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
-                      set_option, t_end_option, velocity_option)
+from .options import (BadInput, bad_input, dt_option, engine_option, load, max_steps_option, progress_bar,
+                      scenario_argument, set_option, t_end_option, velocity_option)
 from .run import substeps_option, unsafe_option
 
 
@@ -24,19 +24,21 @@ from .run import substeps_option, unsafe_option
               help="The GIF file to write.")
 @substeps_option
 @unsafe_option
+@max_steps_option
 @set_option
-def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, substeps, unsafe, assignments):
+def animate_command(scenario, fluid, velocity, t_end, dt, engine, frames, out, substeps, unsafe, max_steps,
+                    assignments):
     """Write a GIF of one run of SCENARIO (default the paper's Table 1) at one fluid velocity."""
     sc = load(scenario, assignments)
     if t_end is not None and not t_end > 0:
         raise BadInput(f"--t-end: must be positive, got {t_end!r}")
     if not str(out).lower().endswith(".gif"):
         raise BadInput(f"--out: must name a .gif file, got {out!r}")
-    update, close = progress_bar("frames")
+    update, close = progress_bar("animate", unit="frames")
     with bad_input():
         try:
             info = animate(sc, fluid, velocity, t_end=t_end, dt=dt, engine=engine, frames=frames, out=out,
-                           progress=update, substeps=substeps, unsafe=unsafe,
+                           progress=update, substeps=substeps, unsafe=unsafe, max_steps=max_steps,
                            on_warning=lambda m: click.echo(f"warning: {m}", err=True))
         finally:
             close()

@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..bench import DEFAULT_NS, bench, table
-from .options import EngineName, finite
+from .options import EngineName, finite, shown
 
 
 @click.command("bench")
@@ -21,4 +21,4 @@ def bench_command(engines, ns, seconds, out):
 
     result = bench(engines or None, ns or DEFAULT_NS, seconds, out, progress)
     click.echo(table(result))
-    click.echo(f"wrote {out}/bench.json")
+    click.echo(f"wrote {shown(out, 'bench.json')}")

@@ -7,11 +7,10 @@ import sys
 
 import click
 
-from ..runner import choose_engine, stability_check
-from ..scene import build_scene
+from ..runner import cost_line, estimate, prepare
 from ..stability import binding, largest_safe_dt
-from .options import (bad_input, dt_option, engine_flags, engine_option, load, own_options, scenario_argument,
-                      set_option, velocity_option)
+from .options import (bad_input, dt_option, engine_flags, engine_option, load, max_steps_option, own_options,
+                      scenario_argument, set_option, t_end_option, velocity_option)
 from .run import substeps_option
 
 
@@ -22,19 +21,23 @@ from .run import substeps_option
 @engine_option
 @engine_flags
 @dt_option
+@t_end_option
 @substeps_option
+@max_steps_option
 @set_option
-def check_command(scenario, fluid, velocity, engine, engine_options, dt, substeps, assignments):
-    """Print SCENARIO's time scales, one per line, and the limit that binds.
+def check_command(scenario, fluid, velocity, engine, engine_options, dt, t_end, substeps, max_steps, assignments):
+    """Print SCENARIO's time scales, one per line, the limit that binds, and the
+    run's steps with its wall time estimated from a short timing of the scene.
 
     Exit status 0 if `pymunkbed run` would accept the settings, 2 if it would refuse them.
     """
     sc = load(scenario, assignments)
     options = own_options(engine_options, engine or sc.engine)
     with bad_input():
-        scene = build_scene(sc, fluid, velocity)
-        choice = choose_engine(sc, scene, engine, dt, options=options)
-        n, findings, refused = stability_check(sc, scene, choice, substeps)
+        # unsafe=True: the refusal comes back to be printed below the time scales.
+        prep = prepare(sc, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps, unsafe=True,
+                       on_warning=lambda m: None, max_steps=max_steps, **options)
+    scene, choice, n, findings, refused = prep.scene, prep.choice, prep.substeps, prep.findings, prep.refused
     fl = scene.fluid
     step = choice.dt
     sub = f", {n} substeps of {step / n:.3g} s" if n > 1 else ""
@@ -53,4 +56,6 @@ def check_command(scenario, fluid, velocity, engine, engine_options, dt, substep
     if refused:
         click.echo(f"Error: {refused}", err=True)
         sys.exit(2)
+    with bad_input():
+        click.echo(cost_line(prep, *estimate(prep)))
     click.echo("safe")

@@ -4,13 +4,20 @@ from __future__ import annotations
 
 import functools
 import math
+import os
 import sys
+import time
+import warnings
 from contextlib import contextmanager
 
 import click
 
 from .. import engines
-from ..scenario import ScenarioError, load_scenario
+from ..runner import MAX_STEPS
+from ..scenario import ScenarioError, ScenarioWarning, load_scenario
+
+#: Seconds between progress lines when stderr is not a terminal (a pipe, a log file).
+PROGRESS_EVERY = 10.0
 
 
 class BadInput(click.ClickException):
@@ -55,6 +62,34 @@ velocity_option = click.option("--velocity", type=float, callback=finite,
                                help="Upward fluid velocity, m/s (default: [flow] velocity).")
 seed_option = click.option("--seed", type=click.IntRange(min=0),
                            help="Seed of the random packing (default: [particles] seed).")
+
+
+def _count(ctx, param, value):
+    """A count given as 1e9 or 1000000000."""
+    if value is None:
+        return None
+    try:
+        n = float(value)
+    except ValueError:
+        n = math.nan
+    if not (math.isfinite(n) and n >= 1):
+        raise click.BadParameter(f"must be a number of at least 1, got {value!r}")
+    return n
+
+
+max_steps_option = click.option("--max-steps", callback=_count, default=f"{MAX_STEPS:g}", show_default=True,
+                                metavar="N", help="Refuse a run of more engine steps than this (t_end / dt x substeps).")
+dump_option = click.option("--dump", type=float, callback=positive, metavar="EVERY",
+                           help="Write the trajectory every EVERY s of bed time: trajectory.extxyz (OVITO, ASE) and "
+                                "trajectory.xdmf with trajectory.h5 (ParaView); needs pip install 'pymunkbed[io]'.")
+checkpoint_option = click.option("--checkpoint-every", type=float, callback=positive,
+                                 metavar="T", help="Write checkpoint.npz every T s of bed time (rounded up to whole "
+                                                   "sample intervals), from which --resume continues a killed run.")
+
+
+def shown(folder, *names: str) -> str:
+    """``folder/first, second, …`` as a user reads it (no leading "/" for --out '')."""
+    return ", ".join([os.path.join(str(folder), names[0]), *names[1:]])
 class EngineName(click.ParamType):
     """An engine's name, checked against the registry when the command runs (so an
     engine registered after import, or through an entry point, is accepted)."""
@@ -117,16 +152,25 @@ def own_options(engine_options: dict, engine: str) -> dict:
 
 
 def load(scenario: str | None, assignments: tuple[str, ...]):
-    """The scenario (default: the embedded paper.toml) with ``--set`` applied."""
-    with bad_input():
-        return load_scenario(scenario, assignments)
+    """The scenario (default: the embedded paper.toml) with ``--set`` applied; each
+    value outside its physical range is a one-line warning on stderr."""
+    with bad_input(), warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", ScenarioWarning)
+        sc = load_scenario(scenario, assignments)
+    for w in caught:
+        if issubclass(w.category, ScenarioWarning):
+            click.echo(f"Warning: {w.message}", err=True)
+        else:
+            warnings.warn_explicit(w.message, w.category, w.filename, w.lineno)
+    return sc
 
 
-def progress_bar(label: str, length: int = 1000):
-    """A progress bar on a terminal, nothing otherwise. Returns ``(update, close)``;
-    ``update(done, total)`` moves it to the fraction done/total."""
+def progress_bar(label: str, length: int = 1000, unit: str = "steps"):
+    """A progress bar on a terminal; elsewhere (a pipe, a log file) a line every
+    :data:`PROGRESS_EVERY` s with the percent done, the rate in ``unit``/s and the
+    ETA. Returns ``(update, close)``; ``update(done, total)`` reports done of total."""
     if not sys.stderr.isatty():
-        return (lambda done, total: None), (lambda: None)
+        return _progress_lines(label, unit), (lambda: None)
     bar = click.progressbar(length=length, label=label, file=sys.stderr, show_eta=True)
     bar.__enter__()
     state = {"at": 0}
@@ -137,3 +181,32 @@ def progress_bar(label: str, length: int = 1000):
         state["at"] = at
 
     return update, (lambda: bar.__exit__(None, None, None))
+
+
+def _progress_lines(label: str, unit: str):
+    first: list = []  # (time, done) at the first report: the rate leaves out the start-up
+    last = [time.monotonic()]
+
+    def update(done, total):
+        now = time.monotonic()
+        if not first:
+            first.append((now, done))
+        if now - last[0] < PROGRESS_EVERY or total <= 0:
+            return
+        last[0] = now
+        t0, d0 = first[0]
+        rate = (done - d0) / (now - t0) if now > t0 else 0.0
+        eta = _duration((total - done) / rate) if rate > 0 else "unknown"
+        click.echo(f"{label}: {100 * done / total:.0f}% ({done:,.0f}/{total:,.0f} {unit}), {rate:.3g} {unit}/s, "
+                   f"ETA {eta}", err=True)
+
+    return update
+
+
+def _duration(seconds: float) -> str:
+    if seconds < 90:
+        return f"{seconds:.0f} s"
+    if seconds < 5400:
+        return f"{seconds / 60:.0f} min"
+    return f"{seconds / 3600:.1f} h"
+

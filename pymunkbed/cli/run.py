@@ -2,13 +2,19 @@
 
 from __future__ import annotations
 
+import os
 import sys
 
 import click
+from click.core import ParameterSource
 
-from ..runner import one_line, run
-from .options import (bad_input, dt_option, engine_flags, engine_option, load, own_options, progress_bar,
-                      scenario_argument, seed_option, set_option, t_end_option, velocity_option)
+from .. import trajectory
+from ..checkpoint import CHECKPOINT
+from ..runner import cost_line, estimate, one_line, prepare, resume, run_prepared
+from ..trajectory import EXTXYZ, HDF5, XDMF
+from .options import (BadInput, bad_input, checkpoint_option, dt_option, dump_option, engine_flags, engine_option,
+                      load, max_steps_option, own_options, progress_bar, scenario_argument, seed_option, set_option,
+                      shown, t_end_option, velocity_option)
 
 
 def _substeps(ctx, param, value):
@@ -46,27 +52,64 @@ unsafe_option = click.option(
 @unsafe_option
 @click.option("--out", type=click.Path(file_okay=False), default="runs/run", show_default=True,
               help="Folder for summary.json, timeseries.csv and snapshot.png.")
+@dump_option
+@checkpoint_option
+@click.option("--resume", "resume_dir", type=click.Path(file_okay=False), metavar="DIR",
+              help="Continue the run in DIR from its last checkpoint; its settings come from the checkpoint.")
+@max_steps_option
 @set_option
-def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, engine_options, substeps, unsafe, out,
-                assignments):
+def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, engine_options, substeps, unsafe, out, dump,
+                checkpoint_every, resume_dir, max_steps, assignments):
     """Run one scene: SCENARIO (a TOML file; default the paper's Table 1) at one fluid velocity.
 
     Settings that would be unstable or tunnel are refused (exit status 2) unless
-    --substeps or --unsafe is given; `pymunkbed check` shows the limits."""
+    --substeps or --unsafe is given; `pymunkbed check` shows the limits. Before it
+    starts, the run states its steps and an estimated wall time."""
+    warn = lambda m: click.echo(f"Warning: {m}", err=True)  # noqa: E731
+    if resume_dir is not None:
+        ctx = click.get_current_context()
+        given = [p.opts[0] if p.opts else p.name for p in ctx.command.params
+                 if p.name not in ("resume_dir",) and ctx.get_parameter_source(p.name) == ParameterSource.COMMANDLINE]
+        if given or engine_options:
+            raise BadInput(f"--resume: the run's settings come from its checkpoint; drop "
+                           f"{', '.join(given + list(engine_options))}")
+        update, close = progress_bar(f"resume {resume_dir}")
+        with bad_input():
+            try:
+                result = resume(resume_dir, progress=update, on_warning=warn)
+            finally:
+                close()
+        return _report(result, resume_dir)
     sc = load(scenario, assignments)
     options = own_options(engine_options, engine or sc.engine)
-    t = sc.t_end if t_end is None else t_end
-    v = sc.default_velocity if velocity is None else velocity
-    update, close = progress_bar(f"{fluid or sc.default_fluid} v_f={v:g} m/s")
+    with bad_input():
+        prep = prepare(sc, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, substeps=substeps,
+                       unsafe=unsafe, on_warning=warn, max_steps=max_steps, **options)
+        if dump is not None:
+            trajectory.require()
+    os.makedirs(out or ".", exist_ok=True)  # an unwritable --out fails now, before the estimate
+    with bad_input():
+        click.echo(cost_line(prep, *estimate(prep)), err=True)
+    fl = prep.scene.fluid
+    update, close = progress_bar(f"{fl.name} v_f={prep.scene.fluid_velocity:g} m/s" if fl else "no fluid")
     with bad_input():
         try:
-            result = run(sc, fluid, velocity, t_end=t, dt=dt, seed=seed, engine=engine, out=out,
-                         progress=update, substeps=substeps, unsafe=unsafe,
-                         on_warning=lambda m: click.echo(f"Warning: {m}", err=True), **options)
+            result = run_prepared(prep, out=out, progress=update, dump=dump, checkpoint_every=checkpoint_every)
+        except KeyboardInterrupt:
+            click.echo(f"Interrupted: {shown(out, 'summary.json')} says what was written", err=True)
+            sys.exit(130)
         finally:
             close()
+    _report(result, out)
+
+
+def _report(result, out) -> None:
+    """The run's line, what it wrote, and its exit status (1 failed, 130 interrupted)."""
     click.echo(one_line(result.summary))
-    click.echo(f"wrote {out}/summary.json, timeseries.csv, snapshot.png")
+    names = ["summary.json", "timeseries.csv"]
+    names += [n for n in ("snapshot.png", EXTXYZ, XDMF, HDF5, CHECKPOINT) if os.path.exists(os.path.join(out, n))]
+    click.echo(f"wrote {shown(out, *names)}")
+    if result.summary["status"] == "interrupted":
+        sys.exit(130)
     if not result.ok:
         sys.exit(1)
-

@@ -7,8 +7,8 @@ import sys
 import click
 
 from ..sweep import SchedulerError, comparison_text, parse_velocities, sweep, table
-from .options import (BadInput, bad_input, dt_option, engine_option, load, progress_bar, scenario_argument,
-                      set_option, t_end_option)
+from .options import (BadInput, bad_input, checkpoint_option, dt_option, dump_option, engine_option, load,
+                      max_steps_option, progress_bar, scenario_argument, set_option, shown, t_end_option)
 from .run import substeps_option, unsafe_option
 
 
@@ -41,41 +41,47 @@ def _velocities(ctx, param, value):
               help="Folder for the results, one subfolder per fluid; finished points there are reused.")
 @click.option("--refine", is_flag=True, help="Bisect the u_mf bracket until it is narrower than 0.1 %.")
 @click.option("--force", is_flag=True, help="Recompute points even when finished ones exist.")
+@dump_option
+@checkpoint_option
+@max_steps_option
 @set_option
 def sweep_command(scenario, fluids, velocities, t_end, dt, engine, substeps, unsafe, workers, scheduler, out,
-                  refine, force, assignments):
+                  refine, force, dump, checkpoint_every, max_steps, assignments):
     """Sweep the fluid velocity and find the minimum fluidization velocity u_mf.
 
     Each velocity is one run (in its own worker process, or on a Dask cluster with
     --scheduler) of SCENARIO (a TOML file; default the paper's Table 1). u_mf is
     found from the bed height and, as a laboratory does, from the pressure drop.
     Writes OUT/FLUID/sweep.csv, sweep.json, bed_height.png, snapshots.png and
-    pressure_drop.png, and OUT/fluids.png for several fluids.
+    pressure_drop.png, and OUT/fluids.png for several fluids. With --dump each
+    point's folder gets its trajectory; with --checkpoint-every the same command,
+    run again after a kill, resumes each unfinished point from its last checkpoint.
     """
     sc = load(scenario, assignments)
     if t_end is not None and not t_end > 0:
         raise BadInput(f"--t-end: must be positive, got {t_end!r}")
     if dt is not None and not dt > 0:
         raise BadInput(f"--dt: must be positive, got {dt!r}")
-    update, close = progress_bar("sweep points")
+    update, close = progress_bar("sweep")
     with bad_input():
         try:
             results = sweep(sc, list(fluids) or None, velocities, t_end=t_end, dt=dt, engine=engine,
                             substeps=substeps, unsafe=unsafe, workers=workers, scheduler=scheduler, out=out,
                             refine=refine, force=force, progress=update,
-                            on_warning=lambda m: click.echo(f"Warning: {m}", err=True))
+                            on_warning=lambda m: click.echo(f"Warning: {m}", err=True), dump=dump,
+                            checkpoint_every=checkpoint_every, max_steps=max_steps)
         except SchedulerError as err:
             raise BadInput(f"--scheduler {scheduler}: {err}") from None
         finally:
             close()
     for res in results.values():
         click.echo(table(res))
-        click.echo(f"wrote {res.folder}/sweep.csv, sweep.json, bed_height.png, snapshots.png, pressure_drop.png")
+        click.echo(f"wrote {shown(res.folder, 'sweep.csv', 'sweep.json', *res.report['figures']['files'])}")
     if len(results) > 1:
         text = comparison_text(results)
         if text:
             click.echo(text)
-        click.echo(f"wrote {out}/fluids.png")
+        click.echo(f"wrote {shown(out, 'fluids.png')}")
     failed = [(name, f) for name, res in results.items() for f in res.report["failed_points"]]
     for name, f in failed:
         click.echo(f"FAILED point: {name} v_f={f['fluid_velocity']:g} m/s: {f['reason']}", err=True)

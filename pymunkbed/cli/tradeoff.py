@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import click
 
-from .options import bad_input, finite, load, progress_bar, scenario_argument, set_option
+from .options import bad_input, finite, load, progress_bar, scenario_argument, set_option, shown
 
 
 @click.command("tradeoff")
@@ -23,12 +23,12 @@ def tradeoff_command(scenario, quick, tolerance, out, assignments):
     from ..tradeoff import table, tradeoff  # local import: numba compiles on first use
 
     sc = load(scenario, assignments)
-    update, close = progress_bar("tradeoff")
+    update, close = progress_bar("tradeoff", unit="settings")
     try:
         with bad_input():
             result = tradeoff(sc, quick=quick, tolerance=tolerance, out=out, progress=update)
     finally:
         close()
     click.echo(table(result))
-    click.echo(f"wrote {out}/tradeoff.csv, tradeoff.json, tradeoff.md, tradeoff.png "
+    click.echo(f"wrote {shown(out, 'tradeoff.csv', 'tradeoff.json', 'tradeoff.md', 'tradeoff.png')} "
                f"({result['total_wall_s']:.1f} s)")

@@ -6,6 +6,8 @@ import sys
 
 import click
 
+from .options import shown
+
 
 @click.command("validate")
 @click.option("--quick", is_flag=True, help="Shorter runs and fewer cases (about a few seconds).")
@@ -24,7 +26,7 @@ def validate_command(quick, out):
             r["mode"], f"{r['mode']} tol {r['tolerance']:.3g}")
         click.echo(f"{mark} {r['case']:<36} {r['engine']:<15} measured {r['measured']:.6g} "
                    f"expected {r['expected']:.6g} ({rule})")
-    click.echo(f"{len(checks) - len(failed)}/{len(checks)} checks passed; wrote {out}/validate.md, "
+    click.echo(f"{len(checks) - len(failed)}/{len(checks)} checks passed; wrote {shown(out, 'validate.md')}, "
                f"validate.json, validate.png, validate_beds.png")
     if failed:
         sys.exit(1)

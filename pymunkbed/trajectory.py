@@ -221,6 +221,7 @@ class _Files:
         self._pending: list[tuple] = []  # frames not yet in the HDF5 file: (index, positions, velocities)
         self._written = 0  # frames in the HDF5 file
         self._xml_frames = 0  # frames in the XML at its last write
+        self._xml: dict[str, list[str]] = {"fluid": [], "particles": []}  # each frame's <Grid>, made once
         w, h, t = (repr(float(x)) for x in (scene.width, scene.height, scene.thickness))
         self._head = (f'{scene.n}\nLattice="{w} 0 0 0 {h} 0 0 0 {t}" '
                       'Properties=species:S:1:pos:R:3:velo:R:3:radius:R:1 Time=%.17g pbc="F F F"\n')
@@ -281,6 +282,7 @@ class _Files:
         except (OSError, KeyError) as err:
             raise ValueError(f"the trajectory cannot be continued: {err}") from None
         self._written = keep
+        self._xml = {"fluid": [], "particles": []}
         self._write_xml()
 
     def _flush(self, xml: bool = False) -> None:
@@ -316,8 +318,9 @@ class _Files:
         f.create_group("particles/velocity")
 
     def _write_xml(self) -> None:
-        """trajectory.xdmf for the frames in the HDF5 file, atomically."""
-        n, times = self.scene.n, self.times[:self._written]
+        """trajectory.xdmf for the frames in the HDF5 file, atomically (rewritten
+        whole, from each frame's grid made once)."""
+        n, grids = self.scene.n, self._xml
 
         def item(dims: str, path: str, kind: str = "Float") -> str:
             return f'<DataItem Dimensions="{dims}" NumberType="{kind}" Precision="8" Format="HDF">{HDF5}:{path}</DataItem>'
@@ -325,39 +328,41 @@ class _Files:
         def attribute(name: str, kind: str, body: str) -> str:
             return f'<Attribute Name="{name}" AttributeType="{kind}" Center="Node">{body}</Attribute>'
 
-        parts = ['<?xml version="1.0"?>\n<Xdmf Version="3.0">\n<Domain>\n']
-        if self._grid is not None:  # first: meshio's reader takes the last collection, the particles
+        if self._grid is not None:
             (dx, dy), fields = self._grid(self.scene.positions)
             ny, nx = next(iter(fields.values())).shape[:2]
-            parts.append('<Grid Name="fluid" GridType="Collection" CollectionType="Temporal">\n')
             dz = float(self.scene.thickness)
-            for k, t in enumerate(times):
+        constant = (attribute("radius", "Scalar", item(str(n), "/particles/radius"))
+                    + attribute("species", "Scalar", item(str(n), "/particles/species", "Int")))
+        topology = (f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
+                    f'{item(f"{n} 1", "/particles/topology", "Int")}</Topology>')
+        for k in range(len(grids["particles"]), self._written):
+            t = self.times[k]
+            pos = item(f"{n} 3", f"/particles/position/{k}")
+            grids["particles"].append(
+                f'<Grid Name="particles" GridType="Uniform"><Time Value="{t!r}"/>{topology}'
+                f'<Geometry GeometryType="XYZ">{pos}</Geometry>'
+                + attribute("velocity", "Vector", item(f"{n} 3", f"/particles/velocity/{k}"))
+                + attribute("position", "Vector", pos) + constant + "</Grid>\n")
+            if self._grid is not None:
                 attrs = "".join(attribute(name, "Vector" if v.ndim == 3 else "Scalar",
                                           item(" ".join(map(str, (1,) + v.shape)), f"/fluid/{name}/{k}"))
                                 for name, v in fields.items())
                 # A 3D mesh one node thick, slowest axis first (z, y, x): ParaView's reader puts
                 # a 2DCoRectMesh in the y-z plane, away from the particles.
-                parts.append(
+                grids["fluid"].append(
                     f'<Grid Name="fluid" GridType="Uniform"><Time Value="{t!r}"/>'
                     f'<Topology TopologyType="3DCoRectMesh" Dimensions="1 {ny} {nx}"/>'
                     '<Geometry GeometryType="ORIGIN_DXDYDZ">'
                     '<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">0 0 0</DataItem>'
                     f'<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">{dz!r} {dy!r} {dx!r}'
                     f'</DataItem></Geometry>{attrs}</Grid>\n')
-            parts.append("</Grid>\n")
-        parts.append('<Grid Name="particles" GridType="Collection" CollectionType="Temporal">\n')
-        constant = (attribute("radius", "Scalar", item(str(n), "/particles/radius"))
-                    + attribute("species", "Scalar", item(str(n), "/particles/species", "Int")))
-        topology = (f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
-                    f'{item(f"{n} 1", "/particles/topology", "Int")}</Topology>')
-        for k, t in enumerate(times):
-            pos = item(f"{n} 3", f"/particles/position/{k}")
-            parts.append(
-                f'<Grid Name="particles" GridType="Uniform"><Time Value="{t!r}"/>{topology}'
-                f'<Geometry GeometryType="XYZ">{pos}</Geometry>'
-                + attribute("velocity", "Vector", item(f"{n} 3", f"/particles/velocity/{k}"))
-                + attribute("position", "Vector", pos) + constant + "</Grid>\n")
-        parts.append("</Grid>\n</Domain>\n</Xdmf>\n")
+        parts = ['<?xml version="1.0"?>\n<Xdmf Version="3.0">\n<Domain>\n']
+        # The fluid first: meshio's reader takes the last collection, the particles.
+        for name in ("fluid", "particles") if self._grid is not None else ("particles",):
+            parts += [f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">\n',
+                      *grids[name][:self._written], "</Grid>\n"]
+        parts.append("</Domain>\n</Xdmf>\n")
         write_atomic(self.folder / XDMF, "".join(parts))
         self._xml_frames = self._written
 

@@ -25,6 +25,10 @@ from pymunkbed.cli import main
 from pymunkbed.runner import prepare, resume
 
 SEED = int(os.environ.get("PYMUNKBED_KILL_SEED", random.SystemRandom().randrange(10**6)))
+try:
+    import h5py  # the trajectory, resumed too, where pymunkbed[io] is installed
+except ImportError:
+    h5py = None
 
 
 def numbers(summary: dict) -> dict:
@@ -61,9 +65,8 @@ def test_checkpoints_change_no_result_and_fall_on_samples(tmp_path):
 
 @pytest.mark.parametrize("engine", ["spring-dashpot", "pymunk"])
 def test_ctrl_c_keeps_the_checkpoint_and_resume_finishes_the_run(tmp_path, engine):
-    pytest.importorskip("h5py")
     sc = load_scenario()
-    kw = dict(engine=engine, t_end=1.0, snapshot=False, dump=0.05)
+    kw = dict(engine=engine, t_end=1.0, snapshot=False, dump=0.05 if h5py else None)
     ref, cut = tmp_path / "ref", tmp_path / "cut"
     whole = run(sc, out=ref, **kw)
 
@@ -80,15 +83,16 @@ def test_ctrl_c_keeps_the_checkpoint_and_resume_finishes_the_run(tmp_path, engin
     assert not (cut / CHECKPOINT).exists()
     if engine == "spring-dashpot":  # bit for bit
         assert numbers(again.summary) == numbers(whole.summary)
-        for name in ("timeseries.csv", "trajectory.extxyz"):
+        for name in ("timeseries.csv", "trajectory.extxyz") if h5py else ("timeseries.csv",):
             assert (cut / name).read_bytes() == (ref / name).read_bytes(), name
         np.testing.assert_array_equal(again.positions, whole.positions)
     else:  # identical up to the checkpoint, then within the rebuilt spatial index's rounding
         rows = (cut / "timeseries.csv").read_text().splitlines()
         assert rows[:8] == (ref / "timeseries.csv").read_text().splitlines()[:8]  # t = 0 … 0.6
         assert np.abs(again.positions - whole.positions).max() < 1e-9
-    count = [(d / "trajectory.extxyz").read_text().count("Lattice=") for d in (cut, ref)]
-    assert count[0] == count[1] >= 21
+    if h5py:
+        count = [(d / "trajectory.extxyz").read_text().count("Lattice=") for d in (cut, ref)]
+        assert count[0] == count[1] >= 21
 
 
 def _wait_for(path, proc, timeout=120.0):
@@ -101,13 +105,12 @@ def _wait_for(path, proc, timeout=120.0):
 
 @pytest.mark.parametrize("engine", ["spring-dashpot", "pymunk"])
 def test_sigkill_at_a_random_step_then_resume(tmp_path, engine):
-    pytest.importorskip("h5py")
     rng = random.Random(SEED)
     t_end = {"spring-dashpot": "6", "pymunk": "20"}[engine]
-    args = ["run", "--engine", engine, "--t-end", t_end, "--dump", "0.05"]
+    dump = ["--dump", "0.05"] if h5py else []
+    args = ["run", "--engine", engine, "--t-end", t_end, *dump]
     ref = tmp_path / "ref"
-    res = CliRunner().invoke(main, [*args, "--out", str(ref)])
-    assert res.exit_code == 0, res.output
+    whole = run(load_scenario(), engine=engine, t_end=float(t_end), out=ref, dump=0.05 if h5py else None)
     cut = tmp_path / "cut"
     proc = subprocess.Popen([sys.executable, "-m", "pymunkbed", *args, "--checkpoint-every", "0.5",
                              "--out", str(cut)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
@@ -118,20 +121,41 @@ def test_sigkill_at_a_random_step_then_resume(tmp_path, engine):
     finally:
         proc.wait()
     assert proc.returncode == -signal.SIGKILL, f"seed {SEED}: the run finished before the kill"
-    res = CliRunner().invoke(main, ["run", "--resume", str(cut)])
-    assert res.exit_code == 0, f"seed {SEED}: {res.output}"
-    assert "resumed from t = " in res.output
+    again = resume(cut)
+    assert "resumed_from" in again.summary
     done, want = (json.loads((d / "summary.json").read_text()) for d in (cut, ref))
     if engine == "spring-dashpot":
         assert numbers(done) == numbers(want), f"seed {SEED}"
-        for name in ("timeseries.csv", "trajectory.extxyz"):  # the last frame holds the final positions
+        np.testing.assert_array_equal(again.positions, whole.positions)
+        # The final positions: the trajectory's last frame, and snapshot.png's bed.
+        for name in ("timeseries.csv", "trajectory.extxyz") if h5py else ("timeseries.csv",):
             assert (cut / name).read_bytes() == (ref / name).read_bytes(), f"seed {SEED}: {name}"
     else:
         assert done["status"] == "ok" and done["steps"] == want["steps"]
         assert abs(done["mean_height"] - want["mean_height"]) < 1e-3 * want["mean_height"], f"seed {SEED}"
-    h5py = pytest.importorskip("h5py")
-    with h5py.File(cut / "trajectory.h5") as a, h5py.File(ref / "trajectory.h5") as b:
-        assert len(a["particles/position"]) == len(b["particles/position"])
+    if h5py:
+        with h5py.File(cut / "trajectory.h5") as a, h5py.File(ref / "trajectory.h5") as b:
+            assert len(a["particles/position"]) == len(b["particles/position"])
+            last = str(len(a["particles/position"]) - 1)
+            if engine == "spring-dashpot":
+                np.testing.assert_array_equal(a[f"particles/position/{last}"][()], b[f"particles/position/{last}"][()])
+
+
+def test_cli_resume_after_ctrl_c(tmp_path, monkeypatch):
+    def interrupting(label, length=1000, unit="steps"):
+        def update(done, total):
+            if done > total / 2:
+                raise KeyboardInterrupt
+        return update, (lambda: None)
+
+    monkeypatch.setattr("pymunkbed.cli.run.progress_bar", interrupting)
+    res = CliRunner().invoke(main, ["run", "--t-end", "1", "--checkpoint-every", "0.2", "--out", str(tmp_path)])
+    assert res.exit_code == 130 and f"pymunkbed run --resume {tmp_path}" in res.output
+    assert "checkpoint.npz" in res.output.splitlines()[-1]  # among the files it wrote
+    monkeypatch.undo()
+    res = CliRunner().invoke(main, ["run", "--resume", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "(resumed from t = 0.4 s)" in res.output and "wrote " in res.output
 
 
 def test_resume_errors_are_one_line(tmp_path):

@@ -95,8 +95,10 @@ def run_command(scenario, fluid, velocity, t_end, dt, seed, engine, engine_optio
     with bad_input():
         try:
             result = run_prepared(prep, out=out, progress=update, dump=dump, checkpoint_every=checkpoint_every)
-        except KeyboardInterrupt:
-            click.echo(f"Interrupted: {shown(out, 'summary.json')} says what was written", err=True)
+        except KeyboardInterrupt:  # while the run finished its files: the summary, if there, says which
+            there = os.path.exists(os.path.join(out, "summary.json"))
+            click.echo("Interrupted." + (f" {shown(out, 'summary.json')} says what was written." if there else ""),
+                       err=True)
             sys.exit(130)
         finally:
             close()

@@ -1,11 +1,13 @@
 """What ``--dump`` costs: the paper's run with and without a trajectory frame every
 0.01 s of bed time (trajectory.extxyz, trajectory.xdmf and trajectory.h5).
 
-    python benchmarks/bench_dump.py [--t-end 100] [--every 0.01] [--repeat 3] [--engine pymunk]
+    python benchmarks/bench_dump.py [--t-end 100] [--every 0.01] [--repeat 3] [--engine pymunk] [--in-process]
 
 The two runs alternate in one process, so both see the same machine; the medians
-of their whole ``run()`` wall times are compared. Each writer is also timed alone,
-per frame.
+of their whole ``run()`` wall times are compared, and the run's own CPU time
+(the writer process's is not in it). The writers are also timed alone, per
+frame. ``--in-process`` writes the files in the run's own process, as where no
+writer process can be started.
 """
 
 from __future__ import annotations
@@ -76,7 +78,10 @@ def main() -> None:
     ap.add_argument("--every", type=float, default=0.01)
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--engine", default="pymunk")
+    ap.add_argument("--in-process", action="store_true", help="no writer process")
     args = ap.parse_args()
+    if args.in_process:
+        trajectory._Remote.start = classmethod(lambda cls, scene, folder: None)
     sc = load_scenario()
     plain, dumped = [], []
     with tempfile.TemporaryDirectory() as d:

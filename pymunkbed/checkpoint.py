@@ -14,7 +14,8 @@ The runs are deterministic from the scenario and its seed: the seed places the
 particles, and no engine draws random numbers while stepping, so there is no
 generator state to keep beyond the engine's own :meth:`~pymunkbed.engines.Engine.state`.
 
-pymunk's state is its pickled Chipmunk space: resume only checkpoints you wrote.
+An engine's state may hold a pickled object (a whole physics space, say): resume
+only checkpoints you wrote.
 """
 
 from __future__ import annotations

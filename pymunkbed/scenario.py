@@ -68,6 +68,7 @@ RANGES: dict[str, dict[str, Bounds]] = {
                   "density": Bounds(10.0, 3e4, "kg/m^3")},
     "contact": {"stiffness": Bounds(1e-3, 1e9, "N/m")},
     "gravity": {"acceleration": Bounds(0.1, 1e3, "m/s^2", zero=True)},
+    "flow": {"voidage_cell": Bounds(1e-6, 1.0, "m")},
 }
 FLUID_RANGES = {"density": Bounds(1e-2, 2e4, "kg/m^3", zero=True), "viscosity": Bounds(1e-6, 1e3, "Pa s")}
 

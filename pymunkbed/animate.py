@@ -18,7 +18,7 @@ from matplotlib.animation import PillowWriter
 from . import metrics
 from .plotting import draw_bed, plt
 from .operations import SteadyState
-from .runner import prepare
+from .runner import MAX_STEPS, prepare
 from .scenario import STOPS, Scenario, ScenarioError
 from .simulation import Reporter
 
@@ -69,6 +69,7 @@ def animate(
     unsafe: bool = False,
     on_warning: Callable[[str], None] | None = None,
     until: str | None = None,
+    max_steps: float = MAX_STEPS,
     **options,
 ) -> dict:
     """Write a GIF of ``frames`` evenly spaced states from t = 0 to ``t_end`` (s).
@@ -81,7 +82,7 @@ def animate(
         raise ScenarioError(f"--until: must be one of {', '.join(STOPS)}, got {until!r}")
     # The same input and stability checks as a run: an unstable scene is refused here too.
     prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps,
-                   unsafe=unsafe, on_warning=on_warning, **options)
+                   unsafe=unsafe, on_warning=on_warning, max_steps=max_steps, **options)
     scene, step = prep.scene, prep.dt
     frames = max(2, int(frames))
     steps = int(round(prep.t_end / step))

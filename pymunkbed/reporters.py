@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import os
 from pathlib import Path
 from typing import Callable
 
@@ -37,12 +38,15 @@ class Timeseries(Reporter):
     several species adds :func:`species_columns`."""
 
     def __init__(self, scene, every: int, path: Path | None = None):
-        self.scene, self.every = scene, every
+        self.scene, self.every, self.path = scene, every, path
         self.columns = COLUMNS + (species_columns(scene.species_names) if scene.species is not None else ())
         self.rows: list[tuple] = []
         self._file = None
-        if path is not None:
-            self._file = open(path, "w", newline="")
+        self._open()
+
+    def _open(self) -> None:
+        if self.path is not None:
+            self._file = open(self.path, "w", newline="")
             self._csv = csv.writer(self._file)
             self._csv.writerow(self.columns)
 
@@ -67,10 +71,30 @@ class Timeseries(Reporter):
             per = metrics.species_heights(pos, s.species, len(s.species_names), s.width, s.height)
             row += tuple(v for triple in per for v in triple)
             row += (metrics.segregation_index(p, s.species[finite]) if len(p) else math.nan,)
+        self._write(row)
+        if self._file:
+            self._file.flush()  # written as it is produced: a killed run keeps its rows
+
+    def _write(self, row: tuple) -> None:
         self.rows.append(row)
         if self._file:
             self._csv.writerow([f"{v:.10g}" if isinstance(v, float) else v for v in row])
-            self._file.flush()  # written as it is produced: a killed run keeps its rows
+
+    def state(self) -> dict:
+        return {"rows": np.array(self.rows, dtype=float).reshape(-1, len(self.columns))}
+
+    def restore(self, state: dict) -> None:
+        """The rows up to the checkpoint, and the CSV rewritten from them: the same
+        bytes an uninterrupted run wrote, whatever a killed run left after them."""
+        self.close()
+        self.rows = []
+        self._open()
+        # Counts go back as integers, so the CSV is written as it was.
+        counts = {i for i, c in enumerate(self.columns) if c == "n_in_box" or c.startswith("n_in_box_")}
+        for values in np.asarray(state["rows"], dtype=float):
+            self._write(tuple(int(v) if i in counts else float(v) for i, v in enumerate(values)))
+        if self._file:
+            self._file.flush()
 
     def finish(self, sim) -> None:
         self.close()
@@ -98,9 +122,14 @@ class Progress(Reporter):
             return
         self.callback(sim.done, self.total)
 
+    def restore(self, state: dict) -> None:
+        self._first = False  # resumed past step 0
+
 
 class Summary(Reporter):
-    """At the end, ``summary = build(sim)``, written to ``path`` as JSON if given."""
+    """At the end, ``summary = build(sim)``; :meth:`write` puts it at ``path`` as
+    JSON. The runner writes it last, after the snapshot, so that a summary on disk
+    never speaks of files that are not there."""
 
     def __init__(self, build: Callable, path: Path | None = None):
         self.build, self.path = build, path
@@ -108,17 +137,24 @@ class Summary(Reporter):
 
     def finish(self, sim) -> None:
         self.summary = self.build(sim)
-        if self.path is not None:
+
+    def write(self) -> None:
+        if self.path is not None and self.summary is not None:
             write_json(self.path, self.summary)
 
 
 class Snapshot(Reporter):
-    """At the end, the final bed as a PNG at ``path``, titled from ``summary``'s record."""
+    """At the end, the final bed as a PNG at ``path``, titled from ``summary``'s record;
+    written whole or not at all."""
 
     def __init__(self, path: Path, summary: Summary):
         self.path, self.summary = path, summary
 
     def finish(self, sim) -> None:
+        if sim.reason == "interrupted":  # Ctrl-C: stop now (the summary says it was not drawn)
+            return
         from .plotting import snapshot_figure
 
-        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), self.path)
+        tmp = self.path.with_name(self.path.name + ".tmp.png")
+        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp)
+        os.replace(tmp, self.path)

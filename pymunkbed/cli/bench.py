@@ -5,7 +5,7 @@ from __future__ import annotations
 import click
 
 from ..bench import BEDS, DEFAULT_NS, bench, table
-from .options import EngineName, engine_flags, finite
+from .options import EngineName, engine_flags, finite, shown
 
 
 @click.command("bench")
@@ -28,4 +28,4 @@ def bench_command(engines, ns, beds, engine_options, seconds, out):
     result = bench(engines or None, ns or DEFAULT_NS, seconds, out, progress, beds or BEDS, options)
     if result["writer"]:  # under MPI, one rank speaks for all
         click.echo(table(result))
-        click.echo(f"wrote {out}/bench.json")
+        click.echo(f"wrote {shown(out, 'bench.json')}")

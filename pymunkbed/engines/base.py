@@ -34,6 +34,8 @@ A built engine has:
 - ``shared(value)``: ``value`` as the writing process has it, for a decision each
   process would otherwise take from its own clock (how many steps to time): under
   MPI every rank must take the same steps.
+- ``state() -> dict`` and ``restore(state)``: everything needed to continue a run
+  from where it is (a checkpoint), as a dict of numpy arrays, and back.
 """
 
 from __future__ import annotations
@@ -54,7 +56,9 @@ class Option:
     only chooses dt (read by :meth:`Engine.default_dt`), not passed to the engine.
     ``added_later=True`` marks an option added after the first release whose default
     leaves every result as it was: at its default it is left out of a scenario's
-    digest, so digests (and the caches they key) stay valid."""
+    digest, so digests (and the caches they key) stay valid. ``bounds``: its physical
+    range (a :class:`pymunkbed.scenario.Bounds`), where it has one: outside it a
+    scenario warns, or refuses."""
 
     key: str
     kind: Any
@@ -63,18 +67,24 @@ class Option:
     flag: str | None = None
     init: bool = True
     added_later: bool = False
+    bounds: Any = None
 
 
 def contact_dt(section: str, scene, options: dict, t_end: float | None = None) -> tuple[float, str]:
-    """(dt in s, the key that set it) for an engine that resolves each contact in time:
+    """(dt in s, the keys that set it) for an engine that resolves each contact in time:
     ``[section] dt``, or when it is "auto" t_c / steps_per_contact, brought down to the
     nearest step that lands on ``t_end``."""
     if options["dt"] != "auto":
         return float(options["dt"]), f"[{section}] dt"
-    step = scene.contact_duration() / options["steps_per_contact"]
+    t_c, n = scene.contact_duration(), options["steps_per_contact"]
+    if not math.isfinite(t_c):  # over-damped: no rebound, so resolve the undamped half period
+        t_c = math.pi / math.sqrt(scene.stiffness / (float(scene.mass.min()) / 2))
+    step = t_c / n
     if t_end is not None and 0 < step < t_end:
         step = t_end / math.ceil(t_end / step)
-    return step, f"[{section}] dt (auto: t_c/steps_per_contact)"
+    # Named by the keys that set it: a message about this dt is about them.
+    return step, (f"[{section}] steps_per_contact (dt = \"auto\": t_c/{n:g}, "
+                  f"t_c {t_c:.3g} s from [contact] stiffness)")
 
 
 class Engine:
@@ -173,3 +183,13 @@ class Engine:
 
     def shared(self, value: float) -> float:
         return value
+    def state(self) -> dict:
+        """Everything this engine needs to continue from where it is, as a dict of
+        numpy arrays (a checkpoint holds it). An engine that draws random numbers
+        while stepping includes its generator's state; the built-in ones draw none."""
+        raise NotImplementedError(f"engine {self.name!r} cannot save its state (no checkpoints)")
+
+    def restore(self, state: dict) -> None:
+        """Continue from ``state``, taken by :meth:`state` from an engine built for the
+        same scene, dt and options."""
+        raise NotImplementedError(f"engine {self.name!r} cannot restore a state (no checkpoints)")

@@ -45,6 +45,7 @@ from numba import njit, prange
 from .. import contact
 from ..drag import _bed_coefficients_into
 from ..forces import constant_force
+from ..scenario import Bounds
 from ..stability import Limits
 from . import register
 from .base import Engine, Option, contact_dt
@@ -715,7 +716,7 @@ class SpringDashpotEngine(Engine):
         Option("integrator", INTEGRATORS, DEFAULT_INTEGRATOR,
                "spring-dashpot integrator (default: [spring_dashpot] integrator)", flag="--integrator"),
         Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",
-               init=False),
+               init=False, bounds=Bounds(10.0, 1e4)),
         Option("threads", "nonnegint", 0, "threads of the force loop (0: every core from "
                f"{PARALLEL_FROM} particles, else 1); results do not depend on it", flag="--threads",
                added_later=True),
@@ -894,6 +895,26 @@ class SpringDashpotEngine(Engine):
     def angular_velocities(self) -> np.ndarray:
         """Spin ω (N,), rad/s, counter-clockwise: zero unless the scene has friction."""
         return np.zeros(self.scene.n) if self._full is None else self._full.spin.copy()
+    def state(self) -> dict:
+        """Positions (m), velocities (m/s), the contact force (N) velocity Verlet starts
+        a step from, and the drag K (kg/s) and u (m/s): with them the next step is
+        the one an uninterrupted run takes, bit for bit (the cell list is rebuilt
+        every step anyway)."""
+        return {"positions": self._pos.copy(), "velocities": self._vel.copy(), "contact_force": self._fc.copy(),
+                "drag": self._drag.copy(), "fluid_velocity": self._uf.copy(), "bed": np.array(self._bed is not None)}
+
+    def restore(self, state: dict) -> None:
+        new = {}
+        for name, now in (("positions", self._pos), ("velocities", self._vel), ("contact_force", self._fc),
+                          ("drag", self._drag), ("fluid_velocity", self._uf)):
+            value = np.ascontiguousarray(state[name], dtype=float).copy()
+            if value.shape != now.shape:
+                raise ValueError(f"checkpoint {name} has shape {value.shape}, this engine {now.shape}")
+            new[name] = value
+        self._pos, self._vel, self._fc = new["positions"], new["velocities"], new["contact_force"]
+        self._drag, self._uf = new["drag"], new["fluid_velocity"]
+        if not bool(state["bed"]):
+            self._bed = None  # set_drag had taken over from the bed law
 
     def contact_forces(self) -> np.ndarray:
         """Contact forces (N, 2), N, at the current state."""

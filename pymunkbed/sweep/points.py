@@ -44,11 +44,11 @@ class _Job:
     kind: str
     substeps: int = 1
     unsafe: bool = False
-    options: tuple = ()  # engine options that leave the result as it is (threads), as (key, value) pairs
     steps: int = 0  # of dt, to t_end: what the sweep's progress counts
     dump: float | None = None  # s between trajectory frames
     checkpoint_every: float | None = None  # s between checkpoints
     persist: bool = False  # run in the point's own folder (local workers), so a rerun resumes it
+    options: tuple = ()  # engine options that leave the result as it is (threads), as (key, value) pairs
 
 
 def point_key(scenario: Scenario, fluid: str, velocity: float, t_end: float, dt: float, engine: str,

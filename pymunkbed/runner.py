@@ -315,7 +315,8 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
     series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
     resumed = {"step": int(resume_state["done"]), "t": resume_state["taken"] * prep.dt / prep.substeps} \
         if resume_state is not None else None
-    summary = Summary(lambda sim: _summary(prep, sim, series.arrays(), resumed, out_dir),
+    drawn = out_dir is not None and snapshot
+    summary = Summary(lambda sim: _summary(prep, sim, series.arrays(), resumed, out_dir, drawn),
                       out_dir / "summary.json" if out_dir else None)
     # Progress at every sample, as the series: neither adds a stop to the step loop.
     reporters = [series, Progress(progress or (lambda done, total: None), per_sample, steps)]
@@ -376,7 +377,8 @@ def resume(folder: str | Path, *, progress: Callable[[int, int], None] | None = 
                         checkpoint_every=inputs["checkpoint_every"], resume_state=state, tag=inputs.get("tag"))
 
 
-def _summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | None, out_dir: Path | None) -> dict:
+def _summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | None, out_dir: Path | None,
+             snapshot: bool = False) -> dict:
     """What ``summary.json`` holds: the run's settings, its status and the averages
     of the last fifth of the run (SI). A value that is not finite is written as
     null, and ``nulls`` says why."""
@@ -389,7 +391,8 @@ def _summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | None, ou
     status, reason = ("ok", None) if not sim.reason else ("failed", sim.reason)
     if sim.reason == "interrupted":
         status = "interrupted"
-        reason = f"interrupted at step {sim.done} of {prep.steps} (t = {sim.t:.6g} s); snapshot.png not drawn"
+        reason = f"interrupted at step {sim.done} of {prep.steps} (t = {sim.t:.6g} s)"
+        reason += "; snapshot.png not drawn" if snapshot else ""
         if out_dir is not None and (out_dir / checkpoint.CHECKPOINT).exists():
             reason += f"; checkpoint.npz is there: pymunkbed run --resume {out_dir}"
     out = {

@@ -192,12 +192,15 @@ def _serve(conn, scene, folder: Path, theirs=None) -> None:
                     error = f"{type(err).__name__}: {err}"
             if name != "add":
                 conn.send(("error", error) if error else ("ok", out))
-            if name == "close":
+            if name == "close" or (error and name != "add"):  # done, or the run has been told
                 files = None
                 return
     finally:
         if files is not None and error is None:
-            files.close()
+            try:
+                files.close()
+            except Exception:  # nobody is left to tell
+                pass
 
 
 def _exit(signum, frame):

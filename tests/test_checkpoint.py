@@ -95,11 +95,22 @@ def test_ctrl_c_keeps_the_checkpoint_and_resume_finishes_the_run(tmp_path, engin
         assert count[0] == count[1] >= 21
 
 
-def _wait_for(path, proc, timeout=120.0):
+def _start(tmp_path, args, **kw):
+    """``python -m pymunkbed ARGS`` from ``tmp_path`` (not the source tree, whose
+    pymunkbed/ would shadow the installed package), its stderr kept in a file."""
+    err = open(tmp_path / "stderr.txt", "wb")
+    return subprocess.Popen([sys.executable, "-m", "pymunkbed", *args], cwd=tmp_path,
+                            stdout=subprocess.DEVNULL, stderr=err, **kw)
+
+
+def _wait_for(paths, proc, tmp_path, timeout=120.0):
+    """Until ``paths()`` finds a file, while ``proc`` runs."""
     t0 = time.monotonic()
-    while not path.exists():
-        assert proc.poll() is None, f"the run ended before writing {path}"
-        assert time.monotonic() - t0 < timeout, f"no {path} after {timeout} s"
+    while not paths():
+        if proc.poll() is not None:
+            pytest.fail(f"the run ended ({proc.returncode}) before its checkpoint: "
+                        + (tmp_path / "stderr.txt").read_text()[-2000:])
+        assert time.monotonic() - t0 < timeout, f"no checkpoint after {timeout} s"
         time.sleep(0.02)
 
 
@@ -112,10 +123,9 @@ def test_sigkill_at_a_random_step_then_resume(tmp_path, engine):
     ref = tmp_path / "ref"
     whole = run(load_scenario(), engine=engine, t_end=float(t_end), out=ref, dump=0.05 if h5py else None)
     cut = tmp_path / "cut"
-    proc = subprocess.Popen([sys.executable, "-m", "pymunkbed", *args, "--checkpoint-every", "0.5",
-                             "--out", str(cut)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    proc = _start(tmp_path, [*args, "--checkpoint-every", "0.5", "--out", str(cut)])
     try:
-        _wait_for(cut / CHECKPOINT, proc)
+        _wait_for((cut / CHECKPOINT).exists, proc, tmp_path)
         time.sleep(rng.uniform(0.0, 0.6))
         proc.send_signal(signal.SIGKILL)  # the run only: its trajectory writer sees it die
     finally:
@@ -188,13 +198,9 @@ def test_sweep_resumes_inside_a_point_after_sigkill(tmp_path):
     res = CliRunner().invoke(main, [*args, "--out", str(ref)])
     assert res.exit_code == 0, res.output
     cut = tmp_path / "cut"
-    proc = subprocess.Popen([sys.executable, "-m", "pymunkbed", *args, "--checkpoint-every", "0.5", "--out", str(cut)],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    proc = _start(tmp_path, [*args, "--checkpoint-every", "0.5", "--out", str(cut)], start_new_session=True)
     try:
-        t0 = time.monotonic()
-        while not list(cut.glob("liquid/points/*/partial/checkpoint.npz")):
-            assert proc.poll() is None and time.monotonic() - t0 < 120
-            time.sleep(0.02)
+        _wait_for(lambda: list(cut.glob("liquid/points/*/partial/checkpoint.npz")), proc, tmp_path)
         time.sleep(random.Random(SEED).uniform(0.0, 0.5))
         os.killpg(proc.pid, signal.SIGKILL)  # the sweep, its worker and all
     finally:

@@ -305,6 +305,9 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
             raise ScenarioError(f"{name}: needs an output folder (out)")
     if dump is not None:
         trajectory.require()
+    if checkpoint_every is not None and prep.choice.cls.state is engines.Engine.state:
+        raise ScenarioError(f"--checkpoint-every: engine {prep.choice.name!r} cannot save its state (it has no "
+                            "state() and restore())")
 
     out_dir = Path(out) if out is not None else None
     if out_dir is not None:

@@ -214,3 +214,22 @@ def test_sweep_resumes_inside_a_point_after_sigkill(tmp_path):
     assert not (point / "partial").exists()
     assert (point / "timeseries.csv").read_bytes() == (same / "timeseries.csv").read_bytes()
     assert (point / "positions.npy").read_bytes() == (same / "positions.npy").read_bytes()
+
+
+def test_an_engine_without_state_refuses_checkpoints_at_once(tmp_path):
+    from pymunkbed import ScenarioError, engines
+    from pymunkbed.engines.base import Engine
+    from pymunkbed.engines.spring_dashpot import SpringDashpotEngine
+
+    class Stateless(SpringDashpotEngine):
+        section = "stateless"
+        state, restore = Engine.state, Engine.restore
+
+    engines.register("stateless", Stateless)
+    try:
+        with pytest.raises(ScenarioError, match="--checkpoint-every: engine 'stateless' cannot save its state"):
+            run(load_scenario(), engine="stateless", t_end=0.05, out=tmp_path, checkpoint_every=0.01)
+        assert not (tmp_path / "timeseries.csv").exists()
+        assert run(load_scenario(), engine="stateless", t_end=0.05, out=tmp_path).ok  # runs without them
+    finally:
+        engines.unregister("stateless")

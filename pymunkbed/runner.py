@@ -323,6 +323,9 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
             raise ScenarioError(f"{name}: needs an output folder (out)")
     if dump is not None:
         trajectory.require()
+    if checkpoint_every is not None and prep.choice.cls.state is engines.Engine.state:
+        raise ScenarioError(f"--checkpoint-every: engine {prep.choice.name!r} cannot save its state (it has no "
+                            "state() and restore())")
 
     engine = prep.choice.build(prep.scene, prep.substeps)
     # Under MPI every rank steps the same loop; one of them writes.

@@ -55,30 +55,12 @@ def random_positions(
 ) -> np.ndarray:
     """Random sequential addition: seeded, non-overlapping, uniform in the box.
     Raises ValueError when the box jams before ``count`` discs are placed."""
-    rng = np.random.default_rng(seed)
-    r = diameter / 2
-    min_d2 = (diameter * (1 + GAP)) ** 2
-    placed = np.empty((count, 2))
-    n = 0
-    for _ in range(count):
-        for _ in range(attempts // 100 + 1):
-            trial = rng.uniform((r, r), (width - r, height - r), size=(100, 2))
-            if n:
-                d2 = ((trial[:, None, :] - placed[None, :n, :]) ** 2).sum(-1)
-                ok = np.flatnonzero((d2 >= min_d2).all(axis=1))
-            else:
-                ok = np.arange(1)
-            if ok.size:
-                placed[n] = trial[ok[0]]
-                n += 1
-                break
-        else:
-            raise ValueError(f"random packing jammed after {n} of {count} particles; use packing = \"lattice\"")
-    return placed
+    return random_positions_mixed(np.full(count, diameter / 2), width, height, seed, attempts,
+                                  hint='use packing = "lattice"')
 
 
 def random_positions_mixed(radius: np.ndarray, width: float, height: float, seed: int,
-                           attempts: int = 20000) -> np.ndarray:
+                           attempts: int = 20000, hint: str = 'use fewer, or packing = "poured"') -> np.ndarray:
     """Random sequential addition of discs of several sizes (``radius`` (N,), m),
     largest first, since small discs fill the gaps that large ones cannot; returned
     in the particles' own order. Raises ValueError when the box jams."""
@@ -102,6 +84,5 @@ def random_positions_mixed(radius: np.ndarray, width: float, height: float, seed
                 n += 1
                 break
         else:
-            raise ValueError(f"random packing jammed after {n} of {len(radius)} particles; "
-                             "use fewer, or packing = \"poured\"")
+            raise ValueError(f"random packing jammed after {n} of {len(radius)} particles; {hint}")
     return placed

@@ -600,20 +600,29 @@ def _read_species(raw: dict, source: str, box: dict) -> tuple[Species, ...] | No
     for i, table in enumerate(tables):
         name = table.get("name")
         label = f"[species.{name}]" if isinstance(name, str) else f"[[species]] {i + 1}"
-        for key in table:
-            if key not in _SPECIES_SCHEMA:
-                raise ScenarioError(f"{source}: {label} unknown key {key!r}")
-        kw = {}
-        for key, (kind, _, _) in _SPECIES_SCHEMA.items():
-            if key not in table:
-                raise ScenarioError(f"{source}: {label} {key}: missing")
-            kw[key] = _check(source, f"{label} {key}", kind, table[key])
+        kw = _read_table(source, label, table, _SPECIES_SCHEMA)
         if kw["name"] in names:
             raise ScenarioError(f"{source}: {label} name: {kw['name']!r} names two species")
         names.add(kw["name"])
         kw["diameter"] = _diameter(source, f"{label} diameter", kw["diameter"], box)
         out.append(Species(**kw))
     return tuple(out)
+
+
+def _read_table(source: str, label: str, table: dict, schema: dict, ranges: dict | None = None) -> dict:
+    """A table all of whose keys are required (a species', a fluid's), checked key by
+    key, each against its physical range in ``ranges`` where given."""
+    for key in table:
+        if key not in schema:
+            raise ScenarioError(f"{source}: {label} unknown key {key!r}")
+    out = {}
+    for key, (kind, _, _) in schema.items():
+        if key not in table:
+            raise ScenarioError(f"{source}: {label} {key}: missing")
+        out[key] = _check(source, f"{label} {key}", kind, table[key])
+        if ranges is not None:
+            ranges[key].check(source, f"{label} {key}", out[key])
+    return out
 
 
 def _read_fluids(raw: dict, source: str) -> dict[str, Fluid]:
@@ -626,15 +635,7 @@ def _read_fluids(raw: dict, source: str) -> dict[str, Fluid]:
             raise ScenarioError(f"{source}: [fluids.{name}]: the name {NO_FLUID!r} is reserved for no fluid")
         if not isinstance(table, dict):
             raise ScenarioError(f"{source}: [fluids.{name}] must be a table")
-        for key in table:
-            if key not in _FLUID_SCHEMA:
-                raise ScenarioError(f"{source}: [fluids.{name}] unknown key {key!r}")
-        kw = {}
-        for key, (kind, _, _) in _FLUID_SCHEMA.items():
-            if key not in table:
-                raise ScenarioError(f"{source}: [fluids.{name}] {key}: missing")
-            kw[key] = _check(source, f"[fluids.{name}] {key}", kind, table[key])
-            FLUID_RANGES[key].check(source, f"[fluids.{name}] {key}", kw[key])
+        kw = _read_table(source, f"[fluids.{name}]", table, _FLUID_SCHEMA, FLUID_RANGES)
         fluids[name] = Fluid(name=name, **kw)
     return fluids
 

@@ -62,6 +62,9 @@ def write(path: Path, inputs: dict, state: dict) -> None:
         meta[key] = state[key]
     for key, value in state["engine"].items():
         arrays[f"engine/{key}"] = np.asarray(value)
+    for i, op in enumerate(state.get("operations", ())):  # a coupled fluid's lagged slip
+        for key, value in op.items():
+            arrays[f"operation{i}/{key}"] = np.asarray(value)
     for i, rep in enumerate(state["reporters"]):
         plain = {}
         for key, value in rep.items():
@@ -95,6 +98,8 @@ def read(folder: str | Path) -> tuple[dict, dict]:
                             f"reads {FORMAT}")
     state = {key: meta[key] for key in ("taken", "done", "wall", "due")}
     state["engine"] = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("engine/")}
+    state["operations"] = [{k[len(f"operation{i}/"):]: v for k, v in arrays.items() if k.startswith(f"operation{i}/")}
+                           for i in range(len(state["due"]))]
     state["reporters"] = []
     for i, plain in enumerate(meta["reporters"]):
         prefix = f"reporter{i}/"

@@ -49,12 +49,15 @@ class DragRefresh(Operation):
         self.drag, self.every = drag, max(1, int(every))
 
     @classmethod
-    def for_scene(cls, scene, dt: float) -> DragRefresh | None:
+    def for_scene(cls, scene, dt: float):
         """The refresh the scene's drag needs at step ``dt`` (s), or None when its K
-        and u do not follow the state (Stokes drag) or there is no drag."""
+        and u do not follow the state (Stokes drag) or there is no drag. A fluid
+        solved on a grid brings its own (:class:`pymunkbed.fluid_grid.FluidCoupling`)."""
         drag = scene.drag
         if drag is None or not getattr(drag, "varies_with_state", False):
             return None
+        if getattr(drag, "solved_on_grid", False):  # a coupled fluid: its own operation
+            return drag.coupling(scene, dt)
         k, _ = drag.coefficients(scene.positions, scene.velocities)
         return cls(drag, drag_refresh_interval(scene.mass, k, dt))
 

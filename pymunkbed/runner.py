@@ -21,7 +21,7 @@ import numpy as np
 
 from . import __version__, checkpoint, contact, engines, metrics, stability, trajectory
 from .operations import SteadyState
-from .reporters import Progress, Snapshot, Summary, Timeseries
+from .reporters import FluidFields, Progress, Snapshot, Summary, Timeseries
 from .scenario import STOPS, Scenario, ScenarioError, scenario_from_raw
 from .scene import Scene, build_scene
 from .simulation import Simulation
@@ -302,7 +302,7 @@ def run(
 
 
 #: What a fresh run into a folder replaces: none of it may outlive the run it came from.
-RUN_FILES = ("summary.json", "snapshot.png", checkpoint.CHECKPOINT) + (
+RUN_FILES = ("summary.json", "snapshot.png", "fields.npz", checkpoint.CHECKPOINT) + (
     trajectory.EXTXYZ, trajectory.XDMF, trajectory.HDF5)
 
 
@@ -345,6 +345,8 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
                       out_dir / "summary.json" if out_dir else None)
     # Progress at every sample, as the series: neither adds a stop to the step loop.
     reporters = [series, Progress(progress or (lambda done, total: None), per_sample, steps)]
+    if hasattr(prep.scene.drag, "observe"):  # a coupled fluid: its fields at every sample
+        reporters.append(FluidFields(prep.scene, per_sample, out_dir / "fields.npz" if out_dir else None))
     if dump is not None:
         reporters.append(trajectory.Dump(prep.scene, max(1, int(round(dump / prep.dt))), out_dir))
     reporters.append(summary)
@@ -482,6 +484,7 @@ def _summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | None, ou
         **_species_summary(scene, ts, late, sim),
         **({"friction": scene.friction, "max_spin": float(np.abs(sim.engine.angular_velocities()).max())}
            if scene.friction > 0 else {}),
+        **_fluid_summary(scene, sim, ts, late, means if stopped == "steady" else None),
     }
     if resumed is not None:
         out["resumed_from"] = resumed
@@ -508,6 +511,21 @@ def _nulls(summary: dict, scene: Scene) -> dict:
 
     walk({k: v for k, v in summary.items() if k != "stability"}, "", "")
     return out
+
+
+def _fluid_summary(scene: Scene, sim: Simulation, ts: dict, late: np.ndarray, steady_means) -> dict:
+    """A coupled fluid's grid, its coupling's cost and the means of its observables over
+    the averaging window (the last fifth; the steady window's rows where it stopped
+    steady); nothing for a scene without one."""
+    fluid = scene.drag
+    if not hasattr(fluid, "observe"):
+        return {}
+    op = next((o for o in sim.operations if getattr(o, "fluid", None) is fluid), None)
+    window = late if steady_means is None else ts["t"] >= sim.stopped_by.since - 1e-12
+    from .fluid_grid import COLUMNS
+
+    return {"fluid_grid": {**fluid.describe(), **(op.info(sim.wall) if op else {}),
+                           **{k: float(np.mean(ts[k][window])) for k in COLUMNS}}}
 
 
 def _species_summary(scene: Scene, ts: dict, late: np.ndarray, sim: Simulation) -> dict:

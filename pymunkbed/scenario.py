@@ -28,7 +28,7 @@ STOPS = ("t_end", "steady")  # [run] stop: at t_end (the paper's protocol), or o
 
 # Keys added after the first release, at the default that leaves every result as it
 # was: left out of the digest there, so digests (and the caches they key) stay valid.
-_LATER_DEFAULTS = {("run", "stop"): "t_end", ("contact", "friction"): 0.0}
+_LATER_DEFAULTS = {("run", "stop"): "t_end", ("contact", "friction"): 0.0, ("flow", "coupling"): "none"}
 NO_FLUID = "none"
 
 
@@ -121,6 +121,13 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "drag": (("stokes", "schiller-naumann", "di-felice", "gidaspow"), False, "stokes"),
         "voidage_cell": ("pos", False, None),
         "voidage_model": (("monolayer", "hoomans"), False, "monolayer"),
+        "coupling": (("none", "darcy"), False, "none"),  # "darcy": a fluid of its own on a grid
+    },
+    # The coupled fluid's grid (pymunkbed.fluid_grid), read only with [flow] coupling = "darcy".
+    "fluid_grid": {
+        "cell": ("pos", False, None),  # m; default 4 d
+        "every": ("posint", False, None),  # engine steps between couplings; default n·dt <= tau_p/20
+        "iterations": ("posint", False, 1),  # pressure solves per coupling: 1 lagged, more Picard
     },
     "run": {
         "dt": ("pos", True, None),
@@ -162,6 +169,10 @@ def _ranges() -> dict[str, dict[str, Bounds]]:
     return out
 
 
+#: [flow.inlet]: the coupled fluid's inlet at the floor (m, m/s).
+_INLET_SCHEMA = {"profile": (("uniform", "jet"), False, "uniform"), "jet_width": ("pos", False, None),
+                 "jet_velocity": ("nonneg", False, None), "background_velocity": ("nonneg", False, 0.0)}
+_OPT_IN = ("fluid_grid",)  # sections that join the resolved inputs (and the digest) only where given
 _FLUID_SCHEMA = {"density": ("nonneg", True, None), "viscosity": ("pos", True, None)}
 # [[species]]: an array of tables, each one kind of particle.
 _SPECIES_SCHEMA = {"name": ("str", True, None), "count": ("posint", True, None),
@@ -253,6 +264,9 @@ class Scenario:
     sample_interval: float
     engine: str
     stop: str = "t_end"
+    coupling: str = "none"
+    inlet: dict | None = None  # [flow.inlet], with coupling = "darcy"
+    fluid_grid: dict = dataclasses.field(default_factory=dict)  # [fluid_grid]
     engine_sections: dict[str, dict] = dataclasses.field(repr=False, compare=False, default_factory=dict)
     raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
 
@@ -395,6 +409,14 @@ def apply_assignment(raw: dict, text: str) -> None:
             raise ScenarioError(f"--set {text}: [fluids.{name}] has no key {key!r}")
         raw.setdefault("fluids", {}).setdefault(name, {})[key] = parse_value(value)
         return
+    if len(parts) == 3 and parts[:2] == ["flow", "inlet"]:
+        if parts[2] not in _INLET_SCHEMA:
+            raise ScenarioError(f"--set {text}: [flow.inlet] has no key {parts[2]!r}")
+        flow = raw.setdefault("flow", {})
+        if not isinstance(flow.get("inlet", {}), dict):
+            raise ScenarioError(f"--set {text}: [flow.inlet] must be a table")
+        flow.setdefault("inlet", {})[parts[2]] = parse_value(value)
+        return
     if len(parts) == 3 and parts[0] == "species":
         _, name, key = parts
         if key not in _SPECIES_SCHEMA or key == "name":
@@ -498,8 +520,16 @@ def _build(raw: dict, source: str) -> Scenario:
         schema = dict(schema)
         schema["particles"] = {k: v for k, v in schema["particles"].items() if k not in _SPECIES_KEYS}
 
+    inlet_raw = None
+    if isinstance(raw.get("flow"), dict) and "inlet" in raw["flow"]:
+        raw = dict(raw)
+        raw["flow"] = dict(raw["flow"])
+        inlet_raw = raw["flow"].pop("inlet")
     values = {section: _read_section(raw, source, section, keys) for section, keys in schema.items()}
     resolved: dict[str, Any] = dict(values)
+    for section in _OPT_IN:
+        if section not in raw:
+            resolved.pop(section)
     from . import engines
 
     # An engine that says so joins the resolved inputs (and so the digest) only where the file
@@ -535,6 +565,9 @@ def _build(raw: dict, source: str) -> Scenario:
     p["density"] = sum(s.count * s.density for s in species) / p["count"] if len(species) > 1 else species[0].density
     _check_explicit(source, p, box, species)
     _check_derived(source, p, box, contact)
+    inlet = _read_coupling(source, flow, inlet_raw, values["fluid_grid"], "fluid_grid" in raw, box, p["diameter"])
+    if inlet is not None:
+        resolved["flow"] = dict(resolved["flow"], inlet={k: v for k, v in inlet.items() if v is not None})
     return Scenario(
         source=source,
         box=Box(**box),
@@ -553,9 +586,47 @@ def _build(raw: dict, source: str) -> Scenario:
         sample_interval=run["sample_interval"],
         engine=run["engine"],
         stop=run["stop"],
+        coupling=flow["coupling"],
+        inlet=inlet,
+        fluid_grid=values["fluid_grid"],
         engine_sections={section: values[section] for section in schema if section not in _SCHEMA},
         raw=resolved,
     )
+
+
+def _read_coupling(source: str, flow: dict, inlet_raw, grid: dict, grid_given: bool, box: dict,
+                   diameter: float) -> dict | None:
+    """[flow] coupling with [flow.inlet] and [fluid_grid], checked; the inlet's values
+    (None without a coupled fluid, whose scenes read neither table)."""
+    darcy = flow["coupling"] == "darcy"
+    if not darcy:
+        for given, label in ((inlet_raw is not None, "[flow.inlet]"), (grid_given, "[fluid_grid]")):
+            if given:
+                raise ScenarioError(f'{source}: {label}: only read with [flow] coupling = "darcy"')
+        return None
+    if flow["drag"] not in ("gidaspow", "di-felice"):
+        raise ScenarioError(f'{source}: [flow] coupling: "darcy" needs a bed drag law ([flow] drag = "gidaspow" '
+                            f'or "di-felice"), not {flow["drag"]!r}')
+    if grid["cell"] is not None and grid["cell"] < 2 * diameter:
+        raise ScenarioError(f"{source}: [fluid_grid] cell: must be at least 2 particle diameters "
+                            f"({2 * diameter:g} m): a finer grid resolves single discs, not a voidage; got {grid['cell']!r}")
+    if inlet_raw is not None and not isinstance(inlet_raw, dict):
+        raise ScenarioError(f"{source}: [flow.inlet] must be a table")
+    inlet = _read_section({"flow.inlet": inlet_raw or {}}, source, "flow.inlet", _INLET_SCHEMA)
+    if inlet["profile"] == "uniform":
+        for key in ("jet_width", "jet_velocity"):
+            if inlet[key] is not None:
+                raise ScenarioError(f'{source}: [flow.inlet] {key}: only read with profile = "jet"')
+        if "background_velocity" in (inlet_raw or {}):
+            raise ScenarioError(f'{source}: [flow.inlet] background_velocity: only read with profile = "jet"')
+    else:
+        for key in ("jet_width", "jet_velocity"):
+            if inlet[key] is None:
+                raise ScenarioError(f'{source}: [flow.inlet] {key}: missing (profile = "jet" needs it)')
+        if inlet["jet_width"] > box["width"]:
+            raise ScenarioError(f"{source}: [flow.inlet] jet_width: {inlet['jet_width']:g} m is wider than the box "
+                                f"({box['width']:g} m)")
+    return inlet
 
 
 def _read_section(raw: dict, source: str, section: str, keys: dict) -> dict:

@@ -197,7 +197,9 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     if fl is not None:
         if fl.density > 0 and g > 0:
             forces.append(Buoyancy(fl.density, volume, g))
-        if scenario.drag == "stokes":
+        if scenario.coupling == "darcy":
+            forces.append(_coupled_fluid(scenario, fl, 2 * radius, v_f))
+        elif scenario.drag == "stokes":
             forces.append(StokesDrag.for_particles(fl.viscosity, radius, (0.0, v_f)))
         else:
             # Bed laws need a voidage grid: 2 d cells resolve a bed a few rows deep,
@@ -205,6 +207,9 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
             cell = scenario.voidage_cell or min(2 * float(diameter.max()), box.width)
             forces.append(BedDrag(scenario.drag, fl.density, fl.viscosity, 2 * radius, (0.0, v_f),
                                   (box.width, box.height), cell, scenario.voidage_model))
+
+    elif scenario.coupling == "darcy":
+        raise ScenarioError(f'{scenario.source}: [flow] coupling: "darcy" needs a fluid, and this run has none')
 
     c = scenario.contact
     return Scene(
@@ -220,12 +225,33 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         damping=contact_damping(scenario, mass),
         gravity=g,
         fluid=fl,
-        fluid_velocity=v_f,
+        fluid_velocity=getattr(next((f for f in forces if hasattr(f, "inlet")), None), "fluid_velocity", (0, v_f))[1],
         particle_density=p.density,
         species=index if p.mixed else None,
         species_names=tuple(s.name for s in p.species),
         friction=c.friction,
     )
+
+
+def _coupled_fluid(scenario: Scenario, fl: Fluid, diameter: np.ndarray, v_f: float):
+    """The scene's own fluid on a grid ([flow] coupling = "darcy"): its inlet from
+    [flow.inlet] (uniform at the run's velocity by default), its grid from [fluid_grid]."""
+    from .fluid_grid import CELL_DIAMETERS, DarcyFluid, Inlet  # only a coupled scene loads it
+
+    spec = scenario.inlet or {"profile": "uniform"}
+    if spec["profile"] == "uniform":
+        if v_f < 0:
+            raise ScenarioError(f"{scenario.source}: [flow] velocity: the coupled fluid's inlet velocity must not be "
+                                f"negative (the floor is its inlet), got {v_f!r}")
+        inlet = Inlet("uniform", v_f)
+    else:
+        inlet = Inlet("jet", 0.0, spec["jet_width"], spec["jet_velocity"], spec.get("background_velocity", 0.0))
+    grid = scenario.fluid_grid
+    box = scenario.box
+    cell = grid.get("cell") or CELL_DIAMETERS * float(diameter.max())
+    return DarcyFluid(scenario.drag, fl.density, fl.viscosity, diameter, inlet, (box.width, box.height),
+                      min(cell, max(box.width, box.height)), scenario.voidage_model, grid.get("every"),
+                      grid.get("iterations") or 1)
 
 
 def contact_damping(scenario: Scenario, mass: np.ndarray) -> float:

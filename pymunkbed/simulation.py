@@ -131,6 +131,7 @@ class Simulation:
         engine's state and each reporter's: all a checkpoint needs to continue it."""
         return {"taken": self.taken, "done": self.done, "wall": self.wall,
                 "due": [self._due[id(op)] for op in self.operations],
+                "operations": [op.state() if hasattr(op, "state") else {} for op in self.operations],
                 "engine": self.engine.state(), "reporters": [r.state() for r in self.reporters]}
 
     def restore(self, state: dict) -> None:
@@ -142,6 +143,9 @@ class Simulation:
         self.taken, self.done, self.wall = int(state["taken"]), int(state["done"]), float(state["wall"])
         for op, due in zip(self.operations, state["due"]):
             self._due[id(op)] = int(due)
+        for op, st in zip(self.operations, state.get("operations", ())):
+            if hasattr(op, "restore"):
+                op.restore(st)
         for r, st in zip(self.reporters, state["reporters"]):
             r.restore(st)
         self._started = True

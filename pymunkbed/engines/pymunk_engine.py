@@ -154,7 +154,8 @@ class PymunkEngine(Engine):
         self._bed = None
         self._drag_terms = None
         # Per row: force = gain · (target − v). Without drag the force is constant.
-        if drag is not None and getattr(drag, "varies_with_state", False):
+        if drag is not None and getattr(drag, "varies_with_state", False) \
+                and not getattr(drag, "solved_on_grid", False):
             # Re- and voidage-dependent: K and the target are recomputed every step.
             idx = self._order[self._live]
             self._bed = (drag.reordered(idx), mass[self._live], const[self._live].copy())

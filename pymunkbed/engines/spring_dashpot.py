@@ -776,7 +776,7 @@ class SpringDashpotEngine(Engine):
         # A bed drag law (voidage- and Re-dependent) is re-linearised in the kernel as
         # F = K (u_t − v), K u_t joining the constant force; Stokes drag is linear once
         # and for all.
-        varies = drag is not None and getattr(drag, "varies_with_state", False)
+        varies = drag is not None and getattr(drag, "varies_with_state", False) and not getattr(drag, "solved_on_grid", False)
         self._f0_body = self._f0.copy()
         if drag is None or varies:
             self.set_drag(np.zeros(n), np.zeros((n, 2)))

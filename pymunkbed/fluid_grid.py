@@ -66,7 +66,7 @@ BUBBLE_DIAMETERS = 2.0
 PICARD_TOLERANCE = 1e-8
 PICARD_MAX = 100
 #: Newton steps per node for the slip at a given gradient.
-NEWTON_STEPS = 6
+NEWTON_STEPS = 4
 COUPLINGS = ("none", "darcy")
 PROFILES = ("uniform", "jet")
 
@@ -279,10 +279,10 @@ class DarcyFluid:
         target = eps * g
         s = np.maximum(np.hypot(slip[..., 0], slip[..., 1]), 1e-9)
         for _ in range(NEWTON_STEPS):
-            f = self.beta(eps, s) * s - target
+            drag = self.beta(eps, s) * s
             h = 1e-6 * s
-            df = (self.beta(eps, s + h) * (s + h) - self.beta(eps, s) * s) / h
-            s = np.maximum(s - f / np.maximum(df, 1e-300), 0.5 * s)
+            slope = (self.beta(eps, s + h) * (s + h) - drag) / h
+            s = np.maximum(s - (drag - target) / np.maximum(slope, 1e-300), 0.5 * s)
         with np.errstate(invalid="ignore", divide="ignore"):
             direction = np.where(g[..., None] > 0, -grad / g[..., None], 0.0)
         return direction * s[..., None]
@@ -321,25 +321,25 @@ class DarcyFluid:
         m = ny * nx1  # unknowns: every node below the roof
         rhs = np.zeros(m)
         rhs[:nx1] += self.inlet_nodes
-        rows, cols, vals = [], [], []
         diag = np.zeros(m)
+        rows, cols, vals = [], [], []
         for a, b, c, vflux in self._faces(lam, dep):
-            a_in, b_in = a < m, b < m
             # Flux a → b: vflux − c (p_b − p_a); node a loses it, node b gains it.
-            np.add.at(diag, a[a_in], c[a_in])
-            np.add.at(diag, b[b_in], c[b_in])
+            a_in, b_in = a < m, b < m  # a roof node holds p = 0: no equation, no unknown
+            diag += np.bincount(a[a_in], c[a_in], minlength=m) + np.bincount(b[b_in], c[b_in], minlength=m)
+            rhs += np.bincount(b[b_in], vflux[b_in], minlength=m) - np.bincount(a[a_in], vflux[a_in], minlength=m)
             both = a_in & b_in
             rows += [a[both], b[both]]
             cols += [b[both], a[both]]
             vals += [-c[both], -c[both]]
-            np.add.at(rhs, a[a_in], -vflux[a_in])
-            np.add.at(rhs, b[b_in], vflux[b_in])
         rows.append(np.arange(m))
         cols.append(np.arange(m))
         vals.append(diag)
-        matrix = sp.csr_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m))
+        matrix = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m))
         p = np.zeros((ny + 1, nx1))
-        p[:ny] = spsolve(matrix, rhs).reshape(ny, nx1)
+        # Nodes are numbered row by row, so the natural order keeps SuperLU's fill inside
+        # the band of nx + 1: faster here than a fill-reducing reordering.
+        p[:ny] = spsolve(matrix, rhs, permc_spec="NATURAL").reshape(ny, nx1)
         return p
 
     def _roof_flux(self, p, lam, dep) -> np.ndarray:

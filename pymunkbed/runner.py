@@ -574,6 +574,36 @@ def cost_line(prep: Prepared, per_step: float, timed: int) -> str:
     return f"{head}: about {shown} of wall time ({per_step * 1e6:.3g} us a step over {timed:,} timed steps)"
 
 
+def fluid_line(prep: Prepared, per_step: float) -> str | None:
+    """The coupled fluid's grid, its coupling interval and the cost of a coupling (a
+    deposit, a pressure solve and the exchange, timed at the initial bed), against the
+    engine's steps between couplings; None for a scene without one."""
+    fluid = prep.scene.drag
+    if not hasattr(fluid, "coupling"):
+        return None
+    op = fluid.coupling(prep.scene, prep.dt / prep.substeps)
+    tau = prep.scene.relaxation_time()
+    pos, vel = prep.scene.positions, prep.scene.velocities
+    dep = fluid.deposit(pos, vel)
+    slip = fluid.solve(dep).slip
+    t0, count = time.perf_counter(), 0
+    while count < 3 or time.perf_counter() - t0 < 0.05:
+        dep = fluid.deposit(pos, vel)
+        fluid.exchange(dep, fluid.solve(dep, slip, fluid.iterations))
+        count += 1
+    cost = (time.perf_counter() - t0) / count
+    g = fluid.describe()
+    share = ""
+    if math.isfinite(per_step) and per_step > 0:
+        steps = op.every / prep.substeps
+        share = f", {100 * cost / (cost + steps * per_step):.2g}% of the run"
+    return (f"fluid grid: {g['cells'][0]} x {g['cells'][1]} cells of {1e3 * g['cell_m'][0]:.3g} x "
+            f"{1e3 * g['cell_m'][1]:.3g} mm ({g['cell_diameters']:.3g} d), {g['law']} beta, inlet {g['inlet']}; "
+            f"coupled every {op.every} engine steps (n dt = {op.every * prep.dt / prep.substeps:.3g} s, "
+            f"tau_p/20 = {tau / 20:.3g} s), {fluid.iterations} pressure solve(s) a coupling: "
+            f"{1e3 * cost:.3g} ms a coupling{share}")
+
+
 def one_line(summary: dict) -> str:
     """The line ``pymunkbed run`` prints at the end."""
     s = summary

@@ -567,7 +567,8 @@ def _build(raw: dict, source: str) -> Scenario:
     _check_derived(source, p, box, contact)
     inlet = _read_coupling(source, flow, inlet_raw, values["fluid_grid"], "fluid_grid" in raw, box, p["diameter"])
     if inlet is not None:
-        resolved["flow"] = dict(resolved["flow"], inlet={k: v for k, v in inlet.items() if v is not None})
+        given = {"profile": inlet["profile"], **{k: inlet[k] for k in (inlet_raw or {})}}
+        resolved["flow"] = dict(resolved["flow"], inlet=given)  # as given: read again, it reads the same
     return Scenario(
         source=source,
         box=Box(**box),

@@ -7,7 +7,7 @@ import sys
 
 import click
 
-from ..runner import cost_line, estimate, prepare
+from ..runner import cost_line, estimate, fluid_line, prepare
 from ..stability import binding, largest_safe_dt
 from .options import (bad_input, dt_option, engine_flags, engine_option, load, max_steps_option, own_options,
                       scenario_argument, set_option, t_end_option, velocity_option)
@@ -57,5 +57,9 @@ def check_command(scenario, fluid, velocity, engine, engine_options, dt, t_end, 
         click.echo(f"Error: {refused}", err=True)
         sys.exit(2)
     with bad_input():
-        click.echo(cost_line(prep, *estimate(prep)))
+        per_step, timed = estimate(prep)
+        click.echo(cost_line(prep, per_step, timed))
+        line = fluid_line(prep, per_step)
+        if line:
+            click.echo(line)
     click.echo("safe")

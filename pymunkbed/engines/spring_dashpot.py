@@ -913,6 +913,8 @@ class SpringDashpotEngine(Engine):
             new[name] = value
         self._pos, self._vel, self._fc = new["positions"], new["velocities"], new["contact_force"]
         self._drag, self._uf = new["drag"], new["fluid_velocity"]
+        # The exact drag's factors follow K: set_drag may have changed it since the start.
+        _drag_factors(self._drag, self._mass, self.dt, self._kick, self._drift)
         if not bool(state["bed"]):
             self._bed = None  # set_drag had taken over from the bed law
 

@@ -1,5 +1,6 @@
 """A GIF of one run: the engine is advanced between frames and the bed drawn
-with :func:`pymunkbed.plotting.draw_bed` (matplotlib's Pillow writer).
+with :func:`pymunkbed.plotting.draw_bed` (matplotlib's Pillow writer). A scene
+with a coupled fluid also shows its voidage behind the particles, frame by frame.
 
 From Python::
 
@@ -13,10 +14,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
 from matplotlib.animation import PillowWriter
 
 from . import metrics
-from .plotting import draw_bed, plt
+from .plotting import coupled_fluid, draw_bed, draw_voidage, plt, voidage_colorbar
 from .operations import SteadyState
 from .runner import MAX_STEPS, prepare
 from .scenario import STOPS, Scenario, ScenarioError
@@ -24,11 +26,13 @@ from .simulation import Reporter
 
 
 class Frames(Reporter):
-    """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer."""
+    """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer; with a
+    ``voidage`` mesh, the scene's coupled fluid's voidage is redrawn in it each frame."""
 
-    def __init__(self, writer, discs, title, scene, step: float, steps: int, frames: int, progress=None):
+    def __init__(self, writer, discs, title, scene, step: float, steps: int, frames: int, progress=None,
+                 voidage=None):
         self.writer, self.discs, self.title, self.scene, self.step = writer, discs, title, scene, step
-        self.steps, self.frames, self.progress = steps, frames, progress
+        self.steps, self.frames, self.progress, self.voidage = steps, frames, progress, voidage
         self.targets = [round(i * steps / (frames - 1)) for i in range(frames)]
         self.written = 0
 
@@ -43,6 +47,9 @@ class Frames(Reporter):
         for _ in range(due):
             pos = sim.positions()
             self.discs.set_offsets(pos)
+            if self.voidage is not None:
+                _, f = self.scene.drag.state_fields(pos, sim.velocities())
+                self.voidage.set_array(f.eps)
             h = metrics.mean_height(pos)
             self.title.set_text(f"{name}, v_f = {self.scene.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
                                 f"mean height {h:.3f} m")
@@ -89,14 +96,20 @@ def animate(
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
-    fig, ax = plt.subplots(figsize=(2.4, 5.0))
+    fluid = coupled_fluid(scene)
+    fig, ax = plt.subplots(figsize=(2.4, 5.0) if fluid is None else (3.0, 5.0))
     draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height, species=scene.species,
              names=scene.species_names if scene.species is not None else None)
     discs = ax.collections[0]
+    voidage = None
+    if fluid is not None:  # behind the particles, as in the snapshot; redrawn at every frame
+        _, f = fluid.state_fields(scene.positions, np.zeros_like(scene.positions))
+        voidage = draw_voidage(ax, fluid.x, fluid.y, f.eps)
+        voidage_colorbar(fig, voidage, ax)
     title = ax.set_title("", fontsize=8)
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):
-        grab = Frames(writer, discs, title, scene, step, steps, frames, progress)
+        grab = Frames(writer, discs, title, scene, step, steps, frames, progress, voidage)
         steady = [SteadyState(scene, step / prep.substeps, prep.t_end)] if until == "steady" else []
         sim = prep.simulation(operations=steady, reporters=[grab])
         sim.run(steps)

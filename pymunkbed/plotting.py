@@ -46,14 +46,70 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
         ax.set_title(title, fontsize=8)
 
 
-def snapshot_figure(summary: dict, scene, positions, path) -> None:
+#: The voidage colour scale: from about a dense bed's ε to empty fluid.
+VOIDAGE_RANGE = (0.35, 1.0)
+VOIDAGE_CMAP = "bone"  # grey-blue: dark where dense, white where empty
+VOIDAGE_LABEL = "voidage ε"
+
+
+def coupled_fluid(scene):
+    """The scene's coupled fluid (a drag with ``state_fields``), or None."""
+    drag = getattr(scene, "drag", None)
+    return drag if hasattr(drag, "state_fields") else None
+
+
+def draw_voidage(ax, x, y, eps):
+    """The voidage ``eps`` on the nodes (ny+1, nx+1) at ``x`` (nx+1,) and ``y``
+    (ny+1,) in m, behind the particles; returns the mesh (``set_array`` updates it)."""
+    # Gouraud: interpolated between the nodes, as the deposit is, and exactly over the box.
+    return ax.pcolormesh(x, y, eps, shading="gouraud", cmap=VOIDAGE_CMAP, vmin=VOIDAGE_RANGE[0],
+                         vmax=VOIDAGE_RANGE[1], zorder=0.5)
+
+
+def voidage_colorbar(fig, mesh, ax):
+    """A small colorbar for ``mesh`` beside ``ax``."""
+    bar = fig.colorbar(mesh, ax=ax, shrink=0.35, aspect=15, pad=0.04)
+    bar.set_label(VOIDAGE_LABEL, fontsize=7)
+    bar.ax.tick_params(labelsize=6)
+    return bar
+
+
+def draw_fluid(fig, ax, fluid, positions, velocities=None, every: int = 2) -> None:
+    """A coupled fluid at a state (positions and velocities in m, m/s; no velocities:
+    the particles at rest): the voidage behind the particles, with a colorbar, and the
+    interstitial fluid velocity as arrows on every ``every``-th node over them."""
+    vel = np.zeros_like(positions) if velocities is None else velocities
+    _, f = fluid.state_fields(positions, vel)
+    voidage_colorbar(fig, draw_voidage(ax, fluid.x, fluid.y, f.eps), ax)
+    sub = (slice(None, None, every), slice(None, None, every))
+    ux, uy = f.u[sub][..., 0], f.u[sub][..., 1]
+    speed = np.hypot(ux, uy)
+    speed = speed[np.isfinite(speed)]
+    # Scaled to the 90th percentile, not the fastest: a few fast nodes at the splashing
+    # surface would shrink every other arrow to a dot.
+    typical = float(np.percentile(speed, 90)) if speed.size else 0.0
+    if not typical > 0:
+        return
+    spacing = every * min(fluid.dx, fluid.dy)  # a typical arrow spans about one spacing
+    q = ax.quiver(fluid.x[::every], fluid.y[::every], ux, uy, angles="xy", scale_units="xy",
+                  scale=typical / spacing, color="#0b3d91", width=0.005, zorder=3)
+    key = float(f"{typical:.1g}")
+    ax.quiverkey(q, 1.25, 0.1, key, f"u_f\n{key:g} m/s", labelpos="S", fontproperties={"size": 6})
+
+
+def snapshot_figure(summary: dict, scene, positions, path, velocities=None) -> None:
     """The final bed (``positions`` in m, a run's ``summary`` for the title), like
-    one panel of the paper's Fig. 3."""
+    one panel of the paper's Fig. 3. A scene with a coupled fluid also shows its
+    voidage and fluid velocity at that state (:func:`draw_fluid`; ``velocities`` in
+    m/s, none: the particles taken at rest, which changes the arrows, not the voidage)."""
     s, sc = summary, scene
-    fig, ax = plt.subplots(figsize=(2.4, 5.2))
+    fluid = coupled_fluid(sc)
+    fig, ax = plt.subplots(figsize=(2.4, 5.2) if fluid is None else (3.0, 5.2))
     draw_bed(ax, positions, sc.radius, sc.width, sc.height,
              f"{s['fluid']}, v_f = {s['fluid_velocity']:g} m/s\nt = {s['t_reached']:g} s ({s['engine']})",
              sc.species, sc.species_names)
+    if fluid is not None:
+        draw_fluid(fig, ax, fluid, positions, velocities)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

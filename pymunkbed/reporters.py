@@ -208,5 +208,5 @@ class Snapshot(Reporter):
         from .plotting import snapshot_figure
 
         tmp = self.path.with_name(self.path.name + ".tmp.png")
-        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp)
+        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp, velocities=sim.velocities())
         os.replace(tmp, self.path)

@@ -202,12 +202,12 @@ class BedDrag:
             return np.ones(len(positions))
         return particle_voidage(positions, self.diameter / 2, self.box[0], self.box[1], self.cell, self.voidage_model)
 
-    def grid_fields(self, positions):
+    def grid_fields(self, positions, velocities=None):
         """The fluid on the voidage grid's nodes, for trajectories: ``(spacing, fields)``
         with spacing (dx, dy) in m from the origin (0, 0) and ``fields`` the voidage
         ε (ny+1, nx+1) and the interstitial fluid velocity U/ε (ny+1, nx+1, 3), m/s.
         None for ``schiller-naumann``, which sees no voidage. (No pressure field:
-        there is no fluid solver.)"""
+        an imposed flow solves for none; ``velocities`` are not needed either.)"""
         if self.law == "schiller-naumann":
             return None
         frac, dx, dy = node_area_fraction(positions, self.diameter / 2, self.box[0], self.box[1], self.cell)

@@ -303,7 +303,7 @@ class _Files:
                     _put(pos, frame, p)
                     _put(vel, frame, v)
                     if self._grid is not None:
-                        for name, value in self._grid(p[:, :2])[1].items():
+                        for name, value in self._grid(p[:, :2], v[:, :2])[1].items():
                             if name not in fluid:
                                 fluid[name] = f.require_group(f"fluid/{name}")
                             _put(fluid[name], frame, value[None])  # one layer in z: see _write_xml

@@ -114,6 +114,11 @@ class SteadyState(Operation):
         energy = weight * d if weight > 0 else float(scene.mass.sum()) * (d / self.window) ** 2
         pressure = scene.bed_weight_pressure() if scene.drag is not None else 0.0
         self.scales = np.array([d, d, energy, pressure])
+        # A coupled fluid's bubbles too: a bubbling bed is not steady while its bubbles come and go.
+        self._fluid = scene.drag if hasattr(scene.drag, "observe") else None
+        if self._fluid is not None:
+            self.NAMES = self.NAMES + ("bubble_fraction",)
+            self.scales = np.append(self.scales, 1.0)
         self.rows: list[tuple] = []
         self.since: float | None = None
         self.means: dict | None = None
@@ -122,8 +127,11 @@ class SteadyState(Operation):
         from . import metrics  # observables are the metrics' own
 
         s = self.scene
-        return (metrics.mean_height(pos), metrics.max_height(pos), metrics.kinetic_energy(s.mass, vel),
-                metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos))
+        out = (metrics.mean_height(pos), metrics.max_height(pos), metrics.kinetic_energy(s.mass, vel),
+               metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos))
+        if self._fluid is not None:
+            out += (self._fluid.observe(pos, vel)["bubble_fraction"],)
+        return out
 
     def apply(self, sim) -> bool:
         self.rows.append((sim.t,) + self.observe(sim.positions(), sim.velocities()))

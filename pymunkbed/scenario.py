@@ -601,9 +601,11 @@ def _read_coupling(source: str, flow: dict, inlet_raw, grid: dict, grid_given: b
     (None without a coupled fluid, whose scenes read neither table)."""
     darcy = flow["coupling"] == "darcy"
     if not darcy:
+        # The same file runs with the imposed flow (--set flow.coupling=none), for comparison.
         for given, label in ((inlet_raw is not None, "[flow.inlet]"), (grid_given, "[fluid_grid]")):
             if given:
-                raise ScenarioError(f'{source}: {label}: only read with [flow] coupling = "darcy"')
+                warnings.warn(f'{source}: {label}: only read with [flow] coupling = "darcy"; ignored',
+                              ScenarioWarning, stacklevel=2)
         return None
     if flow["drag"] not in ("gidaspow", "di-felice"):
         raise ScenarioError(f'{source}: [flow] coupling: "darcy" needs a bed drag law ([flow] drag = "gidaspow" '

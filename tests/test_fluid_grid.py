@@ -209,7 +209,6 @@ def test_check_reports_the_grid_the_coupling_and_the_solves_cost():
     (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_velocity"),
     (["--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_width"),
     (["--velocity", "-0.5"], "[flow] velocity"),
-    (["--set", "flow.coupling=none"], "[flow.inlet]"),
 ])
 def test_bad_coupled_input_is_one_line_naming_the_key(args, key):
     res = CliRunner().invoke(main, ["run", "bubbling", "--t-end", "0.01", *args])
@@ -217,3 +216,33 @@ def test_bad_coupled_input_is_one_line_naming_the_key(args, key):
     lines = res.output.strip().splitlines()
     assert len(lines) == 1 and key in lines[0] and "bubbling.toml" in lines[0], res.output
     assert "Traceback" not in res.output
+
+
+def test_the_same_file_runs_with_the_imposed_flow_and_says_what_it_ignores():
+    with pytest.warns(UserWarning, match=r"\[fluid_grid\]: only read with \[flow\] coupling"):
+        sc = load_scenario("bubbling", overrides=["flow.coupling=none"])
+    assert sc.coupling == "none" and sc.inlet is None
+    from pymunkbed.scene import build_scene
+
+    assert type(build_scene(sc).drag) is BedDrag  # the imposed flow's bed law, nothing of the grid
+
+
+@pytest.mark.parametrize("engine", ["pymunk", "spring-dashpot"])
+def test_drag_set_again_after_steps_is_integrated_exactly(engine):
+    # The coupling hands every engine new K and u every n steps: the second K, u must
+    # act as the first did (pymunk once wrote each step's force over its constant force).
+    from pymunkbed.runner import prepare
+
+    prep = prepare(load_scenario(overrides=["particles.count=1", "box.height=10.0"]), fluid="liquid",
+                   velocity=0.0, engine=engine, unsafe=True, on_warning=lambda m: None)  # no contact here
+    eng = prep.choice.build(prep.scene)
+    m = float(prep.scene.mass[0])
+    weight = float(sum(f.force(None)[0, 1] for f in prep.scene.forces if not hasattr(f, "coefficients")))
+    steps = 200
+    v = 0.0
+    for k, u in ((0.05, 0.5), (0.2, 1.5)):  # kg/s, m/s
+        eng.set_drag(np.array([k]), np.array([[0.0, u]]))
+        assert eng.advance(steps) is None
+        v_inf = u + weight / k
+        v = v_inf + (v - v_inf) * math.exp(-k * steps * eng.dt / m)
+        assert eng.velocities()[0, 1] == pytest.approx(v, rel=1e-9)

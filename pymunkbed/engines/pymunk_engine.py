@@ -163,7 +163,8 @@ class PymunkEngine(Engine):
             k, u = drag.coefficients(scene.positions, scene.velocities)
             self._drag_terms = self._linear_drag(np.asarray(k, dtype=float), u)
         const[self._order < 0] = 0.0
-        self._force = np.ascontiguousarray(const)
+        # Its own array: advance() writes each step's force into it, and set_drag reads _const_rows.
+        self._force = np.array(const, order="C")
         self._force_buf = batch.Buffer()
         self._force_buf.set_float_buf(self._force.reshape(-1))
         self._lo = np.zeros(2)

@@ -18,8 +18,8 @@ Model (volume-averaged, incompressible, no fluid inertia; SI units):
 - **Continuity.** The fluid's and the solids' volume fluxes together are
   divergence-free, ∇·(ε u_f + (1 − ε) v_s) = ∇·(v_s − λ∇p) = 0 with the mobility
   λ = ε²/β: one elliptic equation for p, a finite-volume five-point stencil on
-  the nodes (λ harmonic-averaged at each face), solved by ``scipy.sparse``'s
-  direct solver (SuperLU).
+  the nodes (λ harmonic-averaged at each face): symmetric positive definite and
+  banded, solved by LAPACK's banded Cholesky (``scipy.linalg.solveh_banded``).
 - **Boundaries.** The floor is the inlet, with a prescribed superficial velocity
   U(x) (:class:`Inlet`); the roof nodes hold p = 0, the outlet; no fluid passes
   through the side walls.
@@ -66,7 +66,7 @@ BUBBLE_DIAMETERS = 2.0
 PICARD_TOLERANCE = 1e-8
 PICARD_MAX = 100
 #: Newton steps per node for the slip at a given gradient.
-NEWTON_STEPS = 4
+NEWTON_STEPS = 3
 COUPLINGS = ("none", "darcy")
 PROFILES = ("uniform", "jet")
 
@@ -312,34 +312,30 @@ class DarcyFluid:
         return out
 
     def _pressure(self, eps, beta, dep) -> np.ndarray:
-        """Solve ∇·(λ∇p) = ∇·v_s with the inlet flux at the floor and p = 0 on the roof."""
-        import scipy.sparse as sp
-        from scipy.sparse.linalg import spsolve
+        """Solve ∇·(λ∇p) = ∇·v_s with the inlet flux at the floor and p = 0 on the roof.
+
+        The matrix is symmetric positive definite (conductances are symmetric, and the
+        roof holds p) and banded: numbered row by row, a node couples to the next
+        across (offset 1) and the next up (offset nx + 1). LAPACK's banded Cholesky
+        (``scipy.linalg.solveh_banded``) solves it in a fifth of the time SuperLU
+        (``scipy.sparse.linalg.spsolve``, natural order) takes here."""
+        from scipy.linalg import solveh_banded
 
         lam = eps**2 / beta
         nx1, ny = self.nx + 1, self.ny
         m = ny * nx1  # unknowns: every node below the roof
         rhs = np.zeros(m)
         rhs[:nx1] += self.inlet_nodes
-        diag = np.zeros(m)
-        rows, cols, vals = [], [], []
-        for a, b, c, vflux in self._faces(lam, dep):
+        band = np.zeros((nx1 + 1, m))  # upper form: band[nx1 + i − j, j] = A[i, j]
+        for offset, (a, b, c, vflux) in zip((1, nx1), self._faces(lam, dep)):
             # Flux a → b: vflux − c (p_b − p_a); node a loses it, node b gains it.
             a_in, b_in = a < m, b < m  # a roof node holds p = 0: no equation, no unknown
-            diag += np.bincount(a[a_in], c[a_in], minlength=m) + np.bincount(b[b_in], c[b_in], minlength=m)
+            band[nx1] += np.bincount(a[a_in], c[a_in], minlength=m) + np.bincount(b[b_in], c[b_in], minlength=m)
             rhs += np.bincount(b[b_in], vflux[b_in], minlength=m) - np.bincount(a[a_in], vflux[a_in], minlength=m)
             both = a_in & b_in
-            rows += [a[both], b[both]]
-            cols += [b[both], a[both]]
-            vals += [-c[both], -c[both]]
-        rows.append(np.arange(m))
-        cols.append(np.arange(m))
-        vals.append(diag)
-        matrix = sp.csc_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))), shape=(m, m))
+            band[nx1 - offset, b[both]] = -c[both]
         p = np.zeros((ny + 1, nx1))
-        # Nodes are numbered row by row, so the natural order keeps SuperLU's fill inside
-        # the band of nx + 1: faster here than a fill-reducing reordering.
-        p[:ny] = spsolve(matrix, rhs, permc_spec="NATURAL").reshape(ny, nx1)
+        p[:ny] = solveh_banded(band, rhs).reshape(ny, nx1)
         return p
 
     def _roof_flux(self, p, lam, dep) -> np.ndarray:
@@ -369,13 +365,16 @@ class DarcyFluid:
         """(K (N,) kg/s, u (N, 2) m/s): each node's pressure force −∇p V shared among
         its particles by deposited volume, as F_i = K_i (u_i − v_i)."""
         with np.errstate(invalid="ignore", divide="ignore"):
-            kappa = np.where(dep.solid > 0, f.beta * self.node_volume / (f.eps * dep.solid), 0.0)
+            kappa = np.where(dep.solid > 0, f.beta * self.node_volume / (f.eps * dep.solid), 0.0).ravel()
+        ku_x, ku_y = (kappa * f.u[..., 0].ravel()), (kappa * f.u[..., 1].ravel())
+        nx1 = self.nx + 1
         k_sum = np.zeros(len(self.volume))
         ku = np.zeros((len(self.volume), 2))
         for j, i, w in dep.corners():
-            kw = w * kappa[j, i]
-            k_sum += kw
-            ku += kw[:, None] * f.u[j, i]
+            node = j * nx1 + i
+            k_sum += w * kappa[node]
+            ku[:, 0] += w * ku_x[node]
+            ku[:, 1] += w * ku_y[node]
         with np.errstate(invalid="ignore", divide="ignore"):
             u = np.where(k_sum[:, None] > 0, ku / k_sum[:, None], 0.0)
         return self.volume * k_sum, u

@@ -53,6 +53,11 @@ cp "$OUT/mixture-run"/{snapshot.png,summary.json} "$FIG/mixture/"
 
 "$PYMUNKBED" validate --out "$FIG/validate"
 
+# The coupled fluid: the bubbling bed, gas against water at 1.8 u_mf each (5 s each).
+"$PYMUNKBED" run bubbling --threads 1 --out "$OUT/bubbling-gas"
+"$PYMUNKBED" run bubbling --fluid liquid --velocity 3.66e-3 --threads 1 --out "$OUT/bubbling-liquid"
+"${PYTHON:-.venv/bin/python}" benchmarks/bubbling_figures.py "$OUT/bubbling-gas" "$OUT/bubbling-liquid" "$FIG/bubbling"
+
 "$PYMUNKBED" animate --fluid liquid --velocity 60 --t-end 5 --out "$FIG/liquid.gif"
 "$PYMUNKBED" animate --fluid gas --velocity 100 --t-end 100 --out "$FIG/gas.gif"
 # Committed results name scenarios relative to the repository, not this machine's path.

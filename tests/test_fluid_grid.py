@@ -246,3 +246,13 @@ def test_drag_set_again_after_steps_is_integrated_exactly(engine):
         v_inf = u + weight / k
         v = v_inf + (v - v_inf) * math.exp(-k * steps * eng.dt / m)
         assert eng.velocities()[0, 1] == pytest.approx(v, rel=1e-9)
+
+
+@pytest.mark.slow
+def test_gas_bubbles_liquid_does_not_engines_and_grids_agree():
+    # About two minutes: the small bubbling bed for 1.5 s, six times (pymunkbed validate runs these too).
+    from pymunkbed.validate import fluid
+
+    records = fluid.case_contrast() + fluid.case_engines() + fluid.case_grid()
+    failed = [r for r in records if r["passed"] is False]
+    assert not failed, failed

@@ -24,7 +24,7 @@ from ..results import jsonable, write_atomic, write_json
 from .checks import (BED_LAWS, EULER_TABLE, TOLERANCES, case_bed_drag, case_bed_height, case_euler,
                      case_expansion, case_floor_bounce, case_pair, case_resting_overlap, case_stokes_rise,
                      case_u_mf, euler_gain, fluidization_curve, record)
-from . import species
+from . import fluid, species
 from .figures import bed_figure, figure, markdown
 
 
@@ -51,6 +51,8 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
             ("two densities", lambda: species.case_two_densities(quick)),
             ("two sizes", lambda: species.case_two_sizes(quick)),
             ("segregation", lambda: species.case_segregation(quick)),
+            # Issue 11: the coupled fluid's whole beds.
+            *((label, lambda f=f: f(quick)) for label, f in fluid.cases()),
         )),
     )
     for label, fn in cases:

@@ -51,9 +51,8 @@ import numpy as np
 
 from .drag import _grid, gidaspow_beta, voidage_3d
 
-#: The default grid spacing, in (largest) particle diameters, and the smallest allowed.
+#: The default grid spacing, in (largest) particle diameters ([fluid_grid] cell; under 2 d is refused).
 CELL_DIAMETERS = 4.0
-MIN_CELL_DIAMETERS = 2.0
 #: The coupling runs every n steps, n·dt ≤ τ_p / this.
 COUPLING_FRACTION = 20.0
 #: A node's voidage is capped here for its β, so that an empty node's mobility stays finite.
@@ -67,8 +66,6 @@ PICARD_TOLERANCE = 1e-8
 PICARD_MAX = 100
 #: Newton steps per node for the slip at a given gradient.
 NEWTON_STEPS = 3
-COUPLINGS = ("none", "darcy")
-PROFILES = ("uniform", "jet")
 
 
 @dataclass(frozen=True)
@@ -128,9 +125,10 @@ class Fields:
     """One pressure solve: on the nodes (ny+1, nx+1), the voidage ``eps``, the
     dynamic pressure ``p`` (Pa), its gradient ``grad`` (Pa/m, (…, 2)), β
     (kg/m³/s, the capped one the solve used), the solids' mean velocity ``vs`` and
-    the interstitial fluid velocity ``u`` (m/s, (…, 2)), the slip ``slip`` = u − vs,
-    and the floor's superficial ``inlet_flux`` and the roof's outflow (m²/s per
-    unit slab thickness)."""
+    the interstitial fluid velocity ``u`` (m/s, (…, 2)), the ``slip`` the law gives
+    at this gradient (for the next coupling's β), the floor's superficial
+    ``inlet_flux`` and the roof's outflow (m²/s per unit slab thickness), and the
+    ``solves`` it took."""
 
     eps: np.ndarray
     p: np.ndarray
@@ -152,9 +150,10 @@ class DarcyFluid:
     ``every`` the coupling interval in engine steps (None: n·dt ≤ τ_p/20);
     ``iterations`` the solves per coupling (1: lagged).
 
-    ``coefficients(positions, velocities)`` is the exchange at a state, solved to
-    convergence, as every drag law has it: (K (N,), u (N, 2)), F = K (u − v). The
-    run's coupling is :meth:`coupling`, an operation every n steps."""
+    ``coefficients(positions, velocities)`` is the exchange at a state, as every drag
+    law has it: (K (N,), u (N, 2)), F = K (u − v), solved as a coupling there would
+    solve it (:meth:`state_fields`). The run's coupling is :meth:`coupling`, an
+    operation every n steps."""
 
     varies_with_state = True
     #: K and u come from a solve over the whole grid, run as its own operation
@@ -193,7 +192,6 @@ class DarcyFluid:
         self._memo = None
         #: The slip (m/s, on the nodes) the last coupling left: the lagged β's; None before the first.
         self.slip = None
-        self._index = np.arange(ny * (nx + 1)).reshape(ny, nx + 1)  # the unknowns: rows 0 … ny−1
 
     # --- the grid -----------------------------------------------------------------
     @property
@@ -401,7 +399,7 @@ class DarcyFluid:
         return dep, f
 
     def coefficients(self, positions, velocities):
-        """(K, u) with F = K (u − v), from the converged solve at this state."""
+        """(K, u) with F = K (u − v) at this state (:meth:`state_fields`)."""
         dep, f = self.state_fields(positions, velocities)
         return self.exchange(dep, f)
 
@@ -522,15 +520,3 @@ class FluidCoupling:
         return {"every_steps": self.every, "couplings": self.couplings, "solves": self.solves,
                 "seconds": self.seconds, "seconds_per_coupling": self.seconds / max(self.couplings, 1),
                 "fraction_of_run": self.seconds / (self.seconds + wall) if self.seconds + wall > 0 else 0.0}
-
-
-def check_inputs(source: str, scenario, fluid, law: str) -> None:
-    """Refuse a coupled fluid that cannot be: no fluid, or a drag law that is not a bed law."""
-    from .scenario import ScenarioError
-
-    if fluid is None:
-        raise ScenarioError(f'{source}: [flow] coupling: "darcy" needs a fluid (this run has none)')
-    if law not in ("gidaspow", "di-felice"):
-        raise ScenarioError(f'{source}: [flow] coupling: "darcy" needs a bed drag law ([flow] drag = "gidaspow" '
-                            f'or "di-felice"), not {law!r}')
-

@@ -40,7 +40,8 @@ def _late(res) -> dict:
 
 
 def _run(scenario, engine="spring-dashpot", **kw):
-    opts = {"threads": 1} if engine == "spring-dashpot" else {}
+    # One thread; pymunk's spatial hash: 11 times faster than its tree in a moving bed (README, Performance).
+    opts = {"threads": 1} if engine == "spring-dashpot" else {"spatial_hash": 2.0}
     return run(scenario, engine=engine, t_end=T_END, snapshot=False, **kw, **opts)
 
 

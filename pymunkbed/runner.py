@@ -302,7 +302,7 @@ def run(
 
 
 #: What a fresh run into a folder replaces: none of it may outlive the run it came from.
-RUN_FILES = ("summary.json", "snapshot.png", "fields.npz", checkpoint.CHECKPOINT) + (
+RUN_FILES = ("summary.json", "snapshot.png", "fields.npz", "pressure.png", checkpoint.CHECKPOINT) + (
     trajectory.EXTXYZ, trajectory.XDMF, trajectory.HDF5)
 
 
@@ -377,11 +377,25 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
                                    reason="interrupted while drawing snapshot.png, which was not written")
             summary.write()
         raise
+    if drawn and hasattr(prep.scene.drag, "observe") and sim.reason != "interrupted":
+        _pressure_figure(out_dir, sim.t)
     summary.write()  # last: a summary on disk is of a run whose files are all there
     if out_dir is not None and sim.reason != "interrupted":
         (out_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)  # finished: nothing left to resume
     return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene,
                      engine.writes_output)
+
+
+def _pressure_figure(out_dir: Path, t_reached: float) -> None:
+    """A coupled fluid's ``pressure.png``: ΔP_grid(t) and its spectrum, the run's first
+    fifth (at most 1 s: the start-up) left out of the spectrum; written whole or not at all."""
+    import os
+
+    from .fluid_figures import pressure_figure
+
+    tmp = out_dir / "pressure.tmp.png"
+    pressure_figure({"pressure_drop_grid": out_dir}, tmp, skip=min(1.0, 0.2 * t_reached))
+    os.replace(tmp, out_dir / "pressure.png")
 
 
 def resume(folder: str | Path, *, progress: Callable[[int, int], None] | None = None,

@@ -159,8 +159,10 @@ SMALL = ["particles.count=300", "box.width=0.03", "box.height=0.12", "fluid_grid
 @pytest.mark.parametrize("engine", ["spring-dashpot", "pymunk"])
 def test_a_coupled_run_writes_its_fields_and_says_what_the_coupling_cost(tmp_path, engine):
     sc = load_scenario("bubbling", overrides=SMALL)
-    res = run(sc, engine=engine, t_end=0.05, out=tmp_path, snapshot=False)
+    res = run(sc, engine=engine, t_end=0.05, out=tmp_path, snapshot=engine == "pymunk")
     assert res.ok, res.summary["reason"]
+    # With the snapshot, the pressure drop's figure too (ΔP(t) and its spectrum).
+    assert (tmp_path / "pressure.png").exists() == (engine == "pymunk") == (tmp_path / "snapshot.png").exists()
     ts = res.timeseries
     for column_name in ("pressure_drop_grid", "bed_surface", "bubble_count", "bubble_fraction"):
         assert np.isfinite(ts[column_name]).all()
@@ -250,7 +252,8 @@ def test_drag_set_again_after_steps_is_integrated_exactly(engine):
 
 @pytest.mark.slow
 def test_gas_bubbles_liquid_does_not_engines_and_grids_agree():
-    # About two minutes: the small bubbling bed for 1.5 s, six times (pymunkbed validate runs these too).
+    # About six minutes: a small bed for 1.5 s twice, the whole bubbling bed for 3 s three times
+    # (pymunkbed validate runs these too).
     from pymunkbed.validate import fluid
 
     records = fluid.case_contrast() + fluid.case_engines() + fluid.case_grid()

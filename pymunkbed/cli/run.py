@@ -112,7 +112,8 @@ def _report(result, out) -> None:
         sys.exit(0 if result.ok else 1)
     click.echo(one_line(result.summary))
     names = ["summary.json", "timeseries.csv"]
-    names += [n for n in ("snapshot.png", EXTXYZ, XDMF, HDF5, CHECKPOINT) if os.path.exists(os.path.join(out, n))]
+    names += [n for n in ("snapshot.png", "fields.npz", "pressure.png", EXTXYZ, XDMF, HDF5, CHECKPOINT)
+              if os.path.exists(os.path.join(out, n))]
     click.echo(f"wrote {shown(out, *names)}")
     if result.summary["status"] == "interrupted":
         sys.exit(130)

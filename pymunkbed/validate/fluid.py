@@ -16,6 +16,10 @@ from .checks import record
 #: A narrower, shallower bubbling bed: 1200 discs of 1.545 mm in 0.045 × 0.3 m, sampled every 0.02 s.
 SMALL = ("particles.count=1200", "box.width=0.045", "box.height=0.3", "run.sample_interval=0.02")
 T_END = 1.5  # s; the statistics are over its second half
+#: The engines and the grids are compared on the whole bubbling bed, whose statistics
+#: settle: over 1-s windows of a 5 s run its bed surface moves by 3 %, the small bed's far more.
+WHOLE = ("run.sample_interval=0.02",)
+T_WHOLE, SKIP_WHOLE = 3.0, 1.0  # s: run, and the start-up left out of the averages
 BUBBLE_SHARE = 0.5  # of the late samples, at least, hold a bubble in the gas bed
 HOMOGENEOUS = 0.01  # the liquid bed's bubble fraction stays below this
 AGREE = 0.05  # engines and grids agree on the time-averaged ΔP and bed surface to this
@@ -30,19 +34,32 @@ def _u_mf(scenario, fluid: str) -> float:
     return wen_yu_u_mf(scenario.particles.diameter, scenario.particles.density, f.density, f.viscosity)
 
 
-def _late(res) -> dict:
+def _late(res, skip: float = T_END / 2) -> dict:
     ts = res.timeseries
-    late = ts["t"] >= T_END / 2
+    late = ts["t"] >= skip
     return {"pressure_drop_grid": float(np.mean(ts["pressure_drop_grid"][late])),
             "bed_surface": float(np.mean(ts["bed_surface"][late])),
             "bubble_share": float(np.mean(ts["bubble_count"][late] > 0)),
             "bubble_fraction": float(np.mean(ts["bubble_fraction"][late]))}
 
 
-def _run(scenario, engine="spring-dashpot", **kw):
+def _run(scenario, engine="spring-dashpot", t_end=T_END, **kw):
     # One thread; pymunk's spatial hash: 11 times faster than its tree in a moving bed (README, Performance).
     opts = {"threads": 1} if engine == "spring-dashpot" else {"spatial_hash": 2.0}
-    return run(scenario, engine=engine, t_end=T_END, snapshot=False, **kw, **opts)
+    return run(scenario, engine=engine, t_end=t_end, snapshot=False, **kw, **opts)
+
+
+_WHOLE_RUNS: dict = {}
+
+
+def _whole(engine: str, cell_diameters: float) -> dict:
+    """The whole bubbling bed's statistics after its start-up (gas at its 0.9 m/s), once per setting."""
+    key = (engine, cell_diameters)
+    if key not in _WHOLE_RUNS:
+        d = load_scenario("bubbling").particles.diameter
+        sc = load_scenario("bubbling", overrides=list(WHOLE) + [f"fluid_grid.cell={cell_diameters * d!r}"])
+        _WHOLE_RUNS[key] = _late(_run(sc, engine=engine, t_end=T_WHOLE), SKIP_WHOLE)
+    return _WHOLE_RUNS[key]
 
 
 def cases() -> tuple:
@@ -104,22 +121,16 @@ def case_jet(quick: bool = False) -> list[dict]:
 
 
 def case_engines(quick: bool = False) -> list[dict]:
-    """pymunk and spring-dashpot agree on the gas bed's time-averaged ΔP and surface."""
-    sc = _scenario()
-    v = 2 * _u_mf(sc, "gas")
-    a, b = (_late(_run(sc, engine=e, fluid="gas", velocity=v)) for e in ("spring-dashpot", "pymunk"))
+    """pymunk and spring-dashpot agree on the bubbling bed's time-averaged ΔP and surface."""
+    a, b = _whole("spring-dashpot", 4.0), _whole("pymunk", 4.0)
     return [record(f"fluid: engines agree on {k}", "pymunk", b[k], a[k], AGREE, units=u,
-                   note="time-averaged over the run's second half, against spring-dashpot")
+                   note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s, against spring-dashpot")
             for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))]
 
 
 def case_grid(quick: bool = False) -> list[dict]:
     """Refining the grid from 4 d to 3 d moves the time-averaged ΔP and surface by < 5 %."""
-    sc = _scenario()
-    d = sc.particles.diameter
-    v = 2 * _u_mf(sc, "gas")
-    coarse = _late(_run(_scenario(f"fluid_grid.cell={4 * d!r}"), fluid="gas", velocity=v))
-    fine = _late(_run(_scenario(f"fluid_grid.cell={3 * d!r}"), fluid="gas", velocity=v))
+    coarse, fine = _whole("spring-dashpot", 4.0), _whole("spring-dashpot", 3.0)
     return [record(f"fluid: grid 3 d against 4 d, {k}", "spring-dashpot", fine[k], coarse[k], AGREE, units=u,
-                   note="time-averaged over the run's second half")
+                   note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s")
             for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))]

@@ -57,6 +57,8 @@ cp "$OUT/mixture-run"/{snapshot.png,summary.json} "$FIG/mixture/"
 "$PYMUNKBED" run bubbling --threads 1 --out "$OUT/bubbling-gas"
 "$PYMUNKBED" run bubbling --fluid liquid --velocity 3.66e-3 --threads 1 --out "$OUT/bubbling-liquid"
 "${PYTHON:-.venv/bin/python}" benchmarks/bubbling_figures.py "$OUT/bubbling-gas" "$OUT/bubbling-liquid" "$FIG/bubbling"
+"$PYMUNKBED" animate bubbling --t-end 2 --frames 100 --out "$FIG/bubbling/bubbling.gif"
+"$PYMUNKBED" tradeoff --fluid-model --out "$FIG/tradeoff/fluid"
 
 "$PYMUNKBED" animate --fluid liquid --velocity 60 --t-end 5 --out "$FIG/liquid.gif"
 "$PYMUNKBED" animate --fluid gas --velocity 100 --t-end 100 --out "$FIG/gas.gif"

@@ -199,6 +199,7 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
             forces.append(Buoyancy(fl.density, volume, g))
         if scenario.coupling == "darcy":
             forces.append(_coupled_fluid(scenario, fl, 2 * radius, v_f))
+            v_f = forces[-1].fluid_velocity[1]  # the inlet's mean: a jet's is not [flow] velocity
         elif scenario.drag == "stokes":
             forces.append(StokesDrag.for_particles(fl.viscosity, radius, (0.0, v_f)))
         else:
@@ -225,7 +226,7 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         damping=contact_damping(scenario, mass),
         gravity=g,
         fluid=fl,
-        fluid_velocity=getattr(next((f for f in forces if hasattr(f, "inlet")), None), "fluid_velocity", (0, v_f))[1],
+        fluid_velocity=v_f,
         particle_density=p.density,
         species=index if p.mixed else None,
         species_names=tuple(s.name for s in p.species),

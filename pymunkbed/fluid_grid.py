@@ -189,7 +189,7 @@ class DarcyFluid:
         lo = np.clip(self.x - dx / 2, 0.0, self.box[0])
         hi = np.clip(self.x + dx / 2, 0.0, self.box[0])
         self.inlet_nodes = inlet.flux(lo, hi, self.box[0])
-        self._memo = None
+        self._memo = self._first = None
         #: The slip (m/s, on the nodes) the last coupling left: the lagged β's; None before the first.
         self.slip = None
 
@@ -390,12 +390,17 @@ class DarcyFluid:
         from the last coupling's slip (converged before the first). Memoised on the
         last state, so that the observables of one sample cost one solve."""
         pos, vel = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
-        memo = self._memo
-        if memo is not None and memo[4] is self.slip and np.array_equal(memo[0], pos) and np.array_equal(memo[1], vel):
-            return memo[2], memo[3]
+        # The first state solved (the scene's start, converged) is kept: τ_p and the stability
+        # check read it there before the run and the summary after, and must read the same.
+        for memo in (self._first, self._memo):
+            if memo is not None and (memo is self._first or memo[4] is self.slip) \
+                    and np.array_equal(memo[0], pos) and np.array_equal(memo[1], vel):
+                return memo[2], memo[3]
         dep = self.deposit(pos, vel)
         f = self.solve(dep) if self.slip is None else self.solve(dep, self.slip, self.iterations)
         self._memo = (pos.copy(), vel.copy(), dep, f, self.slip)
+        if self._first is None and self.slip is None:
+            self._first = self._memo
         return dep, f
 
     def coefficients(self, positions, velocities):

@@ -259,3 +259,12 @@ def test_gas_bubbles_liquid_does_not_engines_and_grids_agree():
     records = fluid.case_contrast() + fluid.case_engines() + fluid.case_grid()
     failed = [r for r in records if r["passed"] is False]
     assert not failed, failed
+
+
+def test_the_relaxation_time_is_the_starting_beds_before_and_after_a_run():
+    sc = load_scenario("bubbling", overrides=SMALL)
+    res = run(sc, t_end=0.02, snapshot=False)
+    assert res.summary["relaxation_time"] == pytest.approx(res.scene.relaxation_time())
+    from pymunkbed.scene import build_scene
+
+    assert build_scene(sc).relaxation_time() == res.summary["relaxation_time"]  # a fresh scene's, converged

@@ -618,6 +618,16 @@ def fluid_line(prep: Prepared, per_step: float) -> str | None:
             f"{1e3 * cost:.3g} ms a coupling{share}")
 
 
+def _fluid_note(summary: dict) -> str:
+    """A coupled fluid's part of the run's line: its grid, its couplings' cost, ΔP_grid, bubbles."""
+    g = summary.get("fluid_grid")
+    if not g:
+        return ""
+    return (f", fluid grid {g['cells'][0]}x{g['cells'][1]} coupled every {g['every_steps']} steps "
+            f"({g['seconds']:.3g} s), dP_grid {g['pressure_drop_grid']:.4g} Pa, "
+            f"bubble count {g['bubble_count']:.2g}")
+
+
 def one_line(summary: dict) -> str:
     """The line ``pymunkbed run`` prints at the end."""
     s = summary
@@ -631,5 +641,6 @@ def one_line(summary: dict) -> str:
         + (f" (resumed from t = {s['resumed_from']['t']:.6g} s)" if "resumed_from" in s else "")
         + (f", steady from t = {s['averaged_over'][0]:.3g} s" if s.get("stopped") == "steady" else "")
         + (", not steady by t_end" if s.get("steady") is False and s["status"] == "ok" else "")
+        + _fluid_note(s)
         + engines.get(s["engine"]).summary_note(s)
     )

@@ -221,8 +221,11 @@ def test_bad_coupled_input_is_one_line_naming_the_key(args, key):
 
 
 def test_the_same_file_runs_with_the_imposed_flow_and_says_what_it_ignores():
-    with pytest.warns(UserWarning, match=r"\[fluid_grid\]: only read with \[flow\] coupling"):
+    with pytest.warns(UserWarning) as caught:
         sc = load_scenario("bubbling", overrides=["flow.coupling=none"])
+    said = [str(w.message) for w in caught]
+    for table in ("[flow.inlet]", "[fluid_grid]"):
+        assert any(f'{table}: only read with [flow] coupling = "darcy"; ignored' in m for m in said), said
     assert sc.coupling == "none" and sc.inlet is None
     from pymunkbed.scene import build_scene
 

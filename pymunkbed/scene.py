@@ -198,7 +198,7 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         if fl.density > 0 and g > 0:
             forces.append(Buoyancy(fl.density, volume, g))
         if scenario.coupling == "darcy":
-            forces.append(_coupled_fluid(scenario, fl, 2 * radius, v_f))
+            forces.append(_coupled_fluid(scenario, fl, 2 * radius, v_f, velocity is not None))
             v_f = forces[-1].fluid_velocity[1]  # the inlet's mean: a jet's is not [flow] velocity
         elif scenario.drag == "stokes":
             forces.append(StokesDrag.for_particles(fl.viscosity, radius, (0.0, v_f)))
@@ -234,9 +234,10 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     )
 
 
-def _coupled_fluid(scenario: Scenario, fl: Fluid, diameter: np.ndarray, v_f: float):
+def _coupled_fluid(scenario: Scenario, fl: Fluid, diameter: np.ndarray, v_f: float, given: bool):
     """The scene's own fluid on a grid ([flow] coupling = "darcy"): its inlet from
-    [flow.inlet] (uniform at the run's velocity by default), its grid from [fluid_grid]."""
+    [flow.inlet] (uniform at the run's velocity by default), its grid from [fluid_grid].
+    ``given``: the run's velocity was asked for, which a jet, with velocities of its own, refuses."""
     from .fluid_grid import CELL_DIAMETERS, DarcyFluid, Inlet  # only a coupled scene loads it
 
     spec = scenario.inlet or {"profile": "uniform"}
@@ -245,6 +246,9 @@ def _coupled_fluid(scenario: Scenario, fl: Fluid, diameter: np.ndarray, v_f: flo
             raise ScenarioError(f"{scenario.source}: [flow] velocity: the coupled fluid's inlet velocity must not be "
                                 f"negative (the floor is its inlet), got {v_f!r}")
         inlet = Inlet("uniform", v_f)
+    elif given:
+        raise ScenarioError(f"{scenario.source}: --velocity: the inlet is a jet, whose velocities are its own "
+                            "([flow.inlet] jet_velocity and background_velocity)")
     else:
         inlet = Inlet("jet", 0.0, spec["jet_width"], spec["jet_velocity"], spec.get("background_velocity", 0.0))
     grid = scenario.fluid_grid

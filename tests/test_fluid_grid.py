@@ -211,6 +211,8 @@ def test_check_reports_the_grid_the_coupling_and_the_solves_cost():
     (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_velocity"),
     (["--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_width"),
     (["--velocity", "-0.5"], "[flow] velocity"),
+    (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.02", "--set", "flow.inlet.jet_velocity=2.0",
+      "--velocity", "1.0"], "--velocity"),
 ])
 def test_bad_coupled_input_is_one_line_naming_the_key(args, key):
     res = CliRunner().invoke(main, ["run", "bubbling", "--t-end", "0.01", *args])
@@ -271,3 +273,19 @@ def test_the_relaxation_time_is_the_starting_beds_before_and_after_a_run():
     from pymunkbed.scene import build_scene
 
     assert build_scene(sc).relaxation_time() == res.summary["relaxation_time"]  # a fresh scene's, converged
+
+
+def test_a_jet_scene_takes_its_inlet_from_flow_inlet():
+    from pymunkbed.scene import build_scene
+
+    sc = load_scenario("bubbling", overrides=["flow.inlet.profile=jet", "flow.inlet.jet_width=0.015",
+                                              "flow.inlet.jet_velocity=1.5", "flow.inlet.background_velocity=0.4"])
+    scene = build_scene(sc)
+    fluid = scene.drag
+    assert fluid.inlet_nodes.sum() == pytest.approx(0.015 * 1.5 + 0.075 * 0.4)
+    assert scene.fluid_velocity == pytest.approx((0.015 * 1.5 + 0.075 * 0.4) / 0.09)
+    # The solve carries it through: the roof lets out what the jet and the background let in.
+    f = fluid.solve(fluid.deposit(scene.positions, scene.velocities))
+    assert f.outlet_flux == pytest.approx(f.inlet_flux, rel=1e-10)
+    centre = np.argmin(np.abs(fluid.x - 0.045))
+    assert f.u[1, centre, 1] > 2 * f.u[1, 1, 1]  # faster above the jet than beside it

@@ -315,8 +315,8 @@ class DarcyFluid:
         The matrix is symmetric positive definite (conductances are symmetric, and the
         roof holds p) and banded: numbered row by row, a node couples to the next
         across (offset 1) and the next up (offset nx + 1). LAPACK's banded Cholesky
-        (``scipy.linalg.solveh_banded``) solves it in a fifth of the time SuperLU
-        (``scipy.sparse.linalg.spsolve``, natural order) takes here."""
+        (``scipy.linalg.solveh_banded``) solves the bubbling bed's about 4 times faster
+        than SuperLU (``scipy.sparse.linalg.spsolve``, in the natural order) did."""
         from scipy.linalg import solveh_banded
 
         lam = eps**2 / beta

@@ -123,14 +123,21 @@ def contact_forces_reference(pos, vel, radius, mass, k, gamma, width, height):
 
 @njit(cache=True)
 def _build_cells(pos, cell, nx, ny, head, nxt):
-    """Linked-list cell list: head[c] is the first particle in cell c, nxt[i] the next."""
+    """Linked-list cell list: head[c] is the first particle in cell c, nxt[i] the next.
+    Returns the rows of cells up to the highest one holding a particle: above them
+    every cell is empty, and the pair loop need not walk them (a bed fills the bottom
+    of a tall box)."""
     head[:] = -1
+    rows = 0
     for i in range(pos.shape[0]):
         cx = min(max(int(pos[i, 0] / cell), 0), nx - 1)
         cy = min(max(int(pos[i, 1] / cell), 0), ny - 1)
         c = cy * nx + cx
         nxt[i] = head[c]
         head[c] = i
+        if cy >= rows:
+            rows = cy + 1
+    return rows
 
 
 @njit(inline="always")
@@ -156,11 +163,12 @@ def _pair_force(i, j, pos, vel, radius, k, gamma, f):
 
 
 @njit(inline="always")
-def _column_pairs(cx, pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
-    """The pairs whose first particle lies in column ``cx`` of cells, bottom to top:
-    each with the particles after it in its own cell, then in the E, NW, N and NE
-    cells, so every pair once. Writes reach columns cx − 1 … cx + 1."""
-    for cy in range(ny):
+def _column_pairs(cx, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
+    """The pairs whose first particle lies in column ``cx`` of cells, bottom to top
+    over its first ``rows`` cells (the rest are empty): each with the particles after
+    it in its own cell, then in the E, NW, N and NE cells, so every pair once.
+    Writes reach columns cx − 1 … cx + 1."""
+    for cy in range(rows):
         i = head[cy * nx + cx]
         while i >= 0:
             for o in range(5):
@@ -198,13 +206,13 @@ def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny
             if xi > 0.0:
                 w -= k * xi + gamma * vel[i, a]
             f[i, a] = w
-    _build_cells(pos, cell, nx, ny, head, nxt)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt)
     blocks = (nx + 1) // 2
     for parity in range(2):
         for b in prange((blocks + 1 - parity) // 2):
             block = 2 * b + parity
             for cx in range(2 * block, min(2 * block + 2, nx)):
-                _column_pairs(cx, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+                _column_pairs(cx, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
 @njit(cache=True)
@@ -219,9 +227,9 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
 def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, pairs):
     """The overlapping pairs the cell search visits, each once: the first ``len(pairs)``
     go into ``pairs`` (M, 2); returns how many there are."""
-    _build_cells(pos, cell, nx, ny, head, nxt)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt)
     count = 0
-    for cy in range(ny):
+    for cy in range(rows):  # the rows above are empty
         for cx in range(nx):
             i = head[cy * nx + cx]
             while i >= 0:
@@ -447,9 +455,9 @@ def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, 
     number of overlapping pairs. The pair force is written out in the loop, as in
     :func:`contact_forces_friction`: a call per pair costs more than the force."""
     f[:, :] = 0.0
-    _build_cells(pos, cell, nx, ny, head, nxt)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt)
     count = 0
-    for cy in range(ny):
+    for cy in range(rows):  # the rows above are empty
         for cx in range(nx):
             i = head[cy * nx + cx]
             while i >= 0:
@@ -506,11 +514,11 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
     f[:, :] = 0.0
     torque[:] = 0.0
     new_j[:, :] = -1
-    _build_cells(pos, cell, nx, ny, head, nxt)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt)
     count = 0
     kt = TANGENTIAL * k
     slots = slot_j.shape[1]
-    for cy in range(ny):
+    for cy in range(rows):  # the rows above are empty
         for cx in range(nx):
             i = head[cy * nx + cx]
             while i >= 0:

@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.animation import PillowWriter
 
 from . import metrics
-from .plotting import coupled_fluid, draw_bed, draw_voidage, plt, voidage_colorbar
+from .plotting import draw_bed, draw_voidage, plt, voidage_colorbar
 from .operations import SteadyState
 from .runner import MAX_STEPS, prepare
 from .scenario import STOPS, Scenario, ScenarioError
@@ -96,7 +96,7 @@ def animate(
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
-    fluid = coupled_fluid(scene)
+    fluid = scene.coupled_fluid
     fig, ax = plt.subplots(figsize=(2.4, 5.0) if fluid is None else (3.0, 5.0))
     draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height, species=scene.species,
              names=scene.species_names if scene.species is not None else None)

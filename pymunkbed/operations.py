@@ -115,7 +115,7 @@ class SteadyState(Operation):
         pressure = scene.bed_weight_pressure() if scene.drag is not None else 0.0
         self.scales = np.array([d, d, energy, pressure])
         # A coupled fluid's bubbles too: a bubbling bed is not steady while its bubbles come and go.
-        self._fluid = scene.drag if hasattr(scene.drag, "observe") else None
+        self._fluid = scene.coupled_fluid
         if self._fluid is not None:
             self.NAMES = self.NAMES + ("bubble_fraction",)
             self.scales = np.append(self.scales, 1.0)

@@ -52,12 +52,6 @@ VOIDAGE_CMAP = "bone"  # grey-blue: dark where dense, white where empty
 VOIDAGE_LABEL = "voidage ε"
 
 
-def coupled_fluid(scene):
-    """The scene's coupled fluid (a drag with ``state_fields``), or None."""
-    drag = getattr(scene, "drag", None)
-    return drag if hasattr(drag, "state_fields") else None
-
-
 def draw_voidage(ax, x, y, eps):
     """The voidage ``eps`` on the nodes (ny+1, nx+1) at ``x`` (nx+1,) and ``y``
     (ny+1,) in m, behind the particles; returns the mesh (``set_array`` updates it)."""
@@ -103,7 +97,7 @@ def snapshot_figure(summary: dict, scene, positions, path, velocities=None) -> N
     voidage and fluid velocity at that state (:func:`draw_fluid`; ``velocities`` in
     m/s, none: the particles taken at rest, which changes the arrows, not the voidage)."""
     s, sc = summary, scene
-    fluid = coupled_fluid(sc)
+    fluid = sc.coupled_fluid
     fig, ax = plt.subplots(figsize=(2.4, 5.2) if fluid is None else (3.0, 5.2))
     draw_bed(ax, positions, sc.radius, sc.width, sc.height,
              f"{s['fluid']}, v_f = {s['fluid_velocity']:g} m/s\nt = {s['t_reached']:g} s ({s['engine']})",

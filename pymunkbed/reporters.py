@@ -41,7 +41,7 @@ class Timeseries(Reporter):
         self.scene, self.every, self.path = scene, every, path
         self.columns = COLUMNS + (species_columns(scene.species_names) if scene.species is not None else ())
         # A coupled fluid adds its own observables (pymunkbed.fluid_grid.COLUMNS).
-        self._fluid = scene.drag if hasattr(scene.drag, "observe") else None
+        self._fluid = scene.coupled_fluid
         if self._fluid is not None:
             from .fluid_grid import COLUMNS as FLUID_COLUMNS
 

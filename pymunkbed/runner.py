@@ -345,7 +345,7 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
                       out_dir / "summary.json" if out_dir else None)
     # Progress at every sample, as the series: neither adds a stop to the step loop.
     reporters = [series, Progress(progress or (lambda done, total: None), per_sample, steps)]
-    if hasattr(prep.scene.drag, "observe"):  # a coupled fluid: its fields at every sample
+    if prep.scene.coupled_fluid is not None:  # its fields at every sample
         reporters.append(FluidFields(prep.scene, per_sample, out_dir / "fields.npz" if out_dir else None))
     if dump is not None:
         reporters.append(trajectory.Dump(prep.scene, max(1, int(round(dump / prep.dt))), out_dir))
@@ -377,7 +377,7 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
                                    reason="interrupted while drawing snapshot.png, which was not written")
             summary.write()
         raise
-    if drawn and hasattr(prep.scene.drag, "observe") and sim.reason != "interrupted":
+    if drawn and prep.scene.coupled_fluid is not None and sim.reason != "interrupted":
         _pressure_figure(out_dir, sim.t)
     summary.write()  # last: a summary on disk is of a run whose files are all there
     if out_dir is not None and sim.reason != "interrupted":
@@ -498,7 +498,7 @@ def _summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | None, ou
         **_species_summary(scene, ts, late, sim),
         **({"friction": scene.friction, "max_spin": float(np.abs(sim.engine.angular_velocities()).max())}
            if scene.friction > 0 else {}),
-        **_fluid_summary(scene, sim, ts, late, means if stopped == "steady" else None),
+        **_fluid_summary(scene, sim, ts, late if stopped != "steady" else ts["t"] >= steady.since - 1e-12),
     }
     if resumed is not None:
         out["resumed_from"] = resumed
@@ -527,15 +527,14 @@ def _nulls(summary: dict, scene: Scene) -> dict:
     return out
 
 
-def _fluid_summary(scene: Scene, sim: Simulation, ts: dict, late: np.ndarray, steady_means) -> dict:
+def _fluid_summary(scene: Scene, sim: Simulation, ts: dict, window: np.ndarray) -> dict:
     """A coupled fluid's grid, its coupling's cost and the means of its observables over
-    the averaging window (the last fifth; the steady window's rows where it stopped
-    steady); nothing for a scene without one."""
-    fluid = scene.drag
-    if not hasattr(fluid, "observe"):
+    the averaging ``window`` (rows of ``ts``: the last fifth, or the steady window);
+    nothing for a scene without one."""
+    fluid = scene.coupled_fluid
+    if fluid is None:
         return {}
     op = next((o for o in sim.operations if getattr(o, "fluid", None) is fluid), None)
-    window = late if steady_means is None else ts["t"] >= sim.stopped_by.since - 1e-12
     from .fluid_grid import COLUMNS
 
     return {"fluid_grid": {**fluid.describe(), **(op.info(sim.wall) if op else {}),
@@ -592,8 +591,8 @@ def fluid_line(prep: Prepared, per_step: float) -> str | None:
     """The coupled fluid's grid, its coupling interval and the cost of a coupling (a
     deposit, a pressure solve and the exchange, timed at the initial bed), against the
     engine's steps between couplings; None for a scene without one."""
-    fluid = prep.scene.drag
-    if not hasattr(fluid, "coupling"):
+    fluid = prep.scene.coupled_fluid
+    if fluid is None:
         return None
     op = fluid.coupling(prep.scene, prep.dt / prep.substeps)
     tau = prep.scene.relaxation_time()

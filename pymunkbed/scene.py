@@ -98,6 +98,13 @@ class Scene:
         F = K (u − v), i.e. the one with ``coefficients(positions, velocities)``."""
         return next((f for f in self.forces if hasattr(f, "coefficients")), None)
 
+    @property
+    def coupled_fluid(self):
+        """The scene's own fluid, solved on a grid ([flow] coupling = "darcy";
+        :class:`pymunkbed.fluid_grid.DarcyFluid`), or None under an imposed flow."""
+        drag = self.drag
+        return drag if getattr(drag, "solved_on_grid", False) else None
+
     # --- contact time scales (engine-independent physics) ---
     def _m(self) -> float:
         return float(self.mass.min())

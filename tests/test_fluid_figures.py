@@ -11,7 +11,7 @@ from PIL import Image
 from pymunkbed import load_scenario, run
 from pymunkbed.animate import animate
 from pymunkbed.fluid_figures import fields_figure, pressure_figure, pressure_spectrum
-from pymunkbed.plotting import coupled_fluid, draw_bed, draw_fluid, plt, snapshot_figure
+from pymunkbed.plotting import draw_bed, draw_fluid, plt, snapshot_figure
 from pymunkbed.runner import prepare
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -33,7 +33,7 @@ def coupled(tmp_path_factory):
 def test_snapshot_of_a_coupled_run_shows_voidage_and_arrows(coupled, tmp_path):
     res, out = coupled
     assert is_png(out / "snapshot.png")  # the runner's, through snapshot_figure
-    fluid = coupled_fluid(res.scene)
+    fluid = res.scene.coupled_fluid
     assert fluid is not None
     fig, ax = plt.subplots()
     draw_fluid(fig, ax, fluid, res.positions, res.velocities)
@@ -49,7 +49,7 @@ def test_snapshot_of_a_coupled_run_shows_voidage_and_arrows(coupled, tmp_path):
 
 def test_snapshot_without_a_coupled_fluid_draws_as_before(tmp_path):
     scene = prepare(load_scenario(), "liquid", 60.0, t_end=0.1).scene
-    assert coupled_fluid(scene) is None
+    assert scene.coupled_fluid is None
     summary = {"fluid": "liquid", "fluid_velocity": 60.0, "t_reached": 0.1, "engine": "pymunk"}
     snapshot_figure(summary, scene, scene.positions, tmp_path / "new.png")
     # The drawing as it was before the coupled fluid, pixel for pixel.

@@ -250,7 +250,7 @@ class DarcyFluid:
         beta = self.beta(eps, np.hypot(slip[..., 0], slip[..., 1]))
         solves = 0
         while True:
-            p = self._pressure(eps, beta, dep)
+            p, faces = self._pressure(eps, beta, dep)
             grad = self._gradient(p)
             solves += 1
             slip = self._slip(eps, grad, slip)
@@ -260,13 +260,12 @@ class DarcyFluid:
             change = float(np.max(np.abs(beta_next - beta) / beta))
             beta = beta_next
             if change < PICARD_TOLERANCE:
-                p = self._pressure(eps, beta, dep)  # the last β, so that p, u and K agree
+                p, faces = self._pressure(eps, beta, dep)  # the last β, so that p, u and K agree
                 grad = self._gradient(p)
                 solves += 1
                 break
         u = vs - (eps / beta)[..., None] * grad
-        lam = eps**2 / beta
-        outlet = float(self._roof_flux(p, lam, dep).sum())
+        outlet = float(self._roof_flux(p, faces).sum())
         return Fields(eps, p, grad, beta, vs, u, slip, float(self.inlet_nodes.sum()), outlet, solves)
 
     def _slip(self, eps, grad, slip) -> np.ndarray:
@@ -309,8 +308,9 @@ class DarcyFluid:
                         (v_f * length).ravel()))
         return out
 
-    def _pressure(self, eps, beta, dep) -> np.ndarray:
-        """Solve ∇·(λ∇p) = ∇·v_s with the inlet flux at the floor and p = 0 on the roof.
+    def _pressure(self, eps, beta, dep):
+        """Solve ∇·(λ∇p) = ∇·v_s with the inlet flux at the floor and p = 0 on the roof:
+        (p on the nodes, Pa; the faces it was solved with, :meth:`_faces`).
 
         The matrix is symmetric positive definite (conductances are symmetric, and the
         roof holds p) and banded: numbered row by row, a node couples to the next
@@ -325,7 +325,8 @@ class DarcyFluid:
         rhs = np.zeros(m)
         rhs[:nx1] += self.inlet_nodes
         band = np.zeros((nx1 + 1, m))  # upper form: band[nx1 + i − j, j] = A[i, j]
-        for offset, (a, b, c, vflux) in zip((1, nx1), self._faces(lam, dep)):
+        faces = self._faces(lam, dep)
+        for offset, (a, b, c, vflux) in zip((1, nx1), faces):
             # Flux a → b: vflux − c (p_b − p_a); node a loses it, node b gains it.
             a_in, b_in = a < m, b < m  # a roof node holds p = 0: no equation, no unknown
             band[nx1] += np.bincount(a[a_in], c[a_in], minlength=m) + np.bincount(b[b_in], c[b_in], minlength=m)
@@ -334,11 +335,12 @@ class DarcyFluid:
             band[nx1 - offset, b[both]] = -c[both]
         p = np.zeros((ny + 1, nx1))
         p[:ny] = solveh_banded(band, rhs).reshape(ny, nx1)
-        return p
+        return p, faces
 
-    def _roof_flux(self, p, lam, dep) -> np.ndarray:
-        """The total volume flux (per unit slab thickness, m²/s) into the roof nodes from below."""
-        a, b, c, vflux = self._faces(lam, dep)[1]
+    def _roof_flux(self, p, faces) -> np.ndarray:
+        """The total volume flux (per unit slab thickness, m²/s) into the roof nodes from
+        below, through the y-faces ``faces[1]`` that ``p`` was solved with."""
+        a, b, c, vflux = faces[1]
         top = b >= self.ny * (self.nx + 1)
         pf = p.ravel()
         return vflux[top] - c[top] * (pf[b[top]] - pf[a[top]])

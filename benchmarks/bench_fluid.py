@@ -59,14 +59,8 @@ def uncoupled():
 
 
 def options(engine: str, spatial_hash: float) -> dict:
-    """The engine's options: one thread on spring-dashpot; the spatial hash on pymunk, if it has one."""
-    keys = {o.key for o in engines.get(engine).options}
-    out = {}
-    if "threads" in keys:
-        out["threads"] = 1
-    if "spatial_hash" in keys and spatial_hash > 0:
-        out["spatial_hash"] = spatial_hash
-    return out
+    """One thread and the spatial hash (``spatial_hash`` > 0), where the engine declares them."""
+    return engines.get(engine).declared({"threads": 1, **({"spatial_hash": spatial_hash} if spatial_hash > 0 else {})})
 
 
 def timed(scenario, engine: str, t_end: float, dt: float | None, opts: dict):

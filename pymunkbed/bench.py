@@ -107,8 +107,7 @@ def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | N
     engines = tuple(engines or registry.available())
     records, writer = [], True
     for engine in engines:
-        own = {k: v for k, v in (options or {}).items()
-               if k in {o.key for o in registry.get(engine).options}}
+        own = registry.get(engine).declared(options or {})
         for bed in beds:
             for n in ns:
                 records.append(measure(engine, n, seconds, bed, own))

@@ -121,6 +121,13 @@ class Engine:
         return out
 
     @classmethod
+    def declared(cls, options: dict) -> dict:
+        """Those of ``options`` (key → value) that this engine declares: settings meant
+        for several engines, each taking its own (``threads`` where there is one)."""
+        keys = {o.key for o in cls.options}
+        return {k: v for k, v in options.items() if k in keys}
+
+    @classmethod
     def init_options(cls, options: dict) -> dict:
         """The options the constructor takes (those with ``init``)."""
         keep = {o.key for o in cls.options if o.init}

@@ -46,6 +46,7 @@ from typing import Callable
 
 import numpy as np
 
+from .. import engines
 from ..drag import wen_yu_u_mf
 from ..results import jsonable, write_atomic, write_json
 from ..runner import prepare, run
@@ -141,9 +142,14 @@ def setting_scenario(base: Scenario, s: FluidSetting, every: int | None = None) 
     return base.with_overrides("flow.coupling=darcy", *extra)
 
 
+def _one_thread() -> dict:
+    """One thread, where the engine has the option: the CPU time is then the run's alone."""
+    return engines.get(ENGINE).declared({"threads": 1})
+
+
 def default_every(sc: Scenario) -> int:
     """The coupling interval (engine steps) the run of ``sc`` would choose: n·dt ≤ τ_p/20."""
-    prep = prepare(sc, engine=ENGINE, unsafe=True, on_warning=lambda _: None, threads=1)
+    prep = prepare(sc, engine=ENGINE, unsafe=True, on_warning=lambda _: None, **_one_thread())
     return prep.scene.drag.default_every(prep.scene, prep.dt / prep.substeps)
 
 
@@ -168,7 +174,7 @@ def measure(base: Scenario, s: FluidSetting, default: int) -> dict:
     sc = setting_scenario(base, s, every)
     refusals: list[str] = []
     c0, w0 = time.process_time(), time.perf_counter()
-    res = run(sc, engine=ENGINE, unsafe=True, on_warning=refusals.append, threads=1)
+    res = run(sc, engine=ENGINE, unsafe=True, on_warning=refusals.append, **_one_thread())
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     grid = res.summary.get("fluid_grid", {})
     row = {"label": s.label, "model": "coupled" if s.coupled else "imposed",
@@ -387,7 +393,7 @@ def fluid_tradeoff(scenario: Scenario | str | Path | None = "bubbling", quick: b
     # Compile numba's kernels (or load them) before anything is timed.
     for s in plan_settings[:2]:
         run(setting_scenario(base, s), t_end=2 * base.sample_interval, engine=ENGINE, unsafe=True,
-            on_warning=lambda _: None, threads=1)
+            on_warning=lambda _: None, **_one_thread())
     c, f, n = plan.reference
     result = {
         "scenario": base.source, "quick": plan is QUICK, "plan": dict(plan.__dict__),

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .. import engines
 from ..drag import wen_yu_u_mf
 from ..runner import run
 from ..scenario import load_scenario
@@ -43,10 +44,13 @@ def _late(res, skip: float = T_END / 2) -> dict:
             "bubble_fraction": float(np.mean(ts["bubble_fraction"][late]))}
 
 
+#: Where an engine declares them: one thread, and Chipmunk's spatial hash of 2 d cells,
+#: 11 times faster than its tree in a moving bed (README, Performance).
+OPTIONS = {"threads": 1, "spatial_hash": 2.0}
+
+
 def _run(scenario, engine="spring-dashpot", t_end=T_END, **kw):
-    # One thread; pymunk's spatial hash: 11 times faster than its tree in a moving bed (README, Performance).
-    opts = {"threads": 1} if engine == "spring-dashpot" else {"spatial_hash": 2.0}
-    return run(scenario, engine=engine, t_end=t_end, snapshot=False, **kw, **opts)
+    return run(scenario, engine=engine, t_end=t_end, snapshot=False, **kw, **engines.get(engine).declared(OPTIONS))
 
 
 _WHOLE_RUNS: dict = {}

@@ -151,14 +151,7 @@ def test_sigkill_at_a_random_step_then_resume(tmp_path, engine):
                 np.testing.assert_array_equal(a[f"particles/position/{last}"][()], b[f"particles/position/{last}"][()])
 
 
-def test_cli_resume_after_ctrl_c(tmp_path, monkeypatch):
-    def interrupting(label, length=1000, unit="steps"):
-        def update(done, total):
-            if done > total / 2:
-                raise KeyboardInterrupt
-        return update, (lambda: None)
-
-    monkeypatch.setattr("pymunkbed.cli.run.progress_bar", interrupting)
+def test_cli_resume_after_ctrl_c(tmp_path, monkeypatch, ctrl_c_halfway):
     res = CliRunner().invoke(main, ["run", "--t-end", "1", "--checkpoint-every", "0.2", "--out", str(tmp_path)])
     assert res.exit_code == 130 and f"pymunkbed run --resume {tmp_path}" in res.output
     assert "checkpoint.npz" in res.output.splitlines()[-1]  # among the files it wrote

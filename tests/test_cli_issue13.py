@@ -80,14 +80,7 @@ def test_ctrl_c_while_the_libraries_load_is_one_line(monkeypatch, capsys):
     assert capsys.readouterr().err == "Interrupted.\n"
 
 
-def test_ctrl_c_while_stepping_exits_130_and_says_so(tmp_path, monkeypatch):
-    def interrupting(label, length=1000, unit="steps"):
-        def update(done, total):
-            if done > total / 2:
-                raise KeyboardInterrupt
-        return update, (lambda: None)
-
-    monkeypatch.setattr("pymunkbed.cli.run.progress_bar", interrupting)
+def test_ctrl_c_while_stepping_exits_130_and_says_so(tmp_path, ctrl_c_halfway):
     res = cli("run", "--t-end", "0.5", "--out", tmp_path)
     assert res.exit_code == 130 and "INTERRUPTED: interrupted at step" in res.output
     s = json.loads((tmp_path / "summary.json").read_text())

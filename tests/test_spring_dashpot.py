@@ -7,8 +7,8 @@ import pytest
 
 from pymunkbed import build_scene, contact, load_scenario, run
 from pymunkbed.engines import make_engine
-from pymunkbed.engines.spring_dashpot import (SpringDashpotEngine, contact_forces, contact_forces_reference,
-                                              overlapping_pairs)
+from pymunkbed.engines.spring_dashpot import (SpringDashpotEngine, cell_work, contact_forces,
+                                              contact_forces_reference, overlapping_pairs)
 from pymunkbed.validate import floor_bounce, one_particle, pair_bounce, place, stokes_rise_exact
 
 INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
@@ -34,7 +34,7 @@ def numba_forces(pos, vel, radius, k, gamma, width, height, capacity=0):
     cell = max(width / nx, height / ny)
     nx, ny = math.ceil(width / cell), math.ceil(height / cell)
     f = np.zeros_like(pos)
-    work = (np.empty(nx * ny, np.int64), np.empty(len(radius), np.int64))
+    work = cell_work(nx, ny, len(radius))
     contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, *work, f)
     pairs = np.zeros((capacity, 2), dtype=np.int64)
     count = overlapping_pairs(pos, radius, cell, nx, ny, *work, pairs)

@@ -59,7 +59,6 @@ DEFAULT_INTEGRATOR = "semi-implicit-euler"
 #: woken thread can wait a scheduler tick: at 10,000 particles 2 threads then ran 20–70
 #: times slower than 1, at 100,000 they still ran 1.5 times faster.
 PARALLEL_FROM = 20_000
-PARALLEL_CHUNK = 64  # particles (or blocks of cell columns) a thread takes at a time
 
 
 def step_matrix(omega: float, zeta: float, dt: float, integrator: str) -> np.ndarray:
@@ -121,23 +120,85 @@ def contact_forces_reference(pos, vel, radius, mass, k, gamma, width, height):
 # thread count (bit for bit).
 
 
-@njit(cache=True)
-def _build_cells(pos, cell, nx, ny, head, nxt):
-    """Linked-list cell list: head[c] is the first particle in cell c, nxt[i] the next.
-    Returns the rows of cells up to the highest one holding a particle: above them
-    every cell is empty, and the pair loop need not walk them (a bed fills the bottom
-    of a tall box)."""
-    head[:] = -1
-    rows = 0
-    for i in range(pos.shape[0]):
-        cx = min(max(int(pos[i, 0] / cell), 0), nx - 1)
-        cy = min(max(int(pos[i, 1] / cell), 0), ny - 1)
-        c = cy * nx + cx
+def cell_work(nx: int, ny: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Work arrays of the cell list of ``nx`` × ``ny`` cells and ``n`` particles:
+    ``head`` (nx·ny + 1), ``nxt`` (n) and each particle's cell (n). head's last
+    slot counts the rows of cells the last build filled (at first all of them),
+    so a build clears only those."""
+    head = np.full(nx * ny + 1, -1, np.int64)
+    head[-1] = ny
+    return head, np.empty(n, np.int64), np.empty(n, np.int64)
+
+
+@njit(inline="always")
+def _cell_of(i, pos, cell, nx, ny):
+    """Particle i's cell, row by row from the floor; one outside the box is clamped
+    into the nearest cell."""
+    cx = min(max(int(pos[i, 0] / cell), 0), nx - 1)
+    cy = min(max(int(pos[i, 1] / cell), 0), ny - 1)
+    return cy * nx + cx
+
+
+@njit(inline="always")
+def _link(nx, head, nxt, cells):
+    """Linked-list cell list from each particle's cell: head[c] is the first particle
+    in cell c, nxt[i] the next. Returns the rows of cells up to the highest one
+    holding a particle: above them every cell is empty, and the pair loop need not
+    walk them (a bed fills the bottom of a tall box). Serial, in index order, so
+    the lists do not depend on the threads; it is a few per cent of a step."""
+    head[:head[-1] * nx] = -1  # only the rows the last build filled hold particles
+    top = -1
+    for i in range(cells.shape[0]):
+        c = cells[i]
         nxt[i] = head[c]
         head[c] = i
-        if cy >= rows:
-            rows = cy + 1
+        if c > top:
+            top = c
+    rows = top // nx + 1
+    head[-1] = rows
     return rows
+
+
+@njit(inline="always")
+def _build_cells(pos, cell, nx, ny, head, nxt, cells):
+    """The cell list of :func:`_link`, on one core; returns its rows."""
+    for i in range(pos.shape[0]):
+        cells[i] = _cell_of(i, pos, cell, nx, ny)
+    return _link(nx, head, nxt, cells)
+
+
+@njit(inline="always")
+def _wall_force(i, pos, vel, radius, k, gamma, width, height, f):
+    """f[i] = the walls' force on particle i, which its contact sum starts from. The
+    normal points into the box; ξ̇ = −v·n̂."""
+    r = radius[i]
+    for a in range(2):
+        top = width if a == 0 else height
+        w = 0.0
+        xi = r - pos[i, a]
+        if xi > 0.0:
+            w += k * xi - gamma * vel[i, a]
+        xi = pos[i, a] + r - top
+        if xi > 0.0:
+            w -= k * xi + gamma * vel[i, a]
+        f[i, a] = w
+
+
+@njit(inline="always")
+def _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells):
+    """Particle i's share of a force evaluation that needs no other particle: its
+    wall force and its cell. Integrators call it right after they move i, so the
+    step needs no pass of its own for it."""
+    _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
+    cells[i] = _cell_of(i, pos, cell, nx, ny)
+
+
+@njit(inline="always")
+def _outside(i, pos, width, height):
+    """1 if particle i is outside the box or non-finite ("not inside" catches NaN)."""
+    x = pos[i, 0]
+    y = pos[i, 1]
+    return 0 if (x >= 0.0 and x <= width and y >= 0.0 and y <= height) else 1
 
 
 @njit(inline="always")
@@ -187,26 +248,13 @@ def _column_pairs(cx, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 
 @njit(inline="always")
-def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f):
-    """Contact forces into ``f``. The columns of cells go in blocks of two, and the
-    blocks in two passes, even then odd: a block writes only its own columns and
-    the next one on each side, so the blocks of one pass touch no particle in
-    common and run in parallel, while every particle's sum keeps one order."""
-    n = pos.shape[0]
-    for i in prange(n):
-        # Walls first: the normal points into the box; ξ̇ = −v·n̂.
-        r = radius[i]
-        for a in range(2):
-            top = width if a == 0 else height
-            w = 0.0
-            xi = r - pos[i, a]
-            if xi > 0.0:
-                w += k * xi - gamma * vel[i, a]
-            xi = pos[i, a] + r - top
-            if xi > 0.0:
-                w -= k * xi + gamma * vel[i, a]
-            f[i, a] = w
-    rows = _build_cells(pos, cell, nx, ny, head, nxt)
+def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
+    """Add every pair's force into ``f``, from the cell list :func:`_link` built. The
+    columns of cells go in blocks of two, and the blocks in two passes, even then
+    odd: a block writes only its own columns and the next one on each side, so the
+    blocks of one pass touch no particle in common and run in parallel, while every
+    particle's sum keeps one order."""
+    rows = head[-1]
     blocks = (nx + 1) // 2
     for parity in range(2):
         for b in prange((blocks + 1 - parity) // 2):
@@ -215,19 +263,29 @@ def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny
                 _column_pairs(cx, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
+@njit(inline="always")
+def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f):
+    """Contact forces into ``f``: the walls' and each particle's cell, the cell list,
+    then the pairs."""
+    for i in prange(pos.shape[0]):
+        _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells)
+    _link(nx, head, nxt, cells)
+    _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+
+
 @njit(cache=True)
-def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f):
+def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f):
     """Contact forces into ``f`` (N, 2), N, from all pairs and the four walls; neighbours
-    from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``
-    (nx·ny) and ``nxt`` (N) are work arrays."""
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, f)
+    from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
+    ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f)
 
 
 @njit(cache=True)
-def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, pairs):
+def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, cells, pairs):
     """The overlapping pairs the cell search visits, each once: the first ``len(pairs)``
     go into ``pairs`` (M, 2); returns how many there are."""
-    rows = _build_cells(pos, cell, nx, ny, head, nxt)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells)
     count = 0
     for cy in range(rows):  # the rows above are empty
         for cx in range(nx):
@@ -281,13 +339,21 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 @njit(inline="always")
 def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-               k, gamma, width, height, cell, nx, ny, head, nxt):
+               k, gamma, width, height, cell, nx, ny, head, nxt, cells, ready, more):
     """One step in place. ``fc`` holds the contact force at the current state (velocity
     Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
-    drag[i] (uf[i] − v) (kg/s, m/s)."""
+    drag[i] (uf[i] − v) (kg/s, m/s). Under the first-order schemes the step's update
+    also starts the next step's contact force (walls and cells) when ``more`` steps
+    follow; ``ready`` says the last one did. Returns how many particles are outside
+    the box or non-finite after it."""
     n = pos.shape[0]
+    outside = 0
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
-        _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc)
+        if ready:
+            _link(nx, head, nxt, cells)
+            _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
+        else:
+            _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc)
         for i in prange(n):
             inv_m = 1.0 / mass[i]
             ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
@@ -296,8 +362,15 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
             pos[i, 1] += vel[i, 1] * dt
             vel[i, 0] += ax * dt
             vel[i, 1] += ay * dt
+            if more:
+                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
+            outside += _outside(i, pos, width, height)
     elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
-        _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc)
+        if ready:
+            _link(nx, head, nxt, cells)
+            _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
+        else:
+            _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc)
         for i in prange(n):
             for a in range(2):
                 force = fc[i, a] + f0[i, a]
@@ -307,6 +380,9 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
                 else:
                     vel[i, a] += force / mass[i] * dt
                 pos[i, a] += vel[i, a] * dt
+            if more:
+                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
+            outside += _outside(i, pos, width, height)
     else:  # velocity Verlet: half kick (contact), exact drift (body forces + drag), half kick
         for i in prange(n):
             for a in range(2):
@@ -319,96 +395,86 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
                     acc = f0[i, a] / mass[i]
                     pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
                     vel[i, a] += acc * dt
-        # The dashpot sees the velocity before the second half kick: the usual explicit choice.
-        _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, fc)
+            # The dashpot sees the velocity before the second half kick: the usual explicit choice.
+            _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
+            outside += _outside(i, pos, width, height)
+        _link(nx, head, nxt, cells)
+        _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
         for i in prange(n):
             vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
             vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
+    return outside
 
 
 @njit(inline="always")
 def _first_outside(pos, width, height):
-    """The first particle that is outside the box or non-finite ("not inside" catches
-    NaN), or −1."""
+    """The first particle that is outside the box or non-finite, or −1."""
     for i in range(pos.shape[0]):
-        x = pos[i, 0]
-        y = pos[i, 1]
-        if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
+        if _outside(i, pos, width, height):
             return i
     return -1
 
 
 @njit(inline="always")
 def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                  k, gamma, width, height, cell, nx, ny, head, nxt):
+                  k, gamma, width, height, cell, nx, ny, head, nxt, cells):
     """Take ``steps`` steps in place. Returns (−1, steps), or (index of the first particle
     found non-finite or outside the box, steps taken), the state kept as it was then."""
     for taken in range(steps):
-        _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                   k, gamma, width, height, cell, nx, ny, head, nxt)
-        bad = _first_outside(pos, width, height)
-        if bad >= 0:
-            return bad, taken + 1
+        if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, taken > 0, taken + 1 < steps):
+            return _first_outside(pos, width, height), taken + 1
     return -1, steps
 
 
 @njit(cache=True)
 def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-             k, gamma, width, height, cell, nx, ny, head, nxt):
+             k, gamma, width, height, cell, nx, ny, head, nxt, cells):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells)
 
 
 @njit(cache=True, parallel=True)
 def _advance_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt):
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells)
 
 
 @njit(inline="always")
 def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                      cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model,
+                      cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model,
                       refresh):
     """Steps under a bed drag law, re-linearised every ``refresh`` steps as
     F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
     with v_f = 0. Between refreshes the linear drag is still integrated exactly."""
-    n = pos.shape[0]
-    f0 = np.empty_like(f_body)
-    kd, target, still = np.empty(n), np.empty((n, 2)), np.zeros((n, 2))
-    kick, drift = np.empty(n), np.empty(n)
-    grid, i0, j0 = np.zeros((vny + 1, vnx + 1)), np.empty(n, np.int64), np.empty(n, np.int64)
-    tx, ty = np.empty(n), np.empty(n)
+    f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
+    kick, drift = np.empty(kd.shape[0]), np.empty(kd.shape[0])
     for step in range(steps):
         if step % refresh == 0:
-            _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
-                                   grid, i0, j0, tx, ty, kd, target)
+            _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                         grid, i0, j0, tx, ty, kd, target, f0)
             _drag_factors(kd, mass, dt, kick, drift)
-            for i in range(n):
-                f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
-                f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
-        _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
-                   k, gamma, width, height, cell, nx, ny, head, nxt)
-        bad = _first_outside(pos, width, height)
-        if bad >= 0:
-            return bad, step + 1
+        if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, step > 0, step + 1 < steps):
+            return _first_outside(pos, width, height), step + 1
     return -1, steps
 
 
 @njit(cache=True)
 def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                 cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model, refresh):
+                 cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model, refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                             cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny,
+                             cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny,
                              model, refresh)
 
 
 @njit(cache=True, parallel=True)
 def _advance_bed_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                          cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny, model,
+                          cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model,
                           refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                             cell, nx, ny, head, nxt, diameter, law, rho, mu, ux, uy, vnx, vny,
+                             cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny,
                              model, refresh)
 
 
@@ -449,13 +515,13 @@ def _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height
 
 
 @njit(cache=True, error_model="numpy")
-def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, f):
+def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, f):
     """Frictionless contact forces into ``f`` (N, 2), N, under the unequal-pair rule:
     γ_ij = gcoef √m*_ij, and ``gwall`` (N,) kg/s against the walls. Returns the
     number of overlapping pairs. The pair force is written out in the loop, as in
     :func:`contact_forces_friction`: a call per pair costs more than the force."""
     f[:, :] = 0.0
-    rows = _build_cells(pos, cell, nx, ny, head, nxt)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells)
     count = 0
     for cy in range(rows):  # the rows above are empty
         for cx in range(nx):
@@ -503,7 +569,7 @@ def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, 
 
 @njit(cache=True, error_model="numpy")
 def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                            head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+                            head, nxt, cells, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
     """:func:`contact_forces_rule` with Cundall–Strack friction: a tangential spring
     k_t = (2/7) k and dashpot γ_t = (2/7) γ on each contact's slip δ (m), capped at
     μ max(F_n, 0); when it slides, δ is cut back to the spring that gives the capped
@@ -514,7 +580,7 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
     f[:, :] = 0.0
     torque[:] = 0.0
     new_j[:, :] = -1
-    rows = _build_cells(pos, cell, nx, ny, head, nxt)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells)
     count = 0
     kt = TANGENTIAL * k
     slots = slot_j.shape[1]
@@ -612,18 +678,18 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
 
 @njit(cache=True, error_model="numpy")
 def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                        head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+                        head, nxt, cells, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
     """The contact forces (N, 2) and torques (N,) of the unequal-pair rule, with
     friction where μ > 0 (see the two kernels). Returns the overlapping pairs."""
     if mu > 0.0:
         return contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell,
-                                       nx, ny, head, nxt, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow)
-    return contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, f)
+                                       nx, ny, head, nxt, cells, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+    return contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, f)
 
 
 @njit(cache=True, error_model="numpy")
 def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f0, drag, uf,
-                  k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt,
+                  k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt, cells,
                   slot_j, slot_d, new_j, new_d, wall_d, overflow):
     """:func:`_advance` for unequal pairs and friction: the same three integrators,
     with the spin ω (rad/s, (N,)) integrated as the velocities are when μ > 0
@@ -633,7 +699,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
     for taken in range(steps):
         if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
             contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+                                head, nxt, cells, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
             for i in range(n):
                 inv_m = 1.0 / mass[i]
                 ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
@@ -646,7 +712,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
                     spin[i] += tq[i] / inertia[i] * dt
         elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
             contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+                                head, nxt, cells, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
             for i in range(n):
                 for a in range(2):
                     force = fc[i, a] + f0[i, a]
@@ -675,7 +741,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
                 if turn:
                     spin[i] += 0.5 * dt * tq[i] / inertia[i]
             contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                                head, nxt, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+                                head, nxt, cells, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
             for i in range(n):
                 vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
                 vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
@@ -691,7 +757,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
 
 @njit(cache=True, error_model="numpy")
 def _advance_bed_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f_body, k, gcoef, gwall, mu,
-                      width, height, cell, nx, ny, head, nxt, slot_j, slot_d, new_j, new_d, wall_d, overflow,
+                      width, height, cell, nx, ny, head, nxt, cells, slot_j, slot_d, new_j, new_d, wall_d, overflow,
                       diameter, law, rho, mu_f, ux, uy, vnx, vny, model, refresh):
     """:func:`_advance_bed` on :func:`_advance_full`."""
     f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
@@ -700,7 +766,7 @@ def _advance_bed_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, i
             _bed_refresh(pos, vel, f_body, diameter, law, rho, mu_f, ux, uy, width, height, vnx, vny, model,
                          grid, i0, j0, tx, ty, kd, target, f0)
         bad, _ = _advance_full(pos, vel, spin, fc, tq, 1, dt, scheme, radius, mass, inertia, f0, kd, still,
-                               k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt,
+                               k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt, cells,
                                slot_j, slot_d, new_j, new_d, wall_d, overflow)
         if bad >= 0:
             return bad, step + 1
@@ -799,7 +865,7 @@ class SpringDashpotEngine(Engine):
         self._cell = max(scene.width / self._nx, scene.height / self._ny)
         self._nx = max(1, int(math.ceil(scene.width / self._cell)))
         self._ny = max(1, int(math.ceil(scene.height / self._cell)))
-        self._cells = (np.empty(self._nx * self._ny, np.int64), np.empty(n, np.int64))  # head, nxt
+        self._cells = cell_work(self._nx, self._ny, n)  # head, nxt, cells
         self._fc = np.zeros((n, 2))
         # Unequal masses or friction: the second set of kernels; otherwise today's.
         self._full = None if scene.equal_masses and scene.friction == 0 else _Full(scene)
@@ -836,9 +902,11 @@ class SpringDashpotEngine(Engine):
         if self.threads <= 1:
             return serial
         numba.set_num_threads(self.threads)
-        # Small chunks handed out as threads come free: on a shared machine a thread that
-        # the system holds back leaves its work to the others instead of stalling them.
-        numba.set_parallel_chunksize(PARALLEL_CHUNK)
+        # Each thread takes one equal, contiguous share of every loop (numba's static
+        # schedule): the same particles and the same columns of cells every step, so they
+        # stay in its cache, and no time goes on handing out chunks (at 64 particles a
+        # chunk, a loop over 10,000 spent 20 us on it, as long as its work).
+        numba.set_parallel_chunksize(0)
         return parallel
 
     def advance(self, steps: int) -> str | None:

@@ -339,15 +339,18 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 @njit(inline="always")
 def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-               k, gamma, width, height, cell, nx, ny, head, nxt, cells, ready, more):
+               k, gamma, width, height, cell, nx, ny, head, nxt, cells, fuse, ready, more):
     """One step in place. ``fc`` holds the contact force at the current state (velocity
     Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
-    drag[i] (uf[i] − v) (kg/s, m/s). Under the first-order schemes the step's update
-    also starts the next step's contact force (walls and cells) when ``more`` steps
-    follow; ``ready`` says the last one did. Returns how many particles are outside
-    the box or non-finite after it."""
+    drag[i] (uf[i] − v) (kg/s, m/s). With ``fuse``, the loop that moves the particles
+    also takes each one's walls and cell (:func:`_prepare`): under the first-order
+    schemes for the next step, when ``more`` steps follow (``ready``: the last step
+    did so for this one), under velocity Verlet for this step's second half kick.
+    Returns how many particles are outside the box or non-finite after it."""
     n = pos.shape[0]
     outside = 0
+    ready = fuse and ready
+    more = fuse and more
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
         if ready:
             _link(nx, head, nxt, cells)
@@ -395,11 +398,15 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
                     acc = f0[i, a] / mass[i]
                     pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
                     vel[i, a] += acc * dt
-            # The dashpot sees the velocity before the second half kick: the usual explicit choice.
-            _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
+            if fuse:
+                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
             outside += _outside(i, pos, width, height)
-        _link(nx, head, nxt, cells)
-        _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
+        # The dashpot sees the velocity before the second half kick: the usual explicit choice.
+        if fuse:
+            _link(nx, head, nxt, cells)
+            _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
+        else:
+            _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc)
         for i in prange(n):
             vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
             vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
@@ -417,12 +424,15 @@ def _first_outside(pos, width, height):
 
 @njit(inline="always")
 def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                  k, gamma, width, height, cell, nx, ny, head, nxt, cells):
+                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, fuse):
     """Take ``steps`` steps in place. Returns (−1, steps), or (index of the first particle
-    found non-finite or outside the box, steps taken), the state kept as it was then."""
+    found non-finite or outside the box, steps taken), the state kept as it was then.
+    ``fuse`` (see :func:`_step_body`): the parallel kernels fuse, which saves a parallel
+    region and a pass over the particles a step; the serial ones do not, because on one
+    core the fused loop ran 7-15 % slower. The results are the same either way."""
     for taken in range(steps):
-        if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, taken > 0, taken + 1 < steps):
+        if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
+                      width, height, cell, nx, ny, head, nxt, cells, fuse, taken > 0, taken + 1 < steps):
             return _first_outside(pos, width, height), taken + 1
     return -1, steps
 
@@ -431,20 +441,20 @@ def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, k
 def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
              k, gamma, width, height, cell, nx, ny, head, nxt, cells):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, False)
 
 
 @njit(cache=True, parallel=True)
 def _advance_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
                       k, gamma, width, height, cell, nx, ny, head, nxt, cells):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, True)
 
 
 @njit(inline="always")
 def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
                       cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model,
-                      refresh):
+                      refresh, fuse):
     """Steps under a bed drag law, re-linearised every ``refresh`` steps as
     F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
     with v_f = 0. Between refreshes the linear drag is still integrated exactly."""
@@ -456,7 +466,7 @@ def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, 
                          grid, i0, j0, tx, ty, kd, target, f0)
             _drag_factors(kd, mass, dt, kick, drift)
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, step > 0, step + 1 < steps):
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, fuse, step > 0, step + 1 < steps):
             return _first_outside(pos, width, height), step + 1
     return -1, steps
 
@@ -466,7 +476,7 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
                  cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model, refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
                              cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny,
-                             model, refresh)
+                             model, refresh, False)
 
 
 @njit(cache=True, parallel=True)
@@ -475,7 +485,7 @@ def _advance_bed_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f_body,
                           refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
                              cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny,
-                             model, refresh)
+                             model, refresh, True)
 
 
 @njit(cache=True)

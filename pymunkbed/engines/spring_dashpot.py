@@ -346,47 +346,15 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
     also takes each one's walls and cell (:func:`_prepare`): under the first-order
     schemes for the next step, when ``more`` steps follow (``ready``: the last step
     did so for this one), under velocity Verlet for this step's second half kick.
-    Returns how many particles are outside the box or non-finite after it."""
+    Returns how many particles are outside the box or non-finite after it.
+
+    The contact force is written once, below, for all three schemes: each copy of the
+    inlined pair loop cost numba about 10 s of compiling."""
     n = pos.shape[0]
     outside = 0
     ready = fuse and ready
     more = fuse and more
-    if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
-        if ready:
-            _link(nx, head, nxt, cells)
-            _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
-        else:
-            _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc)
-        for i in prange(n):
-            inv_m = 1.0 / mass[i]
-            ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
-            ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
-            pos[i, 0] += vel[i, 0] * dt
-            pos[i, 1] += vel[i, 1] * dt
-            vel[i, 0] += ax * dt
-            vel[i, 1] += ay * dt
-            if more:
-                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
-            outside += _outside(i, pos, width, height)
-    elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
-        if ready:
-            _link(nx, head, nxt, cells)
-            _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
-        else:
-            _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc)
-        for i in prange(n):
-            for a in range(2):
-                force = fc[i, a] + f0[i, a]
-                if drag[i] > 0.0:
-                    # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
-                    vel[i, a] += (uf[i, a] - vel[i, a] + force / drag[i]) * kick[i]
-                else:
-                    vel[i, a] += force / mass[i] * dt
-                pos[i, a] += vel[i, a] * dt
-            if more:
-                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
-            outside += _outside(i, pos, width, height)
-    else:  # velocity Verlet: half kick (contact), exact drift (body forces + drag), half kick
+    if scheme == 2:  # velocity Verlet: half kick (contact), exact drift (body forces + drag)
         for i in prange(n):
             for a in range(2):
                 vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
@@ -401,12 +369,41 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
             if fuse:
                 _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
             outside += _outside(i, pos, width, height)
-        # The dashpot sees the velocity before the second half kick: the usual explicit choice.
-        if fuse:
-            _link(nx, head, nxt, cells)
-            _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
-        else:
-            _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc)
+        ready = fuse
+    # The contact force: under the first-order schemes at time t, under velocity Verlet
+    # after the drift (the dashpot sees the velocity before the second half kick: the
+    # usual explicit choice).
+    if not ready:
+        for i in prange(n):
+            _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
+    _link(nx, head, nxt, cells)
+    _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
+    if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
+        for i in prange(n):
+            inv_m = 1.0 / mass[i]
+            ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
+            ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
+            pos[i, 0] += vel[i, 0] * dt
+            pos[i, 1] += vel[i, 1] * dt
+            vel[i, 0] += ax * dt
+            vel[i, 1] += ay * dt
+            if more:
+                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
+            outside += _outside(i, pos, width, height)
+    elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
+        for i in prange(n):
+            for a in range(2):
+                force = fc[i, a] + f0[i, a]
+                if drag[i] > 0.0:
+                    # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
+                    vel[i, a] += (uf[i, a] - vel[i, a] + force / drag[i]) * kick[i]
+                else:
+                    vel[i, a] += force / mass[i] * dt
+                pos[i, a] += vel[i, a] * dt
+            if more:
+                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
+            outside += _outside(i, pos, width, height)
+    else:  # velocity Verlet's second half kick
         for i in prange(n):
             vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
             vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]

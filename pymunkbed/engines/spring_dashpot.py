@@ -348,8 +348,9 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
     did so for this one), under velocity Verlet for this step's second half kick.
     Returns how many particles are outside the box or non-finite after it.
 
-    The contact force is written once, below, for all three schemes: each copy of the
-    inlined pair loop cost numba about 10 s of compiling."""
+    The contact force is written once, below, for all three schemes: with a copy per
+    scheme and per path (six inlined pair loops) numba took 32 s to compile the serial
+    kernel, with one 10 s."""
     n = pos.shape[0]
     outside = 0
     ready = fuse and ready

@@ -264,11 +264,13 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 
 @njit(inline="always")
-def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f):
-    """Contact forces into ``f``: the walls' and each particle's cell, the cell list,
-    then the pairs."""
-    for i in prange(pos.shape[0]):
-        _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells)
+def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, prepared):
+    """Contact forces into ``f``: the walls' and each particle's cell (unless
+    ``prepared``: an integrator's loop took them already), the cell list, then the
+    pairs."""
+    if not prepared:
+        for i in prange(pos.shape[0]):
+            _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells)
     _link(nx, head, nxt, cells)
     _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
@@ -278,7 +280,7 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     """Contact forces into ``f`` (N, 2), N, from all pairs and the four walls; neighbours
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f)
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, False)
 
 
 @njit(cache=True)
@@ -374,11 +376,7 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
     # The contact force: under the first-order schemes at time t, under velocity Verlet
     # after the drift (the dashpot sees the velocity before the second half kick: the
     # usual explicit choice).
-    if not ready:
-        for i in prange(n):
-            _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
-    _link(nx, head, nxt, cells)
-    _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc, ready)
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
         for i in prange(n):
             inv_m = 1.0 / mass[i]
@@ -755,11 +753,9 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
                 vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
                 if turn:
                     spin[i] += 0.5 * dt * tq[i] / inertia[i]
-        for i in range(n):
-            x = pos[i, 0]
-            y = pos[i, 1]
-            if not (x >= 0.0 and x <= width and y >= 0.0 and y <= height):
-                return i, taken + 1
+        bad = _first_outside(pos, width, height)
+        if bad >= 0:
+            return bad, taken + 1
     return -1, steps
 
 

@@ -140,13 +140,21 @@ def _cell_of(i, pos, cell, nx, ny):
 
 
 @njit(inline="always")
-def _link(nx, head, nxt, cells):
+def _link(nx, head, nxt, cells, threaded):
     """Linked-list cell list from each particle's cell: head[c] is the first particle
     in cell c, nxt[i] the next. Returns the rows of cells up to the highest one
     holding a particle: above them every cell is empty, and the pair loop need not
     walk them (a bed fills the bottom of a tall box). Serial, in index order, so
     the lists do not depend on the threads; it is a few per cent of a step."""
-    head[:head[-1] * nx] = -1  # only the rows the last build filled hold particles
+    filled = head[-1] * nx  # only the rows the last build filled hold particles
+    if threaded:
+        # In a parallel kernel numba splits ``head[:m] = -1`` over the threads: a
+        # region of its own, and halves of head the serial loop below pulls back
+        # from the other core (measured: the link took twice as long).
+        for c in range(filled):
+            head[c] = -1
+    else:
+        head[:filled] = -1  # on one core the slice ran the whole step 7 % faster than the loop
     top = -1
     for i in range(cells.shape[0]):
         c = cells[i]
@@ -164,7 +172,7 @@ def _build_cells(pos, cell, nx, ny, head, nxt, cells):
     """The cell list of :func:`_link`, on one core; returns its rows."""
     for i in range(pos.shape[0]):
         cells[i] = _cell_of(i, pos, cell, nx, ny)
-    return _link(nx, head, nxt, cells)
+    return _link(nx, head, nxt, cells, False)
 
 
 @njit(inline="always")
@@ -224,26 +232,38 @@ def _pair_force(i, j, pos, vel, radius, k, gamma, f):
 
 
 @njit(inline="always")
+def _partners(i, j, pos, vel, radius, k, gamma, nxt, f):
+    """Particle i's pairs with j and the particles after j in j's cell list."""
+    while j >= 0:
+        _pair_force(i, j, pos, vel, radius, k, gamma, f)
+        j = nxt[j]
+
+
+@njit(inline="always")
 def _column_pairs(cx, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
     """The pairs whose first particle lies in column ``cx`` of cells, bottom to top
     over its first ``rows`` cells (the rest are empty): each with the particles after
     it in its own cell, then in the E, NW, N and NE cells, so every pair once.
-    Writes reach columns cx − 1 … cx + 1."""
+    Writes reach columns cx − 1 … cx + 1. The five cells are written out, not
+    looped over with their offsets in tuples: the same pairs in the same order, and
+    a step on one core took 20-27 % less time (10,000 particles, packed and
+    lifting)."""
+    east = cx + 1 < nx
+    west = cx > 0
     for cy in range(rows):
-        i = head[cy * nx + cx]
+        c = cy * nx + cx
+        up = cy + 1 < ny
+        i = head[c]
         while i >= 0:
-            for o in range(5):
-                if o == 0:
-                    j = nxt[i]
-                else:
-                    ex = cx + (1, -1, 0, 1)[o - 1]
-                    ey = cy + (0, 1, 1, 1)[o - 1]
-                    if ex < 0 or ex >= nx or ey >= ny:
-                        continue
-                    j = head[ey * nx + ex]
-                while j >= 0:
-                    _pair_force(i, j, pos, vel, radius, k, gamma, f)
-                    j = nxt[j]
+            _partners(i, nxt[i], pos, vel, radius, k, gamma, nxt, f)
+            if east:
+                _partners(i, head[c + 1], pos, vel, radius, k, gamma, nxt, f)
+            if up:
+                if west:
+                    _partners(i, head[c + nx - 1], pos, vel, radius, k, gamma, nxt, f)
+                _partners(i, head[c + nx], pos, vel, radius, k, gamma, nxt, f)
+                if east:
+                    _partners(i, head[c + nx + 1], pos, vel, radius, k, gamma, nxt, f)
             i = nxt[i]
 
 
@@ -264,14 +284,15 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 
 @njit(inline="always")
-def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, prepared):
+def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, prepared,
+                         threaded):
     """Contact forces into ``f``: the walls' and each particle's cell (unless
     ``prepared``: an integrator's loop took them already), the cell list, then the
-    pairs."""
+    pairs. ``threaded``: in a parallel kernel."""
     if not prepared:
         for i in prange(pos.shape[0]):
             _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells)
-    _link(nx, head, nxt, cells)
+    _link(nx, head, nxt, cells, threaded)
     _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
@@ -280,7 +301,7 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     """Contact forces into ``f`` (N, 2), N, from all pairs and the four walls; neighbours
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, False)
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, False, False)
 
 
 @njit(cache=True)
@@ -376,7 +397,7 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
     # The contact force: under the first-order schemes at time t, under velocity Verlet
     # after the drift (the dashpot sees the velocity before the second half kick: the
     # usual explicit choice).
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc, ready)
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc, ready, fuse)
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
         for i in prange(n):
             inv_m = 1.0 / mass[i]

@@ -1,6 +1,6 @@
 """Where spring-dashpot's pair passes lose time on 2 threads.
 
-    .venv/bin/python benchmarks/bench_pair_threads.py [--n 10000] [--velocity 0] [--rounds 12]
+    .venv/bin/python benchmarks/bench_pair_threads.py [--n 10000] [--velocity 0] [--rounds 12] [--sorted]
 
 The pair passes alone (no update, no link), repeated on one fixed bed: the
 benchmark bed of ``bench_spring_dashpot.py`` (the paper's bed widened to N,
@@ -15,7 +15,9 @@ after it settles). Four ways to run the same pairs, alternated in one process:
 - ``shared, even then odd``: the engine's scheme, one region per pass.
 
 The differences are the cost of sharing the arrays between the cores and of
-the second region. Times are µs per repeat (both passes): best and median.
+the second region. The bed's particles are stored as the lattice was built, row
+by row, or with ``--sorted`` column by column, as the engine stores them on more
+than one thread. Times are µs per repeat (both passes): best and median.
 """
 
 from __future__ import annotations
@@ -29,7 +31,7 @@ import numpy as np
 from numba import njit, prange
 
 from bench_spring_dashpot import engines
-from pymunkbed.engines.spring_dashpot import _column_pairs
+from pymunkbed.engines.spring_dashpot import _column_pairs, cell_work, contact_forces
 
 
 @njit(inline="always")
@@ -82,16 +84,23 @@ def main() -> None:
     ap.add_argument("--n", type=int, default=10_000)
     ap.add_argument("--velocity", type=float, default=0.0, help="v_f, m/s: 0 packed, 60 lifting")
     ap.add_argument("--rounds", type=int, default=12)
+    ap.add_argument("--sorted", action="store_true", help="store the particles column of cells by column")
     args = ap.parse_args()
     if numba.config.NUMBA_NUM_THREADS < 2:
         raise SystemExit("needs 2 cores")
     eng = engines(args.n, args.velocity, "semi-implicit-euler", [1])[0][1]
-    head, nxt, _ = eng._cells
-    f = eng._fc.copy()
-    shared = (eng._pos, eng._vel, eng._radius, eng._k, eng._gamma, eng._nx, eng._ny, head, nxt, f)
+    pos, vel, radius = eng.positions(), eng.velocities(), eng._radius
+    if args.sorted:
+        order = np.lexsort((pos[:, 1] // eng._cell, pos[:, 0] // eng._cell))
+        pos, vel, radius = pos[order], vel[order], radius[order]
+    work = cell_work(eng._nx, eng._ny, len(pos))
+    f = np.zeros_like(pos)
+    s = eng.scene
+    contact_forces(pos, vel, radius, eng._k, eng._gamma, s.width, s.height, eng._cell, eng._nx, eng._ny, *work, f)
+    head, nxt = work[:2]
+    shared = (pos, vel, radius, eng._k, eng._gamma, eng._nx, eng._ny, head, nxt, f)
     two = lambda a: np.stack([a, a.copy()])  # noqa: E731
-    copies = (two(eng._pos), two(eng._vel), two(eng._radius), eng._k, eng._gamma, eng._nx, eng._ny,
-              two(head), two(nxt), two(f))
+    copies = (two(pos), two(vel), two(radius), eng._k, eng._gamma, eng._nx, eng._ny, two(head), two(nxt), two(f))
     numba.set_num_threads(2)
     numba.set_parallel_chunksize(0)
     repeats = max(10, 3_000_000 // args.n)
@@ -106,7 +115,8 @@ def main() -> None:
             t0 = time.perf_counter()
             kernel(*a, repeats)
             times[name].append((time.perf_counter() - t0) / repeats * 1e6)
-    print(f"N = {args.n}, v_f = {args.velocity:g} m/s: both pair passes, us per repeat")
+    print(f"N = {args.n}, v_f = {args.velocity:g} m/s, {'sorted by column' if args.sorted else 'row by row'}: "
+          "both pair passes, us per repeat")
     for name, t in times.items():
         print(f"  {name:24s} best {min(t):8.1f}   median {statistics.median(t):8.1f}")
 

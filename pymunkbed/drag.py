@@ -263,19 +263,22 @@ def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, 
     k, target = np.empty(n), np.empty((n, 2))
     _bed_coefficients_into(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model,
                            np.zeros((ny + 1, nx + 1)), np.empty(n, np.int64), np.empty(n, np.int64),
-                           np.empty(n), np.empty(n), k, target)
+                           np.empty(n), np.empty(n), k, target, np.arange(n))
     return k, target
 
 
 @njit(cache=True)
 def _bed_coefficients_into(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model,
-                           grid, i0, j0, tx, ty, k, target):
+                           grid, i0, j0, tx, ty, k, target, place):
     # Cloud-in-cell, as node_area_fraction: deposit, normalise, interpolate back.
-    # The work arrays are the caller's, so a step loop allocates nothing.
+    # The work arrays are the caller's, so a step loop allocates nothing. The rows
+    # are deposited in the particles' own order (particle q is row place[q]), so the
+    # sums on the grid do not depend on the order an engine stores them in.
     n = pos.shape[0]
     dx, dy = width / nx, height / ny
     grid[:, :] = 0.0
-    for i in range(n):
+    for q in range(n):
+        i = place[q]
         fx = min(max(pos[i, 0] / dx, 0.0), float(nx))
         fy = min(max(pos[i, 1] / dy, 0.0), float(ny))
         i0[i] = min(int(fx), nx - 1)

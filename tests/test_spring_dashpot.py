@@ -201,3 +201,92 @@ def test_results_do_not_depend_on_the_thread_count(integrator, drag):
         assert eng.advance(300) is None
         out.append((eng.positions(), eng.velocities()))
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
+
+
+@pytest.mark.parametrize("threaded, reordered", [(False, False), (True, False), (True, True)])
+def test_each_cell_list_runs_in_the_particles_order(threaded, reordered):
+    # The order of every force sum is the cell lists' order: from each cell's highest
+    # particle number down, whatever rows hold the particles (``reordered``: here in a
+    # random order), and again on a second build into the same arrays.
+    from pymunkbed.engines.spring_dashpot import _link
+
+    rng = np.random.default_rng(5)
+    nx, ny, n = 7, 5, 400  # about 11 particles a cell
+    head, nxt, _, _, _ = cell_work(nx, ny, n)
+    number = rng.permutation(n) if reordered else np.arange(n)
+    for top in (ny, 3):  # the second build fills fewer rows than the first
+        cells = rng.integers(0, nx * top, n)
+        assert _link(nx, head, nxt, cells, number, threaded, reordered) == top
+        for c in range(nx * ny):
+            listed, i = [], head[c]
+            while i >= 0:
+                listed.append(i)
+                i = nxt[i]
+            assert sorted(listed) == np.flatnonzero(cells == c).tolist()
+            assert np.all(np.diff(number[listed]) < 0)
+
+
+def _same_run(a, b):
+    return all(np.array_equal(x, y) for x, y in ((a.positions(), b.positions()), (a.velocities(), b.velocities()),
+                                                  (a.contact_forces(), b.contact_forces())))
+
+
+def test_rows_sorted_by_cell_change_no_result():
+    # On 2 threads the engine stores the particles column of cells by column, sorted
+    # again every SORT_EVERY steps, while each cell's list keeps the particles' own
+    # order: the run is bit for bit the 1-thread one, and a checkpoint, contact_forces()
+    # or rows in any order (here shuffled) change nothing. Velocity Verlet carries the
+    # contact force from step to step, so a force summed in another order would show.
+    import numba
+
+    from pymunkbed.engines.spring_dashpot import SORT_EVERY
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one core: numba has no second thread")
+    base = build_scene(load_scenario(overrides=["particles.count=3000", "box.width=5.0"]), "liquid", 60.0)
+    r = float(base.radius[0])
+    rng = np.random.default_rng(7)
+    # A jittered square lattice of spacing 1.6 R: cells of one to three particles, each
+    # pressed into its neighbours, so that a sum in another order would differ in its
+    # last bits.
+    per_row = int((base.width - 2 * r) / (1.6 * r))
+    k = np.arange(base.n)
+    pos = np.column_stack([r + 1.6 * r * (k % per_row), r + 1.6 * r * (k // per_row)])
+    pos += rng.uniform(-0.1 * r, 0.1 * r, pos.shape)
+    pos[:, 1] = np.maximum(pos[:, 1], r)
+    scene = place(base, pos, rng.normal(0.0, 0.5, pos.shape))  # and moving: rows change cells between sorts
+    dt = scene.contact_duration() / 50
+    one, two = (make_engine("spring-dashpot", scene, dt, integrator="velocity-verlet", threads=t) for t in (1, 2))
+    steps = 2 * SORT_EVERY - 1  # sorted twice, and moving since
+    assert one.advance(steps) is None and two.advance(steps) is None
+    assert not np.array_equal(two._particle, np.arange(scene.n))  # it did sort
+    assert _same_run(one, two)  # contact_forces() too, which puts the rows back in order
+    resumed = make_engine("spring-dashpot", scene, dt, integrator="velocity-verlet", threads=2)
+    resumed.restore(two.state())
+    shuffled = make_engine("spring-dashpot", scene, dt, integrator="velocity-verlet", threads=2)
+    shuffled.restore(two.state())
+    shuffled._reorder(np.random.default_rng(3).permutation(scene.n))  # every cell's list out of row order
+    shuffled._sorted, shuffled._since_sort = True, 0  # kept so for the next steps
+    for eng in (one, two, resumed, shuffled):
+        assert eng.advance(300) is None
+    for eng in (two, resumed, shuffled):
+        assert _same_run(one, eng)
+
+
+def test_the_escape_names_the_same_particle_on_any_thread_count():
+    import numba
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one core: numba has no second thread")
+    scene = build_scene(load_scenario(overrides=["particles.count=3000", "box.width=5.0"]), "liquid", 0.0)
+    dt = scene.contact_duration() / 50
+    reasons = []
+    for threads in (1, 2):
+        eng = make_engine("spring-dashpot", scene, dt, threads=threads)
+        assert eng.advance(100) is None
+        state = eng.state()
+        state["velocities"][[2000, 2001]] = [[0.0, 5e3], [0.0, 4e3]]  # both leave through the roof
+        eng.restore(state)
+        reasons.append(eng.advance(100))
+    assert reasons[0] is not None and reasons[0].startswith("particle 2000 left the box")
+    assert reasons[0] == reasons[1]

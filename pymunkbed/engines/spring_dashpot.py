@@ -59,6 +59,9 @@ DEFAULT_INTEGRATOR = "semi-implicit-euler"
 #: woken thread can wait a scheduler tick: at 10,000 particles 2 threads then ran 20–70
 #: times slower than 1, at 100,000 they still ran 1.5 times faster.
 PARALLEL_FROM = 20_000
+# Steps between re-sorts of the particle arrays by cell, on more than one thread
+# (:meth:`SpringDashpotEngine._sort_by_cell`): a sort costs about as much as one step.
+SORT_EVERY = 500
 
 
 def step_matrix(omega: float, zeta: float, dt: float, integrator: str) -> np.ndarray:
@@ -120,14 +123,18 @@ def contact_forces_reference(pos, vel, radius, mass, k, gamma, width, height):
 # thread count (bit for bit).
 
 
-def cell_work(nx: int, ny: int, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def cell_work(nx: int, ny: int, n: int) -> tuple[np.ndarray, ...]:
     """Work arrays of the cell list of ``nx`` × ``ny`` cells and ``n`` particles:
-    ``head`` (nx·ny + 1), ``nxt`` (n) and each particle's cell (n). head's last
-    slot counts the rows of cells the last build filled (at first all of them),
-    so a build clears only those."""
+    ``head`` (nx·ny + 1), ``nxt`` (n), each row's cell (n), ``place`` (n) and
+    ``number`` (n): the rows of the particle arrays may hold the particles in another
+    order than their own, and place[q] is the row that holds particle q, number[i] the
+    particle that row i holds (at first both are the identity). head's last slot
+    counts the rows of cells the last build filled (at first all of them), so a build
+    clears only those."""
     head = np.full(nx * ny + 1, -1, np.int64)
     head[-1] = ny
-    return head, np.empty(n, np.int64), np.empty(n, np.int64)
+    return (head, np.empty(n, np.int64), np.empty(n, np.int64), np.arange(n, dtype=np.int64),
+            np.arange(n, dtype=np.int64))
 
 
 @njit(inline="always")
@@ -140,12 +147,18 @@ def _cell_of(i, pos, cell, nx, ny):
 
 
 @njit(inline="always")
-def _link(nx, head, nxt, cells, threaded):
-    """Linked-list cell list from each particle's cell: head[c] is the first particle
-    in cell c, nxt[i] the next. Returns the rows of cells up to the highest one
-    holding a particle: above them every cell is empty, and the pair loop need not
-    walk them (a bed fills the bottom of a tall box). Serial, in index order, so
-    the lists do not depend on the threads; it is a few per cent of a step."""
+def _link(nx, head, nxt, cells, number, threaded, reordered):
+    """Linked-list cell list from each row's cell: head[c] is the first row in cell c,
+    nxt[i] the next. Returns the rows of cells up to the highest one holding a
+    particle: above them every cell is empty, and the pair loop need not walk them (a
+    bed fills the bottom of a tall box). Serial; each cell's list runs from its
+    highest particle number (``number``) down, so the lists, and with them the order of
+    every particle's sums, depend neither on the threads nor on the order the rows hold
+    the particles in. It is a few per cent of a step. ``threaded``: in a parallel
+    kernel; ``reordered``: the rows may hold the particles in another order than
+    their own (a parallel kernel keeps them sorted by cell:
+    :meth:`SpringDashpotEngine._sort_by_cell`), so the lists are kept in order by
+    ``number``; a serial kernel's rows are in the particles' order, and need no test."""
     filled = head[-1] * nx  # only the rows the last build filled hold particles
     if threaded:
         # In a parallel kernel numba splits ``head[:m] = -1`` over the threads: a
@@ -158,8 +171,18 @@ def _link(nx, head, nxt, cells, threaded):
     top = -1
     for i in range(cells.shape[0]):
         c = cells[i]
-        nxt[i] = head[c]
-        head[c] = i
+        first = head[c]
+        # One test, not two: "first < 0 or ..." cost a mispredicted branch a particle;
+        # number[-1], read when the cell is empty, is ignored.
+        if reordered and (first >= 0) & (number[first] > number[i]):  # moved since the sort
+            j = first  # i goes after the higher numbers
+            while nxt[j] >= 0 and number[nxt[j]] > number[i]:
+                j = nxt[j]
+            nxt[i] = nxt[j]
+            nxt[j] = i
+        else:  # i goes first
+            nxt[i] = first
+            head[c] = i
         if c > top:
             top = c
     rows = top // nx + 1
@@ -168,11 +191,11 @@ def _link(nx, head, nxt, cells, threaded):
 
 
 @njit(inline="always")
-def _build_cells(pos, cell, nx, ny, head, nxt, cells):
+def _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number):
     """The cell list of :func:`_link`, on one core; returns its rows."""
     for i in range(pos.shape[0]):
         cells[i] = _cell_of(i, pos, cell, nx, ny)
-    return _link(nx, head, nxt, cells, False)
+    return _link(nx, head, nxt, cells, number, False, False)
 
 
 @njit(inline="always")
@@ -284,31 +307,33 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 
 @njit(inline="always")
-def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, prepared,
-                         threaded):
+def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
+                         prepared, threaded, reordered):
     """Contact forces into ``f``: the walls' and each particle's cell (unless
     ``prepared``: an integrator's loop took them already), the cell list, then the
-    pairs. ``threaded``: in a parallel kernel."""
+    pairs. ``threaded`` and ``reordered``: see :func:`_link`."""
     if not prepared:
         for i in prange(pos.shape[0]):
             _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells)
-    _link(nx, head, nxt, cells, threaded)
+    _link(nx, head, nxt, cells, number, threaded, reordered)
     _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
 @njit(cache=True)
-def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f):
+def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f):
     """Contact forces into ``f`` (N, 2), N, from all pairs and the four walls; neighbours
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, f, False, False)
+    # Rows in any order: an engine on several threads asks for its forces between steps.
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
+                         False, False, True)
 
 
 @njit(cache=True)
-def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, cells, pairs):
+def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, cells, place, number, pairs):
     """The overlapping pairs the cell search visits, each once: the first ``len(pairs)``
     go into ``pairs`` (M, 2); returns how many there are."""
-    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
     count = 0
     for cy in range(rows):  # the rows above are empty
         for cx in range(nx):
@@ -362,7 +387,7 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 @njit(inline="always")
 def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-               k, gamma, width, height, cell, nx, ny, head, nxt, cells, fuse, ready, more):
+               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fuse, ready, more):
     """One step in place. ``fc`` holds the contact force at the current state (velocity
     Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
     drag[i] (uf[i] − v) (kg/s, m/s). With ``fuse``, the loop that moves the particles
@@ -397,7 +422,8 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
     # The contact force: under the first-order schemes at time t, under velocity Verlet
     # after the drift (the dashpot sees the velocity before the second half kick: the
     # usual explicit choice).
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, fc, ready, fuse)
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc,
+                         ready, fuse, fuse)
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
         for i in prange(n):
             inv_m = 1.0 / mass[i]
@@ -441,7 +467,7 @@ def _first_outside(pos, width, height):
 
 @njit(inline="always")
 def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, fuse):
+                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fuse):
     """Take ``steps`` steps in place. Returns (−1, steps), or (index of the first particle
     found non-finite or outside the box, steps taken), the state kept as it was then.
     ``fuse`` (see :func:`_step_body`): the parallel kernels fuse, which saves a parallel
@@ -449,60 +475,65 @@ def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, k
     core the fused loop ran 7-15 % slower. The results are the same either way."""
     for taken in range(steps):
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
-                      width, height, cell, nx, ny, head, nxt, cells, fuse, taken > 0, taken + 1 < steps):
+                      width, height, cell, nx, ny, head, nxt, cells, place, number, fuse, taken > 0, taken + 1 < steps):
             return _first_outside(pos, width, height), taken + 1
     return -1, steps
 
 
 @njit(cache=True)
 def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-             k, gamma, width, height, cell, nx, ny, head, nxt, cells):
+             k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, False)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, False)
 
 
 @njit(cache=True, parallel=True)
 def _advance_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells):
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, True)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, True)
 
 
 @njit(inline="always")
 def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                      cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model,
-                      refresh, fuse):
+                      cell, nx, ny, head, nxt, cells, place, number, diameter, bed, refresh, fuse):
     """Steps under a bed drag law, re-linearised every ``refresh`` steps as
     F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
-    with v_f = 0. Between refreshes the linear drag is still integrated exactly."""
+    with v_f = 0. Between refreshes the linear drag is still integrated exactly.
+    ``bed`` is the law's numbers, (law, ρ_f, μ, U_x, U_y, nx, ny, model), in one
+    tuple: CPython passes a call of more than 30 arguments as ``f(*args)``, which
+    numba cannot inline."""
+    law, rho, mu, ux, uy, vnx, vny, model = bed
     f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
     kick, drift = np.empty(kd.shape[0]), np.empty(kd.shape[0])
     for step in range(steps):
         if step % refresh == 0:
             _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
-                         grid, i0, j0, tx, ty, kd, target, f0)
+                         grid, i0, j0, tx, ty, kd, target, f0, place)
             _drag_factors(kd, mass, dt, kick, drift)
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, fuse, step > 0, step + 1 < steps):
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fuse, step > 0,
+                      step + 1 < steps):
             return _first_outside(pos, width, height), step + 1
     return -1, steps
 
 
 @njit(cache=True)
 def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                 cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model, refresh):
+                 cell, nx, ny, head, nxt, cells, place, number, diameter, law, rho, mu, ux, uy, vnx, vny, model,
+                 refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                             cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny,
-                             model, refresh, False)
+                             cell, nx, ny, head, nxt, cells, place, number, diameter,
+                             (law, rho, mu, ux, uy, vnx, vny, model), refresh, False)
 
 
 @njit(cache=True, parallel=True)
 def _advance_bed_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                          cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny, model,
-                          refresh):
+                          cell, nx, ny, head, nxt, cells, place, number, diameter, law, rho, mu, ux, uy, vnx, vny,
+                          model, refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                             cell, nx, ny, head, nxt, cells, diameter, law, rho, mu, ux, uy, vnx, vny,
-                             model, refresh, True)
+                             cell, nx, ny, head, nxt, cells, place, number, diameter,
+                             (law, rho, mu, ux, uy, vnx, vny, model), refresh, True)
 
 
 @njit(cache=True)
@@ -515,10 +546,10 @@ def _bed_work(f_body, vnx, vny):
 
 @njit(cache=True)
 def _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
-                 grid, i0, j0, tx, ty, kd, target, f0):
+                 grid, i0, j0, tx, ty, kd, target, f0, place):
     """Re-linearise the bed law as F = K (u_t − v): K into ``kd``, and K u_t added to the body forces into ``f0``."""
     _bed_coefficients_into(pos, vel, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
-                           grid, i0, j0, tx, ty, kd, target)
+                           grid, i0, j0, tx, ty, kd, target, place)
     for i in range(pos.shape[0]):
         f0[i, 0] = f_body[i, 0] + kd[i] * target[i, 0]
         f0[i, 1] = f_body[i, 1] + kd[i] * target[i, 1]
@@ -542,13 +573,14 @@ def _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height
 
 
 @njit(cache=True, error_model="numpy")
-def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, f):
+def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, place,
+                        number, f):
     """Frictionless contact forces into ``f`` (N, 2), N, under the unequal-pair rule:
     γ_ij = gcoef √m*_ij, and ``gwall`` (N,) kg/s against the walls. Returns the
     number of overlapping pairs. The pair force is written out in the loop, as in
     :func:`contact_forces_friction`: a call per pair costs more than the force."""
     f[:, :] = 0.0
-    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
     count = 0
     for cy in range(rows):  # the rows above are empty
         for cx in range(nx):
@@ -596,7 +628,7 @@ def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, 
 
 @njit(cache=True, error_model="numpy")
 def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                            head, nxt, cells, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+                            head, nxt, cells, place, number, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
     """:func:`contact_forces_rule` with Cundall–Strack friction: a tangential spring
     k_t = (2/7) k and dashpot γ_t = (2/7) γ on each contact's slip δ (m), capped at
     μ max(F_n, 0); when it slides, δ is cut back to the spring that gives the capped
@@ -607,7 +639,7 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
     f[:, :] = 0.0
     torque[:] = 0.0
     new_j[:, :] = -1
-    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells)
+    rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
     count = 0
     kt = TANGENTIAL * k
     slots = slot_j.shape[1]
@@ -705,18 +737,20 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
 
 @njit(cache=True, error_model="numpy")
 def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                        head, nxt, cells, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+                        head, nxt, cells, place, number, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
     """The contact forces (N, 2) and torques (N,) of the unequal-pair rule, with
     friction where μ > 0 (see the two kernels). Returns the overlapping pairs."""
     if mu > 0.0:
         return contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell,
-                                       nx, ny, head, nxt, cells, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow)
-    return contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, f)
+                                       nx, ny, head, nxt, cells, place, number, f, torque, slot_j, slot_d, new_j, new_d,
+                                       wall_d, overflow)
+    return contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells,
+                               place, number, f)
 
 
 @njit(cache=True, error_model="numpy")
 def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f0, drag, uf,
-                  k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt, cells,
+                  k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt, cells, place, number,
                   slot_j, slot_d, new_j, new_d, wall_d, overflow):
     """:func:`_advance` for unequal pairs and friction: the same three integrators,
     with the spin ω (rad/s, (N,)) integrated as the velocities are when μ > 0
@@ -726,7 +760,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
     for taken in range(steps):
         if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
             contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                                head, nxt, cells, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+                                head, nxt, cells, place, number, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
             for i in range(n):
                 inv_m = 1.0 / mass[i]
                 ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
@@ -739,7 +773,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
                     spin[i] += tq[i] / inertia[i] * dt
         elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
             contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                                head, nxt, cells, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+                                head, nxt, cells, place, number, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
             for i in range(n):
                 for a in range(2):
                     force = fc[i, a] + f0[i, a]
@@ -768,7 +802,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
                 if turn:
                     spin[i] += 0.5 * dt * tq[i] / inertia[i]
             contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                                head, nxt, cells, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
+                                head, nxt, cells, place, number, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
             for i in range(n):
                 vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
                 vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
@@ -782,16 +816,16 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
 
 @njit(cache=True, error_model="numpy")
 def _advance_bed_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inertia, f_body, k, gcoef, gwall, mu,
-                      width, height, cell, nx, ny, head, nxt, cells, slot_j, slot_d, new_j, new_d, wall_d, overflow,
-                      diameter, law, rho, mu_f, ux, uy, vnx, vny, model, refresh):
+                      width, height, cell, nx, ny, head, nxt, cells, place, number, slot_j, slot_d, new_j, new_d, wall_d,
+                      overflow, diameter, law, rho, mu_f, ux, uy, vnx, vny, model, refresh):
     """:func:`_advance_bed` on :func:`_advance_full`."""
     f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
     for step in range(steps):
         if step % refresh == 0:
             _bed_refresh(pos, vel, f_body, diameter, law, rho, mu_f, ux, uy, width, height, vnx, vny, model,
-                         grid, i0, j0, tx, ty, kd, target, f0)
+                         grid, i0, j0, tx, ty, kd, target, f0, place)
         bad, _ = _advance_full(pos, vel, spin, fc, tq, 1, dt, scheme, radius, mass, inertia, f0, kd, still,
-                               k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt, cells,
+                               k, gcoef, gwall, mu, width, height, cell, nx, ny, head, nxt, cells, place, number,
                                slot_j, slot_d, new_j, new_d, wall_d, overflow)
         if bad >= 0:
             return bad, step + 1
@@ -866,6 +900,7 @@ class SpringDashpotEngine(Engine):
         cores = numba.config.NUMBA_NUM_THREADS
         self.threads = min(int(threads), cores) if threads else (cores if n >= PARALLEL_FROM else 1)
         self._kick, self._drift = np.zeros(n), np.zeros(n)
+        self._particle = np.arange(n)  # set_drag's, until the cell list's own (below)
         self._pos = np.ascontiguousarray(scene.positions, dtype=float).copy()
         self._vel = np.ascontiguousarray(scene.velocities, dtype=float).copy()
         self._radius = np.ascontiguousarray(scene.radius, dtype=float)
@@ -882,6 +917,7 @@ class SpringDashpotEngine(Engine):
         else:
             self.set_drag(*drag.coefficients(self._pos, self._vel))
         self._bed = drag if varies else None
+        self._diameter = np.ascontiguousarray(drag.diameter, dtype=float) if varies else None
         self._k, self._gamma = float(scene.stiffness), float(scene.damping)
         # Cells at least one contact reach (2 R_max) wide, so only neighbouring cells interact.
         reach = 2 * float(self._radius.max())
@@ -890,12 +926,15 @@ class SpringDashpotEngine(Engine):
         self._cell = max(scene.width / self._nx, scene.height / self._ny)
         self._nx = max(1, int(math.ceil(scene.width / self._cell)))
         self._ny = max(1, int(math.ceil(scene.height / self._cell)))
-        self._cells = cell_work(self._nx, self._ny, n)  # head, nxt, cells
+        self._cells = cell_work(self._nx, self._ny, n)  # head, nxt, cells, place, number
+        self._particle = self._cells[4]  # which particle each row of the arrays holds
         self._fc = np.zeros((n, 2))
         # Unequal masses or friction: the second set of kernels; otherwise today's.
         self._full = None if scene.equal_masses and scene.friction == 0 else _Full(scene)
         if self._full is not None:
             self.threads = 1  # the unequal-pair and friction kernels run on one core
+        self._sorts = self.threads > 1  # the parallel kernels keep their rows sorted by cell
+        self._sorted, self._since_sort = False, SORT_EVERY
         self._refresh_contact()
 
     def set_drag(self, coefficient, fluid_velocity) -> None:
@@ -903,8 +942,9 @@ class SpringDashpotEngine(Engine):
         integrated exactly by the kernel (explicitly under ``"euler"``)."""
         n = self.scene.n
         self._bed = None
-        self._drag = np.ascontiguousarray(np.broadcast_to(np.asarray(coefficient, dtype=float), (n,)))
-        self._uf = np.ascontiguousarray(np.broadcast_to(np.asarray(fluid_velocity, dtype=float), (n, 2)))
+        rows = self._particle  # given in the particles' order, kept in the rows'
+        self._drag = np.ascontiguousarray(np.broadcast_to(np.asarray(coefficient, dtype=float), (n,))[rows])
+        self._uf = np.ascontiguousarray(np.broadcast_to(np.asarray(fluid_velocity, dtype=float), (n, 2))[rows])
         _drag_factors(self._drag, self._mass, self.dt, self._kick, self._drift)
 
     def fuse(self, operation) -> bool:
@@ -941,8 +981,8 @@ class SpringDashpotEngine(Engine):
         # Re-linearise the drag every n steps, n·dt ≤ τ_p/100 (at most 10): K and u_t
         # change on the particles' relaxation time, which is far longer than a contact
         # step, and a refresh every step would cost this engine +66 % a step.
-        k_now, _ = b.coefficients(self._pos, self._vel)
-        tau = float((self._mass / k_now).min())
+        k_now, _ = b.coefficients(self.positions(), self.velocities())
+        tau = float((self.scene.mass / k_now).min())
         refresh = int(min(10, max(1, 0.01 * tau // self.dt)))
         self.drag_refresh = refresh
         law, rho, mu, ux, uy, nx, ny, model = b.kernel_args()
@@ -953,14 +993,14 @@ class SpringDashpotEngine(Engine):
                 INTEGRATOR_CODES[self.integrator], self._radius, self._mass, u.inertia, self._f0_body, self._k,
                 u.gcoef, u.gwall, u.mu, s.width, s.height, self._cell, self._nx, self._ny, *self._cells,
                 u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow,
-                b.diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
+                self._diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
             return self._reason(bad)
         kernel = self._kernel(_advance_bed, _advance_bed_parallel)
-        bad, self.steps_taken = kernel(self._pos, self._vel, self._fc, int(steps), self.dt,
-                                       INTEGRATOR_CODES[self.integrator], self._radius, self._mass, self._f0_body,
-                                       self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
-                                       *self._cells, b.diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
-        return self._reason(bad)
+        # Chunks of whole refresh periods: the re-linearisations fall on the same steps.
+        return self._in_chunks(lambda steps: kernel(
+            self._pos, self._vel, self._fc, steps, self.dt, INTEGRATOR_CODES[self.integrator], self._radius,
+            self._mass, self._f0_body, self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
+            *self._cells, self._diameter, law, rho, mu, ux, uy, nx, ny, model, refresh), int(steps), refresh)
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
@@ -973,25 +1013,84 @@ class SpringDashpotEngine(Engine):
                 *self._cells, u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow)
             return self._reason(bad)
         kernel = self._kernel(_advance, _advance_parallel)
-        bad, self.steps_taken = kernel(self._pos, self._vel, self._fc, int(steps), self.dt,
-                                       INTEGRATOR_CODES[self.integrator], self._radius, self._mass, self._f0,
-                                       self._drag, self._uf, self._kick, self._drift, self._k, self._gamma,
-                                       s.width, s.height, self._cell, self._nx, self._ny, *self._cells)
+        return self._in_chunks(lambda steps: kernel(
+            self._pos, self._vel, self._fc, steps, self.dt, INTEGRATOR_CODES[self.integrator], self._radius,
+            self._mass, self._f0, self._drag, self._uf, self._kick, self._drift, self._k, self._gamma,
+            s.width, s.height, self._cell, self._nx, self._ny, *self._cells), int(steps), 1)
+
+    def _in_chunks(self, kernel, steps: int, period: int) -> str | None:
+        """Take ``steps`` steps with ``kernel(steps)`` → (bad, taken). On more than one
+        thread, in chunks of whole ``period``s, the arrays re-sorted by cell every
+        :data:`SORT_EVERY` steps."""
+        if not self._sorts:
+            bad, self.steps_taken = kernel(steps)
+            return self._reason(bad)
+        chunk = max(period, SORT_EVERY // period * period)
+        done, bad = 0, -1
+        while done < steps and bad < 0:
+            if self._since_sort >= SORT_EVERY or not self._sorted:
+                self._sort_by_cell()
+            bad, taken = kernel(min(chunk, steps - done))
+            done += taken
+            self._since_sort += taken
+        self.steps_taken = done
         return self._reason(bad)
 
+    def _sort_by_cell(self) -> None:
+        """Store the particles column of cells by column, each from the floor up. A
+        thread's share of the pair passes (a range of columns) is then one stretch of
+        the arrays, and its share of the update loop too. In the particles' own order a
+        lattice fills the box row by row, so each thread's particles lay in one stretch
+        per row, between the other thread's: two threads summing pair forces into one
+        array so interleaved took 1.4 times as long as into their own copies, while
+        sorted they take no longer (``benchmarks/bench_pair_threads.py --sorted``). Only
+        the storage moves: each cell's list keeps the particles' order (:func:`_link`),
+        so the results stay the same, bit for bit."""
+        col = np.clip(self._pos[:, 0] // self._cell, 0, self._nx - 1)
+        row = np.clip(self._pos[:, 1] // self._cell, 0, self._ny - 1)
+        # Within a cell by particle number, so that the link's lists start in order.
+        self._reorder(np.argsort((col * self._ny + row) * self.scene.n + self._particle, kind="stable"))
+        self._sorted, self._since_sort = True, 0
+
+    def _unsort(self) -> None:
+        """Rows back in the particles' own order; the next advance sorts them again."""
+        if self._sorted:
+            self._reorder(self._cells[3].copy())
+            self._sorted = False
+
+    def _reorder(self, order: np.ndarray) -> None:
+        """Row r of every per-particle array becomes its row order[r]."""
+        for name in ("_pos", "_vel", "_fc", "_radius", "_mass", "_f0", "_f0_body", "_drag", "_uf", "_kick",
+                     "_drift", "_diameter"):
+            rows = getattr(self, name)
+            if rows is not None:
+                setattr(self, name, np.ascontiguousarray(rows[order]))
+        self._particle[:] = self._particle[order]
+        self._cells[3][self._particle] = np.arange(self.scene.n)
+
+    def _by_particle(self, rows: np.ndarray) -> np.ndarray:
+        """A per-particle array in the particles' own order (a copy)."""
+        return rows[self._cells[3]]
+
     def _reason(self, bad: int) -> str | None:
+        """Why the kernel stopped (``bad`` ≥ 0), naming the first particle, in the
+        particles' own order, that is outside the box or not finite."""
         if bad < 0:
             return None
-        p = self._pos[bad]
+        p = self.positions()
+        s = self.scene
+        inside = (p[:, 0] >= 0) & (p[:, 0] <= s.width) & (p[:, 1] >= 0) & (p[:, 1] <= s.height)  # NaN: outside
+        bad = int(np.argmin(inside))
+        p = p[bad]
         if not np.isfinite(p).all():
             return f"non-finite position of particle {bad}"
         return f"particle {bad} left the box at ({p[0]:.4g}, {p[1]:.4g}) m"
 
     def positions(self) -> np.ndarray:
-        return self._pos.copy()
+        return self._by_particle(self._pos)
 
     def velocities(self) -> np.ndarray:
-        return self._vel.copy()
+        return self._by_particle(self._vel)
 
     def angular_velocities(self) -> np.ndarray:
         """Spin ω (N,), rad/s, counter-clockwise: zero unless the scene has friction."""
@@ -1001,10 +1100,12 @@ class SpringDashpotEngine(Engine):
         a step from, and the drag K (kg/s) and u (m/s): with them the next step is
         the one an uninterrupted run takes, bit for bit (the cell list is rebuilt
         every step anyway)."""
-        return {"positions": self._pos.copy(), "velocities": self._vel.copy(), "contact_force": self._fc.copy(),
-                "drag": self._drag.copy(), "fluid_velocity": self._uf.copy(), "bed": np.array(self._bed is not None)}
+        return {"positions": self.positions(), "velocities": self.velocities(),
+                "contact_force": self._by_particle(self._fc), "drag": self._by_particle(self._drag),
+                "fluid_velocity": self._by_particle(self._uf), "bed": np.array(self._bed is not None)}
 
     def restore(self, state: dict) -> None:
+        self._unsort()
         new = {}
         for name, now in (("positions", self._pos), ("velocities", self._vel), ("contact_force", self._fc),
                           ("drag", self._drag), ("fluid_velocity", self._uf)):
@@ -1022,7 +1123,7 @@ class SpringDashpotEngine(Engine):
     def contact_forces(self) -> np.ndarray:
         """Contact forces (N, 2), N, at the current state."""
         self._refresh_contact()
-        return self._fc.copy()
+        return self._by_particle(self._fc)
 
     def info(self) -> dict:
         s = self.scene

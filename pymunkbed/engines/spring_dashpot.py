@@ -60,7 +60,7 @@ DEFAULT_INTEGRATOR = "semi-implicit-euler"
 #: times slower than 1, at 100,000 they still ran 1.5 times faster.
 PARALLEL_FROM = 20_000
 # Steps between re-sorts of the particle arrays by cell, on more than one thread
-# (:meth:`SpringDashpotEngine._sort_by_cell`): a sort costs about as much as one step.
+# (:meth:`SpringDashpotEngine._sort_by_cell`): a sort costs 5-7 steps, 1-1.4 % of these.
 SORT_EVERY = 500
 
 

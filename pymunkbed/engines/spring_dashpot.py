@@ -216,15 +216,6 @@ def _wall_force(i, pos, vel, radius, k, gamma, width, height, f):
 
 
 @njit(inline="always")
-def _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells):
-    """Particle i's share of a force evaluation that needs no other particle: its
-    wall force and its cell. Integrators call it right after they move i, so the
-    step needs no pass of its own for it."""
-    _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
-    cells[i] = _cell_of(i, pos, cell, nx, ny)
-
-
-@njit(inline="always")
 def _outside(i, pos, width, height):
     """1 if particle i is outside the box or non-finite ("not inside" catches NaN)."""
     x = pos[i, 0]
@@ -308,13 +299,12 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 @njit(inline="always")
 def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         prepared, threaded, reordered):
-    """Contact forces into ``f``: the walls' and each particle's cell (unless
-    ``prepared``: an integrator's loop took them already), the cell list, then the
-    pairs. ``threaded`` and ``reordered``: see :func:`_link`."""
-    if not prepared:
-        for i in prange(pos.shape[0]):
-            _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells)
+                         threaded, reordered):
+    """Contact forces into ``f``: the walls' force and each particle's cell, the cell
+    list, then the pairs. ``threaded`` and ``reordered``: see :func:`_link`."""
+    for i in prange(pos.shape[0]):
+        _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
+        cells[i] = _cell_of(i, pos, cell, nx, ny)
     _link(nx, head, nxt, cells, number, threaded, reordered)
     _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
@@ -326,7 +316,7 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
     # Rows in any order: an engine on several threads asks for its forces between steps.
     _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         False, False, True)
+                         False, True)
 
 
 @njit(cache=True)
@@ -387,22 +377,20 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 @njit(inline="always")
 def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fuse, ready, more):
+               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
     """One step in place. ``fc`` holds the contact force at the current state (velocity
     Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
-    drag[i] (uf[i] − v) (kg/s, m/s). With ``fuse``, the loop that moves the particles
-    also takes each one's walls and cell (:func:`_prepare`): under the first-order
-    schemes for the next step, when ``more`` steps follow (``ready``: the last step
-    did so for this one), under velocity Verlet for this step's second half kick.
-    Returns how many particles are outside the box or non-finite after it.
+    drag[i] (uf[i] − v) (kg/s, m/s). ``threaded``: in a parallel kernel (see
+    :func:`_link`). Returns how many particles are outside the box or non-finite
+    after it.
 
     The contact force is written once, below, for all three schemes: with a copy per
     scheme and per path (six inlined pair loops) numba took 32 s to compile the serial
-    kernel, with one 10 s."""
+    kernel, with one 10 s. The walls and cells take a loop of their own, not a place in
+    the loop that moves the particles: fused, a step ran 7-15 % slower on one core and
+    4-14 % slower on two."""
     n = pos.shape[0]
     outside = 0
-    ready = fuse and ready
-    more = fuse and more
     if scheme == 2:  # velocity Verlet: half kick (contact), exact drift (body forces + drag)
         for i in prange(n):
             for a in range(2):
@@ -415,15 +403,12 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
                     acc = f0[i, a] / mass[i]
                     pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
                     vel[i, a] += acc * dt
-            if fuse:
-                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
             outside += _outside(i, pos, width, height)
-        ready = fuse
     # The contact force: under the first-order schemes at time t, under velocity Verlet
     # after the drift (the dashpot sees the velocity before the second half kick: the
     # usual explicit choice).
     _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc,
-                         ready, fuse, fuse)
+                         threaded, threaded)
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
         for i in prange(n):
             inv_m = 1.0 / mass[i]
@@ -433,8 +418,6 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
             pos[i, 1] += vel[i, 1] * dt
             vel[i, 0] += ax * dt
             vel[i, 1] += ay * dt
-            if more:
-                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
             outside += _outside(i, pos, width, height)
     elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
         for i in prange(n):
@@ -446,8 +429,6 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
                 else:
                     vel[i, a] += force / mass[i] * dt
                 pos[i, a] += vel[i, a] * dt
-            if more:
-                _prepare(i, pos, vel, radius, k, gamma, width, height, cell, nx, ny, fc, cells)
             outside += _outside(i, pos, width, height)
     else:  # velocity Verlet's second half kick
         for i in prange(n):
@@ -467,15 +448,13 @@ def _first_outside(pos, width, height):
 
 @njit(inline="always")
 def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fuse):
+                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
     """Take ``steps`` steps in place. Returns (−1, steps), or (index of the first particle
     found non-finite or outside the box, steps taken), the state kept as it was then.
-    ``fuse`` (see :func:`_step_body`): the parallel kernels fuse, which saves a parallel
-    region and a pass over the particles a step; the serial ones do not, because on one
-    core the fused loop ran 7-15 % slower. The results are the same either way."""
+    ``threaded``: in a parallel kernel."""
     for taken in range(steps):
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
-                      width, height, cell, nx, ny, head, nxt, cells, place, number, fuse, taken > 0, taken + 1 < steps):
+                      width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
             return _first_outside(pos, width, height), taken + 1
     return -1, steps
 
@@ -496,7 +475,7 @@ def _advance_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, u
 
 @njit(inline="always")
 def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                      cell, nx, ny, head, nxt, cells, place, number, diameter, bed, refresh, fuse):
+                      cell, nx, ny, head, nxt, cells, place, number, diameter, bed, refresh, threaded):
     """Steps under a bed drag law, re-linearised every ``refresh`` steps as
     F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
     with v_f = 0. Between refreshes the linear drag is still integrated exactly.
@@ -512,8 +491,7 @@ def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, 
                          grid, i0, j0, tx, ty, kd, target, f0, place)
             _drag_factors(kd, mass, dt, kick, drift)
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fuse, step > 0,
-                      step + 1 < steps):
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
             return _first_outside(pos, width, height), step + 1
     return -1, steps
 

@@ -167,7 +167,7 @@ def _link(nx, head, nxt, cells, number, threaded, reordered):
         for c in range(filled):
             head[c] = -1
     else:
-        head[:filled] = -1  # on one core the slice ran the whole step 7 % faster than the loop
+        head[:filled] = -1  # on one core the slice ran the whole step 6 % faster than the loop
     top = -1
     for i in range(cells.shape[0]):
         c = cells[i]

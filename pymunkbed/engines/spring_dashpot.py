@@ -449,8 +449,8 @@ def _first_outside(pos, width, height):
 @njit(inline="always")
 def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
                   k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
-    """Take ``steps`` steps in place. Returns (−1, steps), or (index of the first particle
-    found non-finite or outside the box, steps taken), the state kept as it was then.
+    """Take ``steps`` steps in place. Returns (−1, steps), or (the first row found
+    non-finite or outside the box, steps taken), the state kept as it was then.
     ``threaded``: in a parallel kernel."""
     for taken in range(steps):
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
@@ -1055,10 +1055,8 @@ class SpringDashpotEngine(Engine):
         particles' own order, that is outside the box or not finite."""
         if bad < 0:
             return None
-        p = self.positions()
-        s = self.scene
-        inside = (p[:, 0] >= 0) & (p[:, 0] <= s.width) & (p[:, 1] >= 0) & (p[:, 1] <= s.height)  # NaN: outside
-        bad = int(np.argmin(inside))
+        p = self.positions()  # the kernel's ``bad`` is a row; scan again in the particles' order
+        bad = int(_first_outside(p, self.scene.width, self.scene.height))
         p = p[bad]
         if not np.isfinite(p).all():
             return f"non-finite position of particle {bad}"

@@ -203,8 +203,19 @@ def test_results_do_not_depend_on_the_thread_count(integrator, drag):
     assert np.array_equal(out[0][0], out[1][0]) and np.array_equal(out[0][1], out[1][1])
 
 
-@pytest.mark.parametrize("threaded, reordered", [(False, False), (True, False), (True, True)])
-def test_each_cell_list_runs_in_the_particles_order(threaded, reordered):
+def _cell_lists(head, nxt, ncells):
+    out = []
+    for c in range(ncells):
+        listed, i = [], head[c]
+        while i >= 0:
+            listed.append(i)
+            i = nxt[i]
+        out.append(listed)
+    return out
+
+
+@pytest.mark.parametrize("reordered", [False, True])
+def test_each_cell_list_runs_in_the_particles_order(reordered):
     # The order of every force sum is the cell lists' order: from each cell's highest
     # particle number down, whatever rows hold the particles (``reordered``: here in a
     # random order), and again on a second build into the same arrays.
@@ -216,14 +227,58 @@ def test_each_cell_list_runs_in_the_particles_order(threaded, reordered):
     number = rng.permutation(n) if reordered else np.arange(n)
     for top in (ny, 3):  # the second build fills fewer rows than the first
         cells = rng.integers(0, nx * top, n)
-        assert _link(nx, head, nxt, cells, number, threaded, reordered) == top
-        for c in range(nx * ny):
-            listed, i = [], head[c]
-            while i >= 0:
-                listed.append(i)
-                i = nxt[i]
+        assert _link(nx, head, nxt, cells, number, reordered) == top
+        for c, listed in enumerate(_cell_lists(head, nxt, nx * ny)):
             assert sorted(listed) == np.flatnonzero(cells == c).tolist()
             assert np.all(np.diff(number[listed]) < 0)
+
+
+@pytest.mark.parametrize("parallel", [False, True])
+def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
+    # On several threads each links the rows of its own share that lie in its own
+    # columns; the rest are linked after, on one core. Here the shares' columns are
+    # set for the rows as they were, and then a third of the rows move anywhere: the
+    # lists, the walls' force and the rows of cells must be those of the serial build.
+    import numba
+
+    from pymunkbed.engines.spring_dashpot import _cell_of, _cells_in_shares, _link, _wall_force, share_work
+
+    @numba.njit(parallel=parallel)
+    def in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares):
+        _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
+
+    @numba.njit
+    def serial(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f):
+        for i in range(pos.shape[0]):
+            _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
+            cells[i] = _cell_of(i, pos, cell, nx, ny)
+        return _link(nx, head, nxt, cells, number, True)
+
+    rng = np.random.default_rng(7)
+    n, width, height, cell = 600, 0.2, 0.1, 0.01
+    nx, ny = 20, 10
+    pos = np.column_stack([rng.uniform(-0.01, width + 0.01, n), rng.uniform(0, 0.06, n)])
+    pos = pos[np.lexsort((pos[:, 1] // cell, np.clip(pos[:, 0] // cell, 0, nx - 1)))]  # sorted by cell
+    vel, radius = rng.normal(0, 0.1, (n, 2)), np.full(n, 0.004)
+    number = rng.permutation(n)
+    work, ref_work = cell_work(nx, ny, n), cell_work(nx, ny, n)
+    for shares_count in (1, 2, 3):
+        shares = share_work(n, shares_count, nx)
+        bounds = shares[0]
+        col = np.clip(pos[:, 0] // cell, 0, nx - 1).astype(int)
+        bounds[1] = [0, *col[[n * t // shares_count for t in range(1, shares_count)]], nx]
+        bounds[0] = np.searchsorted(col, bounds[1])
+        moved = pos.copy()
+        some = rng.random(n) < 1 / 3
+        moved[some] = np.column_stack([rng.uniform(0, width, some.sum()), rng.uniform(0, height, some.sum())])
+        f, ref_f = np.zeros((n, 2)), np.zeros((n, 2))
+        in_shares(moved, vel, radius, 1e3, 1.0, width, height, cell, nx, ny, work[0], work[1], work[2], number, f,
+                  shares)
+        rows = serial(moved, vel, radius, 1e3, 1.0, width, height, cell, nx, ny, *ref_work[:3], number, ref_f)
+        assert (bounds[2, :shares_count].sum() > 0) == (shares_count > 1)  # rows crossed into others' columns
+        assert work[0][-1] == rows
+        assert _cell_lists(work[0], work[1], nx * ny) == _cell_lists(ref_work[0], ref_work[1], nx * ny)
+        assert np.array_equal(work[2], ref_work[2]) and np.array_equal(f, ref_f)
 
 
 def _same_run(a, b):

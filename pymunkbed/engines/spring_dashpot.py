@@ -147,42 +147,39 @@ def _cell_of(i, pos, cell, nx, ny):
 
 
 @njit(inline="always")
-def _link(nx, head, nxt, cells, number, threaded, reordered):
-    """Linked-list cell list from each row's cell: head[c] is the first row in cell c,
-    nxt[i] the next. Returns the rows of cells up to the highest one holding a
-    particle: above them every cell is empty, and the pair loop need not walk them (a
-    bed fills the bottom of a tall box). Serial; each cell's list runs from its
-    highest particle number (``number``) down, so the lists, and with them the order of
-    every particle's sums, depend neither on the threads nor on the order the rows hold
-    the particles in. It is a few per cent of a step. ``threaded``: in a parallel
-    kernel; ``reordered``: the rows may hold the particles in another order than
-    their own (a parallel kernel keeps them sorted by cell:
-    :meth:`SpringDashpotEngine._sort_by_cell`), so the lists are kept in order by
-    ``number``; a serial kernel's rows are in the particles' order, and need no test."""
-    filled = head[-1] * nx  # only the rows the last build filled hold particles
-    if threaded:
-        # In a parallel kernel numba splits ``head[:m] = -1`` over the threads: a
-        # region of its own, and halves of head the serial loop below pulls back
-        # from the other core (measured: the link took twice as long).
-        for c in range(filled):
-            head[c] = -1
-    else:
-        head[:filled] = -1  # on one core the slice ran the whole step 6 % faster than the loop
+def _insert(i, c, head, nxt, number, reordered):
+    """Put row i into cell c's list, which runs from its highest particle number
+    (``number``) down. ``reordered``: the rows may come in any order; otherwise they
+    come in the particles' order, and i goes first without a test."""
+    first = head[c]
+    # One test, not two: "first < 0 or ..." cost a mispredicted branch a particle;
+    # number[-1], read when the cell is empty, is ignored.
+    if reordered and (first >= 0) & (number[first] > number[i]):  # moved since the sort
+        j = first  # i goes after the higher numbers
+        while nxt[j] >= 0 and number[nxt[j]] > number[i]:
+            j = nxt[j]
+        nxt[i] = nxt[j]
+        nxt[j] = i
+    else:  # i goes first
+        nxt[i] = first
+        head[c] = i
+
+
+@njit(inline="always")
+def _link(nx, head, nxt, cells, number, reordered):
+    """Linked-list cell list from each row's cell, on one core: head[c] is the first row
+    in cell c, nxt[i] the next. Returns the rows of cells up to the highest one holding
+    a particle: above them every cell is empty, and the pair loop need not walk them (a
+    bed fills the bottom of a tall box). Each cell's list runs from its highest particle
+    number down (:func:`_insert`), so the lists, and with them the order of every
+    particle's sums, depend neither on the threads nor on the order the rows hold the
+    particles in. ``reordered``: the rows may hold the particles in another order than
+    their own; a serial kernel's rows are in the particles' order, and need no test."""
+    head[:head[-1] * nx] = -1  # only the rows the last build filled hold particles
     top = -1
     for i in range(cells.shape[0]):
         c = cells[i]
-        first = head[c]
-        # One test, not two: "first < 0 or ..." cost a mispredicted branch a particle;
-        # number[-1], read when the cell is empty, is ignored.
-        if reordered and (first >= 0) & (number[first] > number[i]):  # moved since the sort
-            j = first  # i goes after the higher numbers
-            while nxt[j] >= 0 and number[nxt[j]] > number[i]:
-                j = nxt[j]
-            nxt[i] = nxt[j]
-            nxt[j] = i
-        else:  # i goes first
-            nxt[i] = first
-            head[c] = i
+        _insert(i, c, head, nxt, number, reordered)
         if c > top:
             top = c
     rows = top // nx + 1
@@ -190,12 +187,84 @@ def _link(nx, head, nxt, cells, number, threaded, reordered):
     return rows
 
 
+def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray]:
+    """Work arrays of :func:`_cells_in_shares` for n rows, ``nx`` columns of cells and
+    that many threads: ``bounds`` (4, threads + 1), whose first two rows are each
+    share's first row and first column (the last entries n and nx; here even splits,
+    which :meth:`SpringDashpotEngine._sort_by_cell` fits to the rows), and then each
+    share's count of rows that left its columns and its highest cell; and ``crossed``
+    (n), those rows."""
+    bounds = np.zeros((4, threads + 1), np.int64)
+    bounds[0] = [n * t // threads for t in range(threads + 1)]
+    bounds[1] = [nx * t // threads for t in range(threads + 1)]
+    return bounds, np.empty(n, np.int64)
+
+
+@njit(inline="always")
+def _walls_and_cells(pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells, column):
+    """One share's rows of :func:`_cells_in_shares`, on slices of the arrays that start
+    at its first row: each row's wall force, cell and column of cells. Returns the
+    highest cell."""
+    top = -1
+    for i in range(pos.shape[0]):  # from 0, so numba knows i ≥ 0: over a share's own
+        # range of rows each index was tested for a negative one, and the loop took 30 % longer
+        _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
+        cx = min(max(int(pos[i, 0] / cell), 0), nx - 1)  # _cell_of, its column kept
+        c = min(max(int(pos[i, 1] / cell), 0), ny - 1) * nx + cx
+        cells[i] = c
+        column[i] = cx  # stored, not tested here: a branch cost this loop 15 %
+        top = max(top, c)
+    return top
+
+
+@njit(inline="always")
+def _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares):
+    """Each row's wall force into ``f``, its cell, and the cell list of :func:`_link`,
+    in one parallel region. Each thread takes one share: a stretch of the rows, and
+    the columns of cells those rows lay in at the last sort (rows sorted by cell make
+    the two the same). It clears its columns' cells and links its rows that are still
+    in them; the few that crossed into another share's columns are linked after the
+    region, on one core. Each core so writes the lists of its own rows and cells: with
+    the whole link on one core, the other's halves of the cells, lists and heads
+    crossed between the cores every step, and the link cost twice its own time
+    (18.9 µs of a 128.5 µs step at 10,000 particles on 2 threads). Whoever inserts a
+    row, every list comes out in order by number."""
+    bounds, crossed = shares
+    filled = head[-1]  # the rows of cells the last build filled
+    for t in prange(bounds.shape[1] - 1):
+        lo, hi = bounds[1, t], bounds[1, t + 1]
+        for cy in range(filled):
+            head[cy * nx + lo:cy * nx + hi] = -1
+        a, b = bounds[0, t], bounds[0, t + 1]
+        bounds[3, t] = _walls_and_cells(pos[a:b], vel[a:b], radius[a:b], k, gamma, width, height, cell, nx, ny,
+                                        f[a:b], cells[a:b], crossed[a:b])
+        # Linked in a loop of its own: in the loop above, the region took longer than
+        # the walls' loop and a serial link together.
+        m = a  # crossed[i] holds row i's column, and is then overwritten by the
+        for j in range(b - a):  # list of rows that crossed (m ≤ i)
+            i = np.uint64(a + j)
+            cx = crossed[i]
+            if lo <= cx < hi:
+                _insert(i, np.uint64(cells[i]), head, nxt, number, True)
+            else:
+                crossed[m] = i
+                m += 1
+        bounds[2, t] = m - a
+    top = -1
+    for t in range(bounds.shape[1] - 1):
+        a = bounds[0, t]
+        for q in range(a, a + bounds[2, t]):
+            _insert(crossed[q], cells[crossed[q]], head, nxt, number, True)
+        top = max(top, bounds[3, t])
+    head[-1] = top // nx + 1
+
+
 @njit(inline="always")
 def _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number):
     """The cell list of :func:`_link`, on one core; returns its rows."""
     for i in range(pos.shape[0]):
         cells[i] = _cell_of(i, pos, cell, nx, ny)
-    return _link(nx, head, nxt, cells, number, False, False)
+    return _link(nx, head, nxt, cells, number, False)
 
 
 @njit(inline="always")
@@ -299,13 +368,18 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 @njit(inline="always")
 def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         threaded, reordered):
+                         shares, threaded, reordered):
     """Contact forces into ``f``: the walls' force and each particle's cell, the cell
-    list, then the pairs. ``threaded`` and ``reordered``: see :func:`_link`."""
-    for i in prange(pos.shape[0]):
-        _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
-        cells[i] = _cell_of(i, pos, cell, nx, ny)
-    _link(nx, head, nxt, cells, number, threaded, reordered)
+    list, then the pairs. ``threaded``: in a parallel kernel, whose rows are sorted by
+    cell, and the first three go in one region (:func:`_cells_in_shares`);
+    ``reordered``: see :func:`_link`."""
+    if threaded:
+        _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
+    else:
+        for i in range(pos.shape[0]):
+            _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
+            cells[i] = _cell_of(i, pos, cell, nx, ny)
+        _link(nx, head, nxt, cells, number, reordered)
     _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
@@ -315,8 +389,9 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
     # Rows in any order: an engine on several threads asks for its forces between steps.
+    shares = (np.zeros((4, 2), np.int64), np.empty(0, np.int64))  # unused on one core
     _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         False, True)
+                         shares, False, True)
 
 
 @njit(cache=True)
@@ -377,11 +452,11 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 @njit(inline="always")
 def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
+               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
     """One step in place. ``fc`` holds the contact force at the current state (velocity
     Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
     drag[i] (uf[i] − v) (kg/s, m/s). ``threaded``: in a parallel kernel (see
-    :func:`_link`). Returns how many particles are outside the box or non-finite
+    :func:`_contact_forces_body`). Returns how many particles are outside the box or non-finite
     after it.
 
     The contact force is written once, below, for all three schemes: with a copy per
@@ -408,7 +483,7 @@ def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift
     # after the drift (the dashpot sees the velocity before the second half kick: the
     # usual explicit choice).
     _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc,
-                         threaded, threaded)
+                         shares, threaded, threaded)
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
         for i in prange(n):
             inv_m = 1.0 / mass[i]
@@ -448,34 +523,34 @@ def _first_outside(pos, width, height):
 
 @njit(inline="always")
 def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
+                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
     """Take ``steps`` steps in place. Returns (−1, steps), or (the first row found
     non-finite or outside the box, steps taken), the state kept as it was then.
     ``threaded``: in a parallel kernel."""
     for taken in range(steps):
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
-                      width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
+                      width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
             return _first_outside(pos, width, height), taken + 1
     return -1, steps
 
 
 @njit(cache=True)
 def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-             k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number):
+             k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, False)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, False)
 
 
 @njit(cache=True, parallel=True)
 def _advance_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number):
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, True)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, True)
 
 
 @njit(inline="always")
 def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                      cell, nx, ny, head, nxt, cells, place, number, diameter, bed, refresh, threaded):
+                      cell, nx, ny, head, nxt, cells, place, number, shares, diameter, bed, refresh, threaded):
     """Steps under a bed drag law, re-linearised every ``refresh`` steps as
     F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
     with v_f = 0. Between refreshes the linear drag is still integrated exactly.
@@ -491,26 +566,26 @@ def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, 
                          grid, i0, j0, tx, ty, kd, target, f0, place)
             _drag_factors(kd, mass, dt, kick, drift)
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, threaded):
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
             return _first_outside(pos, width, height), step + 1
     return -1, steps
 
 
 @njit(cache=True)
 def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                 cell, nx, ny, head, nxt, cells, place, number, diameter, law, rho, mu, ux, uy, vnx, vny, model,
+                 cell, nx, ny, head, nxt, cells, place, number, shares, diameter, law, rho, mu, ux, uy, vnx, vny, model,
                  refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                             cell, nx, ny, head, nxt, cells, place, number, diameter,
+                             cell, nx, ny, head, nxt, cells, place, number, shares, diameter,
                              (law, rho, mu, ux, uy, vnx, vny, model), refresh, False)
 
 
 @njit(cache=True, parallel=True)
 def _advance_bed_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                          cell, nx, ny, head, nxt, cells, place, number, diameter, law, rho, mu, ux, uy, vnx, vny,
+                          cell, nx, ny, head, nxt, cells, place, number, shares, diameter, law, rho, mu, ux, uy, vnx, vny,
                           model, refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                             cell, nx, ny, head, nxt, cells, place, number, diameter,
+                             cell, nx, ny, head, nxt, cells, place, number, shares, diameter,
                              (law, rho, mu, ux, uy, vnx, vny, model), refresh, True)
 
 
@@ -912,6 +987,7 @@ class SpringDashpotEngine(Engine):
         if self._full is not None:
             self.threads = 1  # the unequal-pair and friction kernels run on one core
         self._sorts = self.threads > 1  # the parallel kernels keep their rows sorted by cell
+        self._shares = share_work(n, self.threads, self._nx)  # and link the cells in one share a thread
         self._sorted, self._since_sort = False, SORT_EVERY
         self._refresh_contact()
 
@@ -978,7 +1054,8 @@ class SpringDashpotEngine(Engine):
         return self._in_chunks(lambda steps: kernel(
             self._pos, self._vel, self._fc, steps, self.dt, INTEGRATOR_CODES[self.integrator], self._radius,
             self._mass, self._f0_body, self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
-            *self._cells, self._diameter, law, rho, mu, ux, uy, nx, ny, model, refresh), int(steps), refresh)
+            *self._cells, self._shares, self._diameter, law, rho, mu, ux, uy, nx, ny, model, refresh), int(steps),
+            refresh)
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
@@ -994,7 +1071,7 @@ class SpringDashpotEngine(Engine):
         return self._in_chunks(lambda steps: kernel(
             self._pos, self._vel, self._fc, steps, self.dt, INTEGRATOR_CODES[self.integrator], self._radius,
             self._mass, self._f0, self._drag, self._uf, self._kick, self._drift, self._k, self._gamma,
-            s.width, s.height, self._cell, self._nx, self._ny, *self._cells), int(steps), 1)
+            s.width, s.height, self._cell, self._nx, self._ny, *self._cells, self._shares), int(steps), 1)
 
     def _in_chunks(self, kernel, steps: int, period: int) -> str | None:
         """Take ``steps`` steps with ``kernel(steps)`` → (bad, taken). On more than one
@@ -1027,7 +1104,14 @@ class SpringDashpotEngine(Engine):
         col = np.clip(self._pos[:, 0] // self._cell, 0, self._nx - 1)
         row = np.clip(self._pos[:, 1] // self._cell, 0, self._ny - 1)
         # Within a cell by particle number, so that the link's lists start in order.
-        self._reorder(np.argsort((col * self._ny + row) * self.scene.n + self._particle, kind="stable"))
+        order = np.argsort((col * self._ny + row) * self.scene.n + self._particle, kind="stable")
+        self._reorder(order)
+        # Each thread's share: about as many rows, cut where a column of cells begins.
+        col, n, bounds = col[order], self.scene.n, self._shares[0]
+        shares = bounds.shape[1] - 1
+        bounds[1] = [0, *col[[n * t // shares for t in range(1, shares)]], self._nx]
+        bounds[0] = np.searchsorted(col, bounds[1])
+        bounds[0, -1] = n
         self._sorted, self._since_sort = True, 0
 
     def _unsort(self) -> None:

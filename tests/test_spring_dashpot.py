@@ -236,16 +236,19 @@ def test_each_cell_list_runs_in_the_particles_order(reordered):
 @pytest.mark.parametrize("parallel", [False, True])
 def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
     # On several threads each links the rows of its own share that lie in its own
-    # columns; the rest are linked after, on one core. Here the shares' columns are
+    # columns, in the region that ends one step and begins the next (_open_step); the
+    # rest are linked after, on one core. Here the shares' columns are
     # set for the rows as they were, and then a third of the rows move anywhere: the
     # lists, the walls' force and the rows of cells must be those of the serial build.
     import numba
 
-    from pymunkbed.engines.spring_dashpot import _cell_of, _cells_in_shares, _link, _wall_force, share_work
+    from pymunkbed.engines.spring_dashpot import _cell_of, _link, _open_step, _wall_force, share_work
 
     @numba.njit(parallel=parallel)
     def in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares):
-        _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
+        per_row, per_axis = radius, f  # no step to end (pending False) and no drift (scheme 1): unread
+        _open_step(False, 1, pos, vel, f, 0.0, per_row, per_axis, per_row, per_axis, per_row, per_row, radius, k, gamma,
+                   width, height, cell, nx, ny, head, nxt, cells, number, shares)
 
     @numba.njit
     def serial(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f):
@@ -328,20 +331,32 @@ def test_rows_sorted_by_cell_change_no_result():
         assert _same_run(one, eng)
 
 
-def test_the_escape_names_the_same_particle_on_any_thread_count():
+@pytest.mark.parametrize("integrator, drag", [("semi-implicit-euler", "stokes"), ("velocity-verlet", "stokes"),
+                                              ("euler", "stokes"), ("semi-implicit-euler", "gidaspow")])
+def test_the_escape_names_the_same_particle_on_any_thread_count(integrator, drag):
+    # On several threads a step's update runs in the region that begins the next, and
+    # a bed law's steps go in runs between its refreshes: the run stops after the same
+    # step, in the same state, as on one core.
     import numba
 
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one core: numba has no second thread")
-    scene = build_scene(load_scenario(overrides=["particles.count=3000", "box.width=5.0"]), "liquid", 0.0)
-    dt = scene.contact_duration() / 50
-    reasons = []
+    sc = load_scenario(overrides=["particles.count=3000", "box.width=5.0", f"flow.drag={drag}"])
+    scene = build_scene(sc, "liquid", 0.0 if drag == "stokes" else 0.03)
+    dt = scene.contact_duration() / (50 if integrator != "euler" else 2000)
+    reasons, ends = [], []
     for threads in (1, 2):
-        eng = make_engine("spring-dashpot", scene, dt, threads=threads)
+        eng = make_engine("spring-dashpot", scene, dt, integrator=integrator, threads=threads)
         assert eng.advance(100) is None
         state = eng.state()
-        state["velocities"][[2000, 2001]] = [[0.0, 5e3], [0.0, 4e3]]  # both leave through the roof
+        if drag == "stokes":
+            state["velocities"][[2000, 2001]] = [[0.0, 5e3], [0.0, 4e3]]  # both leave through the roof
+        else:  # a bed law's drag would stop them: put them out at once
+            state["positions"][[2000, 2001], 1] = scene.height * 1.5
         eng.restore(state)
         reasons.append(eng.advance(100))
+        ends.append((eng.steps_taken, eng.positions(), eng.velocities()))
     assert reasons[0] is not None and reasons[0].startswith("particle 2000 left the box")
     assert reasons[0] == reasons[1]
+    assert (1 < ends[0][0] < 100 if drag == "stokes" else ends[0][0] == 1) and ends[0][0] == ends[1][0]
+    assert np.array_equal(ends[0][1], ends[1][1]) and np.array_equal(ends[0][2], ends[1][2])

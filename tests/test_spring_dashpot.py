@@ -236,19 +236,16 @@ def test_each_cell_list_runs_in_the_particles_order(reordered):
 @pytest.mark.parametrize("parallel", [False, True])
 def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
     # On several threads each links the rows of its own share that lie in its own
-    # columns, in the region that ends one step and begins the next (_open_step); the
-    # rest are linked after, on one core. Here the shares' columns are
+    # columns; the rest are linked after, on one core. Here the shares' columns are
     # set for the rows as they were, and then a third of the rows move anywhere: the
     # lists, the walls' force and the rows of cells must be those of the serial build.
     import numba
 
-    from pymunkbed.engines.spring_dashpot import _cell_of, _link, _open_step, _wall_force, share_work
+    from pymunkbed.engines.spring_dashpot import _cell_of, _cells_in_shares, _link, _wall_force, share_work
 
     @numba.njit(parallel=parallel)
     def in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares):
-        per_row, per_axis = radius, f  # no step to end (pending False) and no drift (scheme 1): unread
-        _open_step(False, 1, pos, vel, f, 0.0, per_row, per_axis, per_row, per_axis, per_row, per_row, radius, k, gamma,
-                   width, height, cell, nx, ny, head, nxt, cells, number, shares)
+        _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
 
     @numba.njit
     def serial(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f):
@@ -334,9 +331,9 @@ def test_rows_sorted_by_cell_change_no_result():
 @pytest.mark.parametrize("integrator, drag", [("semi-implicit-euler", "stokes"), ("velocity-verlet", "stokes"),
                                               ("euler", "stokes"), ("semi-implicit-euler", "gidaspow")])
 def test_the_escape_names_the_same_particle_on_any_thread_count(integrator, drag):
-    # On several threads a step's update runs in the region that begins the next, and
-    # a bed law's steps go in runs between its refreshes: the run stops after the same
-    # step, in the same state, as on one core.
+    # On several threads the run stops after the same step, in the same state, as on
+    # one core: under each integrator, and under a bed law, whose drag is refreshed
+    # between steps.
     import numba
 
     if numba.config.NUMBA_NUM_THREADS < 2:

@@ -188,7 +188,7 @@ def _link(nx, head, nxt, cells, number, reordered):
 
 
 def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray]:
-    """Work arrays of :func:`_open_step` for n rows, ``nx`` columns of cells and
+    """Work arrays of :func:`_cells_in_shares` for n rows, ``nx`` columns of cells and
     that many threads: ``bounds`` (4, threads + 1), whose first two rows are each
     share's first row and first column (the last entries n and nx; here even splits,
     which :meth:`SpringDashpotEngine._sort_by_cell` fits to the rows), and then each
@@ -202,7 +202,7 @@ def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray]:
 
 @njit(inline="always")
 def _walls_and_cells(pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells, column):
-    """One share's rows of :func:`_open_step`, on slices of the arrays that start
+    """One share's rows of :func:`_cells_in_shares`, on slices of the arrays that start
     at its first row: each row's wall force, cell and column of cells. Returns the
     highest cell."""
     top = -1
@@ -215,6 +215,48 @@ def _walls_and_cells(pos, vel, radius, k, gamma, width, height, cell, nx, ny, f,
         column[i] = cx  # stored, not tested here: a branch cost this loop 15 %
         top = max(top, c)
     return top
+
+
+@njit(inline="always")
+def _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares):
+    """Each row's wall force into ``f``, its cell, and the cell list of :func:`_link`,
+    in one parallel region. Each thread takes one share: a stretch of the rows, and
+    the columns of cells those rows lay in at the last sort (rows sorted by cell make
+    the two the same). It clears its columns' cells and links its rows that are still
+    in them; the few that crossed into another share's columns are linked after the
+    region, on one core. Each core so writes the lists of its own rows and cells: with
+    the whole link on one core, the other's halves of the cells, lists and heads
+    crossed between the cores every step, and the link cost twice its own time
+    (18.9 µs of a 128.5 µs step at 10,000 particles on 2 threads). Whoever inserts a
+    row, every list comes out in order by number."""
+    bounds, crossed = shares
+    filled = head[-1]  # the rows of cells the last build filled
+    for t in prange(bounds.shape[1] - 1):
+        lo, hi = bounds[1, t], bounds[1, t + 1]
+        for cy in range(filled):
+            head[cy * nx + lo:cy * nx + hi] = -1
+        a, b = bounds[0, t], bounds[0, t + 1]
+        bounds[3, t] = _walls_and_cells(pos[a:b], vel[a:b], radius[a:b], k, gamma, width, height, cell, nx, ny,
+                                        f[a:b], cells[a:b], crossed[a:b])
+        # Linked in a loop of its own: in the loop above, the region took longer than
+        # the walls' loop and a serial link together.
+        m = a  # crossed[i] holds row i's column, and is then overwritten by the
+        for j in range(b - a):  # list of rows that crossed (m ≤ i)
+            i = np.uint64(a + j)
+            cx = crossed[i]
+            if lo <= cx < hi:
+                _insert(i, np.uint64(cells[i]), head, nxt, number, True)
+            else:
+                crossed[m] = i
+                m += 1
+        bounds[2, t] = m - a
+    top = -1
+    for t in range(bounds.shape[1] - 1):
+        a = bounds[0, t]
+        for q in range(a, a + bounds[2, t]):
+            _insert(crossed[q], cells[crossed[q]], head, nxt, number, True)
+        top = max(top, bounds[3, t])
+    head[-1] = top // nx + 1
 
 
 @njit(inline="always")
@@ -326,13 +368,18 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 @njit(inline="always")
 def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         reordered):
-    """Contact forces into ``f`` on one core: the walls' force and each particle's
-    cell, the cell list, then the pairs. ``reordered``: see :func:`_link`."""
-    for i in range(pos.shape[0]):
-        _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
-        cells[i] = _cell_of(i, pos, cell, nx, ny)
-    _link(nx, head, nxt, cells, number, reordered)
+                         shares, threaded, reordered):
+    """Contact forces into ``f``: the walls' force and each particle's cell, the cell
+    list, then the pairs. ``threaded``: in a parallel kernel, whose rows are sorted by
+    cell, and the first three go in one region (:func:`_cells_in_shares`);
+    ``reordered``: see :func:`_link`."""
+    if threaded:
+        _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
+    else:
+        for i in range(pos.shape[0]):
+            _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
+            cells[i] = _cell_of(i, pos, cell, nx, ny)
+        _link(nx, head, nxt, cells, number, reordered)
     _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
@@ -342,8 +389,9 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
     # Rows in any order: an engine on several threads asks for its forces between steps.
+    shares = (np.zeros((4, 2), np.int64), np.empty(0, np.int64))  # unused on one core
     _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         True)
+                         shares, False, True)
 
 
 @njit(cache=True)
@@ -403,36 +451,41 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 
 @njit(inline="always")
-def _drift_rows(pos, vel, fc, dt, mass, f0, drag, uf, kick, drift, width, height):
-    """Velocity Verlet's first half of a step, on the rows given (all, or slices of one
-    thread's share): the half kick of the contact force ``fc``, then the exact drift
-    under the body forces and the drag. Returns how many rows are then outside the box
-    or non-finite."""
-    outside = 0
-    for i in range(pos.shape[0]):
-        for a in range(2):
-            vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
-            if drag[i] > 0.0:
-                dv = uf[i, a] + f0[i, a] / drag[i] - vel[i, a]  # v_∞ − v
-                pos[i, a] += vel[i, a] * dt + dv * drift[i]
-                vel[i, a] += dv * kick[i]
-            else:
-                acc = f0[i, a] / mass[i]
-                pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
-                vel[i, a] += acc * dt
-        outside += _outside(i, pos, width, height)
-    return outside
+def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
+    """One step in place. ``fc`` holds the contact force at the current state (velocity
+    Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
+    drag[i] (uf[i] − v) (kg/s, m/s). ``threaded``: in a parallel kernel (see
+    :func:`_contact_forces_body`). Returns how many particles are outside the box or non-finite
+    after it.
 
-
-@njit(inline="always")
-def _update_rows(scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, width, height):
-    """The rest of a step once its contact force ``fc`` is known, on the rows given:
-    explicit Euler (``scheme`` 0), semi-implicit Euler (1) or velocity Verlet's second
-    half kick (2). Returns how many rows are then outside the box or non-finite (0
-    under velocity Verlet, whose drift counted them)."""
+    The contact force is written once, below, for all three schemes: with a copy per
+    scheme and per path (six inlined pair loops) numba took 32 s to compile the serial
+    kernel, with one 10 s. The walls and cells take a loop of their own, not a place in
+    the loop that moves the particles: fused, a step ran 7-15 % slower on one core and
+    4-14 % slower on two."""
+    n = pos.shape[0]
     outside = 0
+    if scheme == 2:  # velocity Verlet: half kick (contact), exact drift (body forces + drag)
+        for i in prange(n):
+            for a in range(2):
+                vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
+                if drag[i] > 0.0:
+                    dv = uf[i, a] + f0[i, a] / drag[i] - vel[i, a]  # v_∞ − v
+                    pos[i, a] += vel[i, a] * dt + dv * drift[i]
+                    vel[i, a] += dv * kick[i]
+                else:
+                    acc = f0[i, a] / mass[i]
+                    pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
+                    vel[i, a] += acc * dt
+            outside += _outside(i, pos, width, height)
+    # The contact force: under the first-order schemes at time t, under velocity Verlet
+    # after the drift (the dashpot sees the velocity before the second half kick: the
+    # usual explicit choice).
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc,
+                         shares, threaded, threaded)
     if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
-        for i in range(pos.shape[0]):
+        for i in prange(n):
             inv_m = 1.0 / mass[i]
             ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
             ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
@@ -442,7 +495,7 @@ def _update_rows(scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, width, heig
             vel[i, 1] += ay * dt
             outside += _outside(i, pos, width, height)
     elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
-        for i in range(pos.shape[0]):
+        for i in prange(n):
             for a in range(2):
                 force = fc[i, a] + f0[i, a]
                 if drag[i] > 0.0:
@@ -453,34 +506,10 @@ def _update_rows(scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, width, heig
                 pos[i, a] += vel[i, a] * dt
             outside += _outside(i, pos, width, height)
     else:  # velocity Verlet's second half kick
-        for i in range(pos.shape[0]):
+        for i in prange(n):
             vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
             vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
     return outside
-
-
-@njit(inline="always")
-def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number):
-    """One step in place, on one core. ``fc`` holds the contact force at the current
-    state (velocity Verlet needs it; it is refreshed under every scheme). Particle i
-    feels the drag drag[i] (uf[i] − v) (kg/s, m/s). Returns how many particles are
-    outside the box or non-finite after it.
-
-    The contact force is written once, below, for all three schemes: with a copy per
-    scheme and per path (six inlined pair loops) numba took 32 s to compile the serial
-    kernel, with one 10 s. The walls and cells take a loop of their own, not a place in
-    the loop that moves the particles: fused, a step ran 7-15 % slower on one core and
-    4-14 % slower on two."""
-    outside = 0
-    if scheme == 2:
-        outside = _drift_rows(pos, vel, fc, dt, mass, f0, drag, uf, kick, drift, width, height)
-    # The contact force: under the first-order schemes at time t, under velocity Verlet
-    # after the drift (the dashpot sees the velocity before the second half kick: the
-    # usual explicit choice).
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc,
-                         False)
-    return outside + _update_rows(scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, width, height)
 
 
 @njit(inline="always")
@@ -493,112 +522,14 @@ def _first_outside(pos, width, height):
 
 
 @njit(inline="always")
-def _open_step(pending, scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, drift, radius, k, gamma, width, height,
-               cell, nx, ny, head, nxt, cells, number, shares):
-    """On several threads, one parallel region that ends one step and begins the next:
-    the last step's update (if ``pending``), velocity Verlet's drift, then each row's
-    wall force into ``fc``, its cell, and the cell list of :func:`_link`. Returns how
-    many rows the update or the drift left outside the box or non-finite.
-
-    Each thread takes one share: a stretch of the rows, and the columns of cells those
-    rows lay in at the last sort (rows sorted by cell make the two the same). It
-    updates its rows, clears its columns' cells and links its rows that are still in
-    them; the few that crossed into another share's columns are linked after the
-    region, on one core. Each core so works on its own rows and cells: with the whole
-    link on one core, the other's halves of the cells, lists and heads crossed between
-    the cores every step, and the link cost twice its own time (18.9 µs of a 128.5 µs
-    step at 10,000 particles on 2 threads); and the update needs no region of its own.
-    Whoever inserts a row, every list comes out in order by number."""
-    bounds, crossed = shares
-    filled = head[-1]  # the rows of cells the last build filled
-    outside = 0
-    for t in prange(bounds.shape[1] - 1):
-        a, b = bounds[0, t], bounds[0, t + 1]
-        # Slices, so that the loops run from 0 and numba knows no index is negative:
-        # over a share's own range of rows it tested each one, and the walls' loop took
-        # 30 % longer.
-        if pending:
-            outside += _update_rows(scheme, pos[a:b], vel[a:b], fc[a:b], dt, mass[a:b], f0[a:b], drag[a:b], uf[a:b],
-                                    kick[a:b], width, height)
-        if scheme == 2:
-            outside += _drift_rows(pos[a:b], vel[a:b], fc[a:b], dt, mass[a:b], f0[a:b], drag[a:b], uf[a:b],
-                                   kick[a:b], drift[a:b], width, height)
-        lo, hi = bounds[1, t], bounds[1, t + 1]
-        for cy in range(filled):
-            head[cy * nx + lo:cy * nx + hi] = -1
-        bounds[3, t] = _walls_and_cells(pos[a:b], vel[a:b], radius[a:b], k, gamma, width, height, cell, nx, ny,
-                                        fc[a:b], cells[a:b], crossed[a:b])
-        # Linked in a loop of its own: in the loop above, the region took longer than
-        # the walls' loop and a serial link together.
-        m = a  # crossed[i] holds row i's column, and is then overwritten by the
-        for j in range(b - a):  # list of rows that crossed (m ≤ i)
-            i = np.uint64(a + j)
-            cx = crossed[i]
-            if lo <= cx < hi:
-                _insert(i, np.uint64(cells[i]), head, nxt, number, True)
-            else:
-                crossed[m] = i
-                m += 1
-        bounds[2, t] = m - a
-    top = -1
-    for t in range(bounds.shape[1] - 1):
-        a = bounds[0, t]
-        for q in range(a, a + bounds[2, t]):
-            _insert(crossed[q], cells[crossed[q]], head, nxt, number, True)
-        top = max(top, bounds[3, t])
-    head[-1] = top // nx + 1
-    return outside
-
-
-@njit(inline="always")
-def _close_step(scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, width, height, bounds):
-    """On several threads, the last step's update, one share of rows a thread. Returns
-    how many rows it left outside the box or non-finite."""
-    outside = 0
-    for t in prange(bounds.shape[1] - 1):
-        a, b = bounds[0, t], bounds[0, t + 1]
-        outside += _update_rows(scheme, pos[a:b], vel[a:b], fc[a:b], dt, mass[a:b], f0[a:b], drag[a:b], uf[a:b],
-                                kick[a:b], width, height)
-    return outside
-
-
-@njit(inline="always")
-def _steps_threaded(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                    k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, shares):
-    """:func:`_advance_body` on several threads: each step's update goes in the region
-    that begins the next step (:func:`_open_step`), so a step takes three parallel
-    regions, not four, and its serial work is the few crossed rows. The same
-    particles' sums in the same order as on one core, so the same results, bit for
-    bit. When the first-order schemes stop a run, ``fc`` holds only the walls' force
-    of the state they stopped in: they do not carry it from step to step."""
-    if steps <= 0:
-        return -1, 0
-    out, done = 0, 0
-    while done < steps:
-        out = _open_step(done > 0, scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, drift, radius, k, gamma,
-                         width, height, cell, nx, ny, head, nxt, cells, number, shares)
-        if out > 0 and scheme != 2:  # the last step's update left the box
-            return _first_outside(pos, width, height), done
-        _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, fc)
-        done += 1
-        if out > 0:  # velocity Verlet's drift left the box: this step ends, and the run with it
-            break
-    out += _close_step(scheme, pos, vel, fc, dt, mass, f0, drag, uf, kick, width, height, shares[0])
-    return (_first_outside(pos, width, height) if out > 0 else -1), done
-
-
-@njit(inline="always")
 def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
                   k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
     """Take ``steps`` steps in place. Returns (−1, steps), or (the first row found
     non-finite or outside the box, steps taken), the state kept as it was then.
-    ``threaded``: in a parallel kernel (:func:`_steps_threaded`)."""
-    if threaded:
-        return _steps_threaded(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                               k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, shares)
+    ``threaded``: in a parallel kernel."""
     for taken in range(steps):
         if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
-                      width, height, cell, nx, ny, head, nxt, cells, place, number):
+                      width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
             return _first_outside(pos, width, height), taken + 1
     return -1, steps
 
@@ -629,24 +560,14 @@ def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, 
     law, rho, mu, ux, uy, vnx, vny, model = bed
     f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
     kick, drift = np.empty(kd.shape[0]), np.empty(kd.shape[0])
-    step = 0
-    while step < steps:
+    for step in range(steps):
         if step % refresh == 0:
             _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
                          grid, i0, j0, tx, ty, kd, target, f0, place)
             _drag_factors(kd, mass, dt, kick, drift)
-        if threaded:  # up to the next refresh, whose law needs the steps' updates done
-            bad, taken = _steps_threaded(pos, vel, fc, min(refresh, steps - step), dt, scheme, radius, mass, f0, kd,
-                                         still, kick, drift, k, gamma, width, height, cell, nx, ny, head, nxt, cells,
-                                         number, shares)
-            step += taken
-            if bad >= 0:
-                return bad, step
-        else:
-            step += 1
-            if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
-                          k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number):
-                return _first_outside(pos, width, height), step
+        if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
+                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
+            return _first_outside(pos, width, height), step + 1
     return -1, steps
 
 

@@ -187,17 +187,40 @@ def _link(nx, head, nxt, cells, number, reordered):
     return rows
 
 
-def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray]:
-    """Work arrays of :func:`_cells_in_shares` for n rows, ``nx`` columns of cells and
-    that many threads: ``bounds`` (4, threads + 1), whose first two rows are each
-    share's first row and first column (the last entries n and nx; here even splits,
-    which :meth:`SpringDashpotEngine._sort_by_cell` fits to the rows), and then each
-    share's count of rows that left its columns and its highest cell; and ``crossed``
-    (n), those rows."""
+def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Work arrays of the threads' shares, for n rows, ``nx`` columns of cells and that
+    many threads: ``bounds`` (4, threads + 1) for :func:`_cells_in_shares`, whose first
+    two rows are each share's first row and first column (the last entries n and nx;
+    here even splits, which :meth:`SpringDashpotEngine._sort_by_cell` fits to the
+    rows), and then each share's count of rows that left its columns and its highest
+    cell; ``crossed`` (n), those rows; and ``blocks`` (2, threads), each share's
+    blocks of cell columns in the pair pass (:func:`block_shares`)."""
     bounds = np.zeros((4, threads + 1), np.int64)
     bounds[0] = [n * t // threads for t in range(threads + 1)]
     bounds[1] = [nx * t // threads for t in range(threads + 1)]
-    return bounds, np.empty(n, np.int64)
+    return bounds, np.empty(n, np.int64), block_shares(bounds[1], nx)
+
+
+def block_shares(first_columns: np.ndarray, nx: int) -> np.ndarray:
+    """Each thread's blocks of two cell columns in :func:`_pair_forces_in_shares`, as
+    (2, threads): first block, and one past its last. Thread t's blocks end at an odd
+    block just before the column where the next share begins (``first_columns``), and
+    three blocks later the next thread's begin: those three (odd, even, odd), the seam,
+    go after the parallel region, on one core. A bed too narrow for the seams gets all
+    its blocks on the first thread."""
+    blocks, threads = (nx + 1) // 2, len(first_columns) - 1
+    out = np.empty((2, threads), np.int64)
+    start = 0
+    for t in range(threads - 1):
+        seam = first_columns[t + 1] // 2 - 1
+        seam -= 1 - seam % 2  # odd
+        if seam < start or seam + 3 > blocks:
+            out[0], out[1] = [0] + [blocks] * (threads - 1), blocks
+            return out
+        out[:, t] = start, seam
+        start = seam + 3
+    out[:, threads - 1] = start, blocks
+    return out
 
 
 @njit(inline="always")
@@ -229,7 +252,7 @@ def _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, he
     crossed between the cores every step, and the link cost twice its own time
     (18.9 µs of a 128.5 µs step at 10,000 particles on 2 threads). Whoever inserts a
     row, every list comes out in order by number."""
-    bounds, crossed = shares
+    bounds, crossed, _ = shares
     filled = head[-1]  # the rows of cells the last build filled
     for t in prange(bounds.shape[1] - 1):
         lo, hi = bounds[1, t], bounds[1, t + 1]
@@ -367,6 +390,34 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 
 @njit(inline="always")
+def _blocks_pairs(first, end, parity, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
+    """The pairs of the blocks of one parity (0 even, 1 odd) among blocks first … end − 1."""
+    for block in range(first + (first + parity) % 2, end, 2):
+        for cx in range(2 * block, min(2 * block + 2, nx)):
+            _column_pairs(cx, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+
+
+@njit(inline="always")
+def _pair_forces_in_shares(pos, vel, radius, k, gamma, nx, ny, head, nxt, f, blocks):
+    """:func:`_pair_forces` in one parallel region, not two: each thread takes its own
+    range of blocks (``blocks``, :func:`block_shares`), even blocks then odd. Between
+    two ranges lie three blocks, odd, even and odd, that no thread takes: so no two
+    threads write one particle, and after the region one core sums the seams' blocks,
+    even then odd. Every particle's sum still takes its even block's pairs first and
+    its odd block's after (a particle is written by one block of each parity), so the
+    sums are those of :func:`_pair_forces`, bit for bit."""
+    rows = head[-1]
+    threads = blocks.shape[1]
+    for t in prange(threads):
+        for parity in range(2):
+            _blocks_pairs(blocks[0, t], blocks[1, t], parity, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+    for t in range(threads - 1):
+        for parity in range(2):
+            _blocks_pairs(blocks[1, t], blocks[0, t + 1], parity, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt,
+                          f)
+
+
+@njit(inline="always")
 def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
                          shares, threaded, reordered):
     """Contact forces into ``f``: the walls' force and each particle's cell, the cell
@@ -375,12 +426,13 @@ def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny
     ``reordered``: see :func:`_link`."""
     if threaded:
         _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
+        _pair_forces_in_shares(pos, vel, radius, k, gamma, nx, ny, head, nxt, f, shares[2])
     else:
         for i in range(pos.shape[0]):
             _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
             cells[i] = _cell_of(i, pos, cell, nx, ny)
         _link(nx, head, nxt, cells, number, reordered)
-    _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+        _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
 @njit(cache=True)
@@ -389,7 +441,7 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
     # Rows in any order: an engine on several threads asks for its forces between steps.
-    shares = (np.zeros((4, 2), np.int64), np.empty(0, np.int64))  # unused on one core
+    shares = (np.zeros((4, 2), np.int64), np.empty(0, np.int64), np.zeros((2, 1), np.int64))  # unused here
     _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
                          shares, False, True)
 
@@ -1112,6 +1164,7 @@ class SpringDashpotEngine(Engine):
         bounds[1] = [0, *col[[n * t // shares for t in range(1, shares)]], self._nx]
         bounds[0] = np.searchsorted(col, bounds[1])
         bounds[0, -1] = n
+        self._shares[2][:] = block_shares(bounds[1], self._nx)
         self._sorted, self._since_sort = True, 0
 
     def _unsort(self) -> None:

@@ -281,46 +281,6 @@ def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
         assert np.array_equal(work[2], ref_work[2]) and np.array_equal(f, ref_f)
 
 
-@pytest.fixture(scope="module")
-def pair_passes():
-    """(the even-then-odd passes, the passes in shares), each building its cell list:
-    compiled once for the module."""
-    import numba
-
-    from pymunkbed.engines.spring_dashpot import _build_cells, _pair_forces, _pair_forces_in_shares
-
-    @numba.njit
-    def passes(pos, vel, radius, k, gamma, cell, nx, ny, head, nxt, cells, place, number, f):
-        _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
-        _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
-
-    @numba.njit(parallel=True)
-    def in_shares(pos, vel, radius, k, gamma, cell, nx, ny, head, nxt, cells, place, number, f, blocks):
-        _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
-        _pair_forces_in_shares(pos, vel, radius, k, gamma, nx, ny, head, nxt, f, blocks)
-
-    return passes, in_shares
-
-
-@pytest.mark.parametrize("cuts", [[0, 13], [0, 6, 13], [0, 3, 9, 13], [0, 1, 2, 13], [0, 7, 8, 13]])
-def test_the_pair_pass_in_shares_sums_as_the_two_passes(cuts, pair_passes):
-    # Each thread's range of blocks, even then odd, in one region, and the seams
-    # after: every particle's sum in the order of the even-then-odd passes, bit for
-    # bit, for any cut of the columns (the last two leave no room for a seam, and the
-    # first thread takes every block).
-    from pymunkbed.engines.spring_dashpot import block_shares
-
-    passes, in_shares = pair_passes
-    pos, vel, radius = dense_state(n=500, width=0.26, height=0.12)
-    cell, nx, ny = 0.02, 13, 6
-    blocks = block_shares(np.array(cuts), nx)
-    assert blocks[0, 0] == 0 and blocks[1, -1] == (nx + 1) // 2
-    f, g = np.zeros_like(pos), np.zeros_like(pos)
-    passes(pos, vel, radius, 1e3, 1.0, cell, nx, ny, *cell_work(nx, ny, len(pos)), f)
-    in_shares(pos, vel, radius, 1e3, 1.0, cell, nx, ny, *cell_work(nx, ny, len(pos)), g, blocks)
-    assert np.abs(f).sum() > 0 and np.array_equal(f, g)
-
-
 def _same_run(a, b):
     return all(np.array_equal(x, y) for x, y in ((a.positions(), b.positions()), (a.velocities(), b.velocities()),
                                                   (a.contact_forces(), b.contact_forces())))

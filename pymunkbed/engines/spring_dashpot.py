@@ -187,40 +187,17 @@ def _link(nx, head, nxt, cells, number, reordered):
     return rows
 
 
-def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Work arrays of the threads' shares, for n rows, ``nx`` columns of cells and that
-    many threads: ``bounds`` (4, threads + 1) for :func:`_cells_in_shares`, whose first
-    two rows are each share's first row and first column (the last entries n and nx;
-    here even splits, which :meth:`SpringDashpotEngine._sort_by_cell` fits to the
-    rows), and then each share's count of rows that left its columns and its highest
-    cell; ``crossed`` (n), those rows; and ``blocks`` (2, threads), each share's
-    blocks of cell columns in the pair pass (:func:`block_shares`)."""
+def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray]:
+    """Work arrays of :func:`_cells_in_shares` for n rows, ``nx`` columns of cells and
+    that many threads: ``bounds`` (4, threads + 1), whose first two rows are each
+    share's first row and first column (the last entries n and nx; here even splits,
+    which :meth:`SpringDashpotEngine._sort_by_cell` fits to the rows), and then each
+    share's count of rows that left its columns and its highest cell; and ``crossed``
+    (n), those rows."""
     bounds = np.zeros((4, threads + 1), np.int64)
     bounds[0] = [n * t // threads for t in range(threads + 1)]
     bounds[1] = [nx * t // threads for t in range(threads + 1)]
-    return bounds, np.empty(n, np.int64), block_shares(bounds[1], nx)
-
-
-def block_shares(first_columns: np.ndarray, nx: int) -> np.ndarray:
-    """Each thread's blocks of two cell columns in :func:`_pair_forces_in_shares`, as
-    (2, threads): first block, and one past its last. Thread t's blocks end at an odd
-    block just before the column where the next share begins (``first_columns``), and
-    three blocks later the next thread's begin: those three (odd, even, odd), the seam,
-    go after the parallel region, on one core. A bed too narrow for the seams gets all
-    its blocks on the first thread."""
-    blocks, threads = (nx + 1) // 2, len(first_columns) - 1
-    out = np.empty((2, threads), np.int64)
-    start = 0
-    for t in range(threads - 1):
-        seam = first_columns[t + 1] // 2 - 1
-        seam -= 1 - seam % 2  # odd
-        if seam < start or seam + 3 > blocks:
-            out[0], out[1] = [0] + [blocks] * (threads - 1), blocks
-            return out
-        out[:, t] = start, seam
-        start = seam + 3
-    out[:, threads - 1] = start, blocks
-    return out
+    return bounds, np.empty(n, np.int64)
 
 
 @njit(inline="always")
@@ -252,7 +229,7 @@ def _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, he
     crossed between the cores every step, and the link cost twice its own time
     (18.9 µs of a 128.5 µs step at 10,000 particles on 2 threads). Whoever inserts a
     row, every list comes out in order by number."""
-    bounds, crossed, _ = shares
+    bounds, crossed = shares
     filled = head[-1]  # the rows of cells the last build filled
     for t in prange(bounds.shape[1] - 1):
         lo, hi = bounds[1, t], bounds[1, t + 1]
@@ -390,49 +367,33 @@ def _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
 
 
 @njit(inline="always")
-def _blocks_pairs(first, end, parity, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f):
-    """The pairs of the blocks of one parity (0 even, 1 odd) among blocks first … end − 1."""
-    for block in range(first + (first + parity) % 2, end, 2):
-        for cx in range(2 * block, min(2 * block + 2, nx)):
-            _column_pairs(cx, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
-
-
-@njit(inline="always")
-def _pair_forces_in_shares(pos, vel, radius, k, gamma, nx, ny, head, nxt, f, blocks):
-    """:func:`_pair_forces` in one parallel region, not two: each thread takes its own
-    range of blocks (``blocks``, :func:`block_shares`), even blocks then odd. Between
-    two ranges lie three blocks, odd, even and odd, that no thread takes: so no two
-    threads write one particle, and after the region one core sums the seams' blocks,
-    even then odd. Every particle's sum still takes its even block's pairs first and
-    its odd block's after (a particle is written by one block of each parity), so the
-    sums are those of :func:`_pair_forces`, bit for bit."""
-    rows = head[-1]
-    threads = blocks.shape[1]
-    for t in prange(threads):
-        for parity in range(2):
-            _blocks_pairs(blocks[0, t], blocks[1, t], parity, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
-    for t in range(threads - 1):
-        for parity in range(2):
-            _blocks_pairs(blocks[1, t], blocks[0, t + 1], parity, rows, pos, vel, radius, k, gamma, nx, ny, head, nxt,
-                          f)
-
-
-@njit(inline="always")
 def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         shares, threaded, reordered):
-    """Contact forces into ``f``: the walls' force and each particle's cell, the cell
-    list, then the pairs. ``threaded``: in a parallel kernel, whose rows are sorted by
-    cell, and the first three go in one region (:func:`_cells_in_shares`);
-    ``reordered``: see :func:`_link`."""
-    if threaded:
-        _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
-        _pair_forces_in_shares(pos, vel, radius, k, gamma, nx, ny, head, nxt, f, shares[2])
-    else:
-        for i in range(pos.shape[0]):
-            _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
-            cells[i] = _cell_of(i, pos, cell, nx, ny)
-        _link(nx, head, nxt, cells, number, reordered)
-        _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+                         reordered):
+    """Contact forces into ``f`` on one core: the walls' force and each particle's
+    cell, the cell list, then the pairs. ``reordered``: see :func:`_link`."""
+    for i in range(pos.shape[0]):
+        _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
+        cells[i] = _cell_of(i, pos, cell, nx, ny)
+    _link(nx, head, nxt, cells, number, reordered)
+    _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
+
+
+@njit(inline="always")
+def _contact_one_core(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
+                      shares):
+    """A step's contact force on one core, whose rows keep the particles' order."""
+    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
+                         False)
+
+
+@njit(inline="always")
+def _contact_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
+                       shares):
+    """A step's contact force on several threads, whose rows are sorted by cell: the
+    walls, cells and cell list in one parallel region (:func:`_cells_in_shares`), then
+    the pairs' two passes."""
+    _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
+    _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
 
 @njit(cache=True)
@@ -441,9 +402,8 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
     # Rows in any order: an engine on several threads asks for its forces between steps.
-    shares = (np.zeros((4, 2), np.int64), np.empty(0, np.int64), np.zeros((2, 1), np.int64))  # unused here
     _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         shares, False, True)
+                         True)
 
 
 @njit(cache=True)
@@ -503,68 +463,6 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 
 @njit(inline="always")
-def _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-               k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
-    """One step in place. ``fc`` holds the contact force at the current state (velocity
-    Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
-    drag[i] (uf[i] − v) (kg/s, m/s). ``threaded``: in a parallel kernel (see
-    :func:`_contact_forces_body`). Returns how many particles are outside the box or non-finite
-    after it.
-
-    The contact force is written once, below, for all three schemes: with a copy per
-    scheme and per path (six inlined pair loops) numba took 32 s to compile the serial
-    kernel, with one 10 s. The walls and cells take a loop of their own, not a place in
-    the loop that moves the particles: fused, a step ran 7-15 % slower on one core and
-    4-14 % slower on two."""
-    n = pos.shape[0]
-    outside = 0
-    if scheme == 2:  # velocity Verlet: half kick (contact), exact drift (body forces + drag)
-        for i in prange(n):
-            for a in range(2):
-                vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
-                if drag[i] > 0.0:
-                    dv = uf[i, a] + f0[i, a] / drag[i] - vel[i, a]  # v_∞ − v
-                    pos[i, a] += vel[i, a] * dt + dv * drift[i]
-                    vel[i, a] += dv * kick[i]
-                else:
-                    acc = f0[i, a] / mass[i]
-                    pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
-                    vel[i, a] += acc * dt
-            outside += _outside(i, pos, width, height)
-    # The contact force: under the first-order schemes at time t, under velocity Verlet
-    # after the drift (the dashpot sees the velocity before the second half kick: the
-    # usual explicit choice).
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc,
-                         shares, threaded, threaded)
-    if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
-        for i in prange(n):
-            inv_m = 1.0 / mass[i]
-            ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
-            ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
-            pos[i, 0] += vel[i, 0] * dt
-            pos[i, 1] += vel[i, 1] * dt
-            vel[i, 0] += ax * dt
-            vel[i, 1] += ay * dt
-            outside += _outside(i, pos, width, height)
-    elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
-        for i in prange(n):
-            for a in range(2):
-                force = fc[i, a] + f0[i, a]
-                if drag[i] > 0.0:
-                    # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
-                    vel[i, a] += (uf[i, a] - vel[i, a] + force / drag[i]) * kick[i]
-                else:
-                    vel[i, a] += force / mass[i] * dt
-                pos[i, a] += vel[i, a] * dt
-            outside += _outside(i, pos, width, height)
-    else:  # velocity Verlet's second half kick
-        for i in prange(n):
-            vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
-            vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
-    return outside
-
-
-@njit(inline="always")
 def _first_outside(pos, width, height):
     """The first particle that is outside the box or non-finite, or −1."""
     for i in range(pos.shape[0]):
@@ -573,54 +471,126 @@ def _first_outside(pos, width, height):
     return -1
 
 
-@njit(inline="always")
-def _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
-    """Take ``steps`` steps in place. Returns (−1, steps), or (the first row found
-    non-finite or outside the box, steps taken), the state kept as it was then.
-    ``threaded``: in a parallel kernel."""
-    for taken in range(steps):
-        if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
-                      width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
-            return _first_outside(pos, width, height), taken + 1
-    return -1, steps
+def _steppers(contact):
+    """(step, advance, advance under a bed law): the step loops around one contact-force
+    function, :func:`_contact_one_core` or :func:`_contact_in_shares`. Each kernel gets
+    its own copy, so that it compiles only its own path: with both paths in every
+    kernel, behind a flag, numba took 19 s to compile each kernel; so, 12 s the serial
+    one and 15 s the parallel one."""
+
+    @njit(inline="always")
+    def step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                  k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
+        """One step in place. ``fc`` holds the contact force at the current state (velocity
+        Verlet needs it; it is refreshed under every scheme). Particle i feels the drag
+        drag[i] (uf[i] − v) (kg/s, m/s). Returns how many particles are outside the box
+        or non-finite after it.
+
+        The contact force is written once, below, for all three schemes: with a copy per
+        scheme and per path (six inlined pair loops) numba took 32 s to compile the serial
+        kernel, with one 10 s. The walls and cells take a loop of their own, not a place in
+        the loop that moves the particles: fused, a step ran 7-15 % slower on one core and
+        4-14 % slower on two."""
+        n = pos.shape[0]
+        outside = 0
+        if scheme == 2:  # velocity Verlet: half kick (contact), exact drift (body forces + drag)
+            for i in prange(n):
+                for a in range(2):
+                    vel[i, a] += 0.5 * dt * fc[i, a] / mass[i]
+                    if drag[i] > 0.0:
+                        dv = uf[i, a] + f0[i, a] / drag[i] - vel[i, a]  # v_∞ − v
+                        pos[i, a] += vel[i, a] * dt + dv * drift[i]
+                        vel[i, a] += dv * kick[i]
+                    else:
+                        acc = f0[i, a] / mass[i]
+                        pos[i, a] += vel[i, a] * dt + 0.5 * acc * dt * dt
+                        vel[i, a] += acc * dt
+                outside += _outside(i, pos, width, height)
+        # The contact force: under the first-order schemes at time t, under velocity Verlet
+        # after the drift (the dashpot sees the velocity before the second half kick: the
+        # usual explicit choice).
+        contact(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc, shares)
+        if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
+            for i in prange(n):
+                inv_m = 1.0 / mass[i]
+                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
+                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
+                pos[i, 0] += vel[i, 0] * dt
+                pos[i, 1] += vel[i, 1] * dt
+                vel[i, 0] += ax * dt
+                vel[i, 1] += ay * dt
+                outside += _outside(i, pos, width, height)
+        elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
+            for i in prange(n):
+                for a in range(2):
+                    force = fc[i, a] + f0[i, a]
+                    if drag[i] > 0.0:
+                        # v ← v + (v_∞ − v)(1 − e^(−h)), v_∞ = v_f + F/c: no cancellation
+                        vel[i, a] += (uf[i, a] - vel[i, a] + force / drag[i]) * kick[i]
+                    else:
+                        vel[i, a] += force / mass[i] * dt
+                    pos[i, a] += vel[i, a] * dt
+                outside += _outside(i, pos, width, height)
+        else:  # velocity Verlet's second half kick
+            for i in prange(n):
+                vel[i, 0] += 0.5 * dt * fc[i, 0] / mass[i]
+                vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
+        return outside
+
+
+    @njit(inline="always")
+    def advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                     k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
+        """Take ``steps`` steps in place. Returns (−1, steps), or (the first row found
+        non-finite or outside the box, steps taken), the state kept as it was then."""
+        for taken in range(steps):
+            if step_body(pos, vel, fc, dt, scheme, radius, mass, f0, drag, uf, kick, drift, k, gamma,
+                         width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
+                return _first_outside(pos, width, height), taken + 1
+        return -1, steps
+
+
+    @njit(inline="always")
+    def advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                         cell, nx, ny, head, nxt, cells, place, number, shares, diameter, bed, refresh):
+        """Steps under a bed drag law, re-linearised every ``refresh`` steps as
+        F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
+        with v_f = 0. Between refreshes the linear drag is still integrated exactly.
+        ``bed`` is the law's numbers, (law, ρ_f, μ, U_x, U_y, nx, ny, model), in one
+        tuple: CPython passes a call of more than 30 arguments as ``f(*args)``, which
+        numba cannot inline."""
+        law, rho, mu, ux, uy, vnx, vny, model = bed
+        f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
+        kick, drift = np.empty(kd.shape[0]), np.empty(kd.shape[0])
+        for step in range(steps):
+            if step % refresh == 0:
+                _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
+                             grid, i0, j0, tx, ty, kd, target, f0, place)
+                _drag_factors(kd, mass, dt, kick, drift)
+            if step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
+                return _first_outside(pos, width, height), step + 1
+        return -1, steps
+
+    return step_body, advance_body, advance_bed_body
+
+
+_step_body, _advance_body, _advance_bed_body = _steppers(_contact_one_core)
+_, _advance_threaded, _advance_bed_threaded = _steppers(_contact_in_shares)
 
 
 @njit(cache=True)
 def _advance(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
              k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
     return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, False)
+                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares)
 
 
 @njit(cache=True, parallel=True)
 def _advance_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
                       k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
-    return _advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
-                         k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, True)
-
-
-@njit(inline="always")
-def _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                      cell, nx, ny, head, nxt, cells, place, number, shares, diameter, bed, refresh, threaded):
-    """Steps under a bed drag law, re-linearised every ``refresh`` steps as
-    F = K (u_t − v): K u_t joins the constant force, and the kernel's drag is −K v
-    with v_f = 0. Between refreshes the linear drag is still integrated exactly.
-    ``bed`` is the law's numbers, (law, ρ_f, μ, U_x, U_y, nx, ny, model), in one
-    tuple: CPython passes a call of more than 30 arguments as ``f(*args)``, which
-    numba cannot inline."""
-    law, rho, mu, ux, uy, vnx, vny, model = bed
-    f0, kd, target, still, grid, i0, j0, tx, ty = _bed_work(f_body, vnx, vny)
-    kick, drift = np.empty(kd.shape[0]), np.empty(kd.shape[0])
-    for step in range(steps):
-        if step % refresh == 0:
-            _bed_refresh(pos, vel, f_body, diameter, law, rho, mu, ux, uy, width, height, vnx, vny, model,
-                         grid, i0, j0, tx, ty, kd, target, f0, place)
-            _drag_factors(kd, mass, dt, kick, drift)
-        if _step_body(pos, vel, fc, dt, scheme, radius, mass, f0, kd, still, kick, drift,
-                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares, threaded):
-            return _first_outside(pos, width, height), step + 1
-    return -1, steps
+    return _advance_threaded(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
+                             k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares)
 
 
 @njit(cache=True)
@@ -629,16 +599,16 @@ def _advance_bed(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma
                  refresh):
     return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
                              cell, nx, ny, head, nxt, cells, place, number, shares, diameter,
-                             (law, rho, mu, ux, uy, vnx, vny, model), refresh, False)
+                             (law, rho, mu, ux, uy, vnx, vny, model), refresh)
 
 
 @njit(cache=True, parallel=True)
 def _advance_bed_parallel(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
                           cell, nx, ny, head, nxt, cells, place, number, shares, diameter, law, rho, mu, ux, uy, vnx, vny,
                           model, refresh):
-    return _advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
-                             cell, nx, ny, head, nxt, cells, place, number, shares, diameter,
-                             (law, rho, mu, ux, uy, vnx, vny, model), refresh, True)
+    return _advance_bed_threaded(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,
+                                 cell, nx, ny, head, nxt, cells, place, number, shares, diameter,
+                                 (law, rho, mu, ux, uy, vnx, vny, model), refresh)
 
 
 @njit(cache=True)
@@ -1164,7 +1134,6 @@ class SpringDashpotEngine(Engine):
         bounds[1] = [0, *col[[n * t // shares for t in range(1, shares)]], self._nx]
         bounds[0] = np.searchsorted(col, bounds[1])
         bounds[0, -1] = n
-        self._shares[2][:] = block_shares(bounds[1], self._nx)
         self._sorted, self._since_sort = True, 0
 
     def _unsort(self) -> None:

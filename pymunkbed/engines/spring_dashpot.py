@@ -118,9 +118,10 @@ def contact_forces_reference(pos, vel, radius, mass, k, gamma, width, height):
 #
 # Each kernel is written once, as an inlined body whose loops over particles or
 # blocks of cells are ``prange``s, and compiled twice: serial, and parallel over
-# numba's threads. The order in which any particle's forces are summed is fixed
-# by the cells alone, never by the threads, so results do not depend on the
-# thread count (bit for bit).
+# numba's threads, where each thread also builds its own share of the cell list
+# (:func:`_cells_in_shares`). The order in which any particle's forces are summed
+# is fixed by the cells alone, never by the threads, so results do not depend on
+# the thread count (bit for bit).
 
 
 def cell_work(nx: int, ny: int, n: int) -> tuple[np.ndarray, ...]:
@@ -537,7 +538,6 @@ def _steppers(contact):
                 vel[i, 1] += 0.5 * dt * fc[i, 1] / mass[i]
         return outside
 
-
     @njit(inline="always")
     def advance_body(pos, vel, fc, steps, dt, scheme, radius, mass, f0, drag, uf, kick, drift,
                      k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
@@ -548,7 +548,6 @@ def _steppers(contact):
                          width, height, cell, nx, ny, head, nxt, cells, place, number, shares):
                 return _first_outside(pos, width, height), taken + 1
         return -1, steps
-
 
     @njit(inline="always")
     def advance_bed_body(pos, vel, fc, steps, dt, scheme, radius, mass, f_body, k, gamma, width, height,

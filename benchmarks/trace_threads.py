@@ -1,11 +1,14 @@
 """Where a 2-thread spring-dashpot step goes: each parallel region, timed on each thread.
 
-    python benchmarks/trace_threads.py [--n 10000] [--velocity 0]
+    python benchmarks/trace_threads.py [--n 10000] [--steps 2000]
 
 A copy of the engine's step on 2 threads (semi-implicit Euler, the bench bed of
 ``bench_spring_dashpot.py``), with a monotonic clock read (``clock_gettime`` through
 cffi) where each region starts and ends, on each thread and on the first thread
-outside. The regions are the engine's own: the walls, cells and link of each
+outside, in the packed bed (v_f = 0). (In the lifting bed, 60 m/s, this copy hung
+once the bed rose into a new row of cells, after about 2500 steps, while the engine
+ran 6000 steps of the same bed; the cause was not found, so the copy traces only the
+packed bed.) The regions are the engine's own: the walls, cells and link of each
 thread's share (:func:`_cells_in_shares`), the even and the odd pair pass, and the
 update. The passes and the update run over explicit halves, numba's static split of
 the engine's loops, so that each thread's part can be timed. Prints, per region, the
@@ -56,28 +59,22 @@ def _update(pos, vel, fc, f0, drag, uf, kick, dt, width, height):
 @njit(parallel=True)
 def _traced_steps(pos, vel, fc, dt, radius, f0, drag, uf, kick, k, gamma, width, height, cell, nx, ny,
                   head, nxt, cells, number, shares, halves, rows, T, M, bufs):
-    """T[step, region, thread, start/end] and M[step, mark] in ns."""
-    out = 0
+    """T[step, region, thread, start/end] and M[step, mark] in ns. Returns the steps
+    traced: it stops, as the engine does, once a particle is outside the box."""
     for r in range(T.shape[0]):
+        out = 0
         M[r, 0] = _now(bufs[2])
+        filled = head[-1]
         for t in prange(2):  # region 0: walls, cells and link, as _cells_in_shares
             T[r, 0, t, 0] = _now(bufs[t])
             bounds, crossed = shares
             lo, hi = bounds[1, t], bounds[1, t + 1]
-            for cy in range(head[-1]):
+            for cy in range(filled):
                 head[cy * nx + lo:cy * nx + hi] = -1
             a, b = bounds[0, t], bounds[0, t + 1]
-            bounds[3, t] = sd._walls_and_cells(pos[a:b], vel[a:b], radius[a:b], k, gamma, width, height, cell, nx,
-                                               ny, fc[a:b], cells[a:b], crossed[a:b])
-            m = a
-            for j in range(b - a):
-                i = np.uint64(a + j)
-                if lo <= crossed[i] < hi:
-                    sd._insert(i, np.uint64(cells[i]), head, nxt, number, True)
-                else:
-                    crossed[m] = i
-                    m += 1
-            bounds[2, t] = m - a
+            bounds[3, t], bounds[2, t] = sd._walls_and_cells(a, pos[a:b], vel[a:b], radius[a:b], k, gamma, width,
+                                                             height, cell, nx, ny, fc[a:b], cells[a:b], lo, hi,
+                                                             crossed[a:b], head, nxt, number)
             T[r, 0, t, 1] = _now(bufs[t])
         M[r, 1] = _now(bufs[2])
         bounds, crossed = shares
@@ -103,20 +100,21 @@ def _traced_steps(pos, vel, fc, dt, radius, f0, drag, uf, kick, k, gamma, width,
             out += _update(pos[a:b], vel[a:b], fc[a:b], f0[a:b], drag[a:b], uf[a:b], kick[a:b], dt, width, height)
             T[r, 3, t, 1] = _now(bufs[t])
         M[r, 5] = _now(bufs[2])
-    return out
+        if out > 0:
+            return r + 1
+    return T.shape[0]
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10_000)
-    ap.add_argument("--velocity", type=float, default=0.0, help="v_f, m/s: 0 packed, 60 lifting")
     ap.add_argument("--steps", type=int, default=2000)
     args = ap.parse_args()
     if numba.config.NUMBA_NUM_THREADS < 2:
         raise SystemExit("needs 2 cores")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        e = engines(args.n, args.velocity, "semi-implicit-euler", [2])[0][2]
+        e = engines(args.n, 0.0, "semi-implicit-euler", [2])[0][2]
     e.advance(600)  # sorted by cell, its shares set
     s, n = e.scene, args.n
     numba.set_num_threads(2)
@@ -130,9 +128,11 @@ def main() -> None:
                                  e._k, e._gamma, s.width, s.height, e._cell, e._nx, e._ny, e._cells[0], e._cells[1],
                                  e._cells[2], e._cells[4], e._shares, halves, rows, T, M, bufs)
     call()  # compile
-    call()
+    steps = call()
+    T, M = T[:steps], M[:steps]
     us = lambda a: np.median(a) / 1e3  # noqa: E731
-    print(f"N = {n}, v_f = {args.velocity:g} m/s, 2 threads: {us(np.diff(M[:, 0])):.1f} us a step (median)")
+    print(f"N = {n}, packed, 2 threads, {steps} steps: {us(np.diff(M[:, 0])):.1f} us a step"
+          " (median)")
     names = ("walls, cells, link", "even pass", "odd pass", "update")
     for k, (m0, m1) in enumerate(((0, 1), (2, 3), (3, 4), (4, 5))):
         busy = T[:, k, :, 1] - T[:, k, :, 0]

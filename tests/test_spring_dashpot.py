@@ -281,6 +281,46 @@ def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
         assert np.array_equal(work[2], ref_work[2]) and np.array_equal(f, ref_f)
 
 
+def test_rows_outside_their_shares_columns_change_no_result(monkeypatch):
+    # Without re-sorting, and with the seam between the shares' columns moved away from
+    # the one between their rows, many rows lie outside their share's columns at every
+    # step: the crossed rows' serial link must keep every list, and so the run, that of
+    # one core. The bed is the jittered, pressed and moving lattice below, every
+    # particle in contact (the lifting bench bed has none).
+    import numba
+
+    from pymunkbed.engines import spring_dashpot
+
+    if numba.config.NUMBA_NUM_THREADS < 2:
+        pytest.skip("one core: numba has no second thread")
+    monkeypatch.setattr(spring_dashpot, "SORT_EVERY", 10**9)
+    scene = _pressed_lattice()
+    dt = scene.contact_duration() / 50
+    one, two = (make_engine("spring-dashpot", scene, dt, threads=t) for t in (1, 2))
+    assert one.advance(1) is None and two.advance(1) is None  # sorted, its shares set
+    two._shares[0][1, 1] += 40  # 40 columns of cells of share 1's rows now belong to share 0
+    crossed = 0
+    for _ in range(10):
+        assert one.advance(100) is None and two.advance(100) is None
+        crossed = max(crossed, int(two._shares[0][2].sum()))
+    assert crossed > 100
+    assert _same_run(one, two)
+
+
+def _pressed_lattice():
+    """3000 discs on a jittered square lattice of spacing 1.6 R, each pressed into its
+    neighbours, moving at random (0.5 m/s), in the liquid at 60 m/s."""
+    base = build_scene(load_scenario(overrides=["particles.count=3000", "box.width=5.0"]), "liquid", 60.0)
+    r = float(base.radius[0])
+    rng = np.random.default_rng(7)
+    per_row = int((base.width - 2 * r) / (1.6 * r))
+    k = np.arange(base.n)
+    pos = np.column_stack([r + 1.6 * r * (k % per_row), r + 1.6 * r * (k // per_row)])
+    pos += rng.uniform(-0.1 * r, 0.1 * r, pos.shape)
+    pos[:, 1] = np.maximum(pos[:, 1], r)
+    return place(base, pos, rng.normal(0.0, 0.5, pos.shape))
+
+
 def _same_run(a, b):
     return all(np.array_equal(x, y) for x, y in ((a.positions(), b.positions()), (a.velocities(), b.velocities()),
                                                   (a.contact_forces(), b.contact_forces())))
@@ -298,18 +338,10 @@ def test_rows_sorted_by_cell_change_no_result():
 
     if numba.config.NUMBA_NUM_THREADS < 2:
         pytest.skip("one core: numba has no second thread")
-    base = build_scene(load_scenario(overrides=["particles.count=3000", "box.width=5.0"]), "liquid", 60.0)
-    r = float(base.radius[0])
-    rng = np.random.default_rng(7)
-    # A jittered square lattice of spacing 1.6 R: cells of one to three particles, each
-    # pressed into its neighbours, so that a sum in another order would differ in its
-    # last bits.
-    per_row = int((base.width - 2 * r) / (1.6 * r))
-    k = np.arange(base.n)
-    pos = np.column_stack([r + 1.6 * r * (k % per_row), r + 1.6 * r * (k // per_row)])
-    pos += rng.uniform(-0.1 * r, 0.1 * r, pos.shape)
-    pos[:, 1] = np.maximum(pos[:, 1], r)
-    scene = place(base, pos, rng.normal(0.0, 0.5, pos.shape))  # and moving: rows change cells between sorts
+    # Cells of one to three particles, each pressed into its neighbours, so that a sum
+    # in another order would differ in its last bits; and moving: rows change cells
+    # between sorts.
+    scene = _pressed_lattice()
     dt = scene.contact_duration() / 50
     one, two = (make_engine("spring-dashpot", scene, dt, integrator="velocity-verlet", threads=t) for t in (1, 2))
     steps = 2 * SORT_EVERY - 1  # sorted twice, and moving since

@@ -1,19 +1,21 @@
 """Where a 2-thread spring-dashpot step goes: each parallel region, timed on each thread.
 
-    python benchmarks/trace_threads.py [--n 10000] [--steps 2000]
+    python benchmarks/trace_threads.py [--n 10000] [--velocity 0] [--steps 2000]
 
-A copy of the engine's step on 2 threads (semi-implicit Euler, the bench bed of
-``bench_spring_dashpot.py``), with a monotonic clock read (``clock_gettime`` through
-cffi) where each region starts and ends, on each thread and on the first thread
-outside, in the packed bed (v_f = 0). (In the lifting bed, 60 m/s, this copy hung
-once the bed rose into a new row of cells, after about 2500 steps, while the engine
-ran 6000 steps of the same bed; the cause was not found, so the copy traces only the
-packed bed.) The regions are the engine's own: the walls, cells and link of each
-thread's share (:func:`_cells_in_shares`), the even and the odd pair pass, and the
-update. The passes and the update run over explicit halves, numba's static split of
-the engine's loops, so that each thread's part can be timed. Prints, per region, the
-median over the steps of its wall time, each thread's busy time, each thread's start
-after the region began, and the first thread's wait for the region's end.
+The engine's step on 2 threads (semi-implicit Euler, the bench bed of
+``bench_spring_dashpot.py``: v_f = 0 packed, 60 m/s lifting), with a monotonic clock
+read (``clock_gettime`` through cffi) where each region starts and ends. The first
+region, the walls, cells and link of each thread's share, is the engine's own
+:func:`_cells_in_shares`, timed as a whole (with the crossed rows' serial link). The
+even and the odd pair pass and the update run over explicit halves, numba's static
+split of the engine's loops, so that each thread's part can be timed too. Prints,
+per region, the median over the steps of its wall time, and for those three each
+thread's busy time, each thread's start after the region began, and the first
+thread's wait for the region's end.
+
+(An earlier copy of the first region, written out here to time each thread's share,
+hung in the lifting bed after about 2500 steps, while the engine ran 20,300 steps of
+the same bed; calling the engine's own function, it does not.)
 """
 
 from __future__ import annotations
@@ -59,31 +61,14 @@ def _update(pos, vel, fc, f0, drag, uf, kick, dt, width, height):
 @njit(parallel=True)
 def _traced_steps(pos, vel, fc, dt, radius, f0, drag, uf, kick, k, gamma, width, height, cell, nx, ny,
                   head, nxt, cells, number, shares, halves, rows, T, M, bufs):
-    """T[step, region, thread, start/end] and M[step, mark] in ns. Returns the steps
-    traced: it stops, as the engine does, once a particle is outside the box."""
+    """T[step, region, thread, start/end] (regions 1-3) and M[step, mark] in ns.
+    Returns the steps traced: it stops, as the engine does, once a particle is outside
+    the box."""
     for r in range(T.shape[0]):
         out = 0
         M[r, 0] = _now(bufs[2])
-        filled = head[-1]
-        for t in prange(2):  # region 0: walls, cells and link, as _cells_in_shares
-            T[r, 0, t, 0] = _now(bufs[t])
-            bounds, crossed = shares
-            lo, hi = bounds[1, t], bounds[1, t + 1]
-            for cy in range(filled):
-                head[cy * nx + lo:cy * nx + hi] = -1
-            a, b = bounds[0, t], bounds[0, t + 1]
-            bounds[3, t], bounds[2, t] = sd._walls_and_cells(a, pos[a:b], vel[a:b], radius[a:b], k, gamma, width,
-                                                             height, cell, nx, ny, fc[a:b], cells[a:b], lo, hi,
-                                                             crossed[a:b], head, nxt, number)
-            T[r, 0, t, 1] = _now(bufs[t])
-        M[r, 1] = _now(bufs[2])
-        bounds, crossed = shares
-        top = -1
-        for t in range(2):
-            for q in range(bounds[0, t], bounds[0, t] + bounds[2, t]):
-                sd._insert(crossed[q], cells[crossed[q]], head, nxt, number, True)
-            top = max(top, bounds[3, t])
-        head[-1] = top // nx + 1
+        sd._cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, fc,
+                            shares)
         M[r, 2] = _now(bufs[2])
         for parity in range(2):  # regions 1 and 2: the even and the odd pass
             for t in prange(2):
@@ -108,13 +93,14 @@ def _traced_steps(pos, vel, fc, dt, radius, f0, drag, uf, kick, k, gamma, width,
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--n", type=int, default=10_000)
+    ap.add_argument("--velocity", type=float, default=0.0, help="v_f, m/s: 0 packed, 60 lifting")
     ap.add_argument("--steps", type=int, default=2000)
     args = ap.parse_args()
     if numba.config.NUMBA_NUM_THREADS < 2:
         raise SystemExit("needs 2 cores")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        e = engines(args.n, 0.0, "semi-implicit-euler", [2])[0][2]
+        e = engines(args.n, args.velocity, "semi-implicit-euler", [2])[0][2]
     e.advance(600)  # sorted by cell, its shares set
     s, n = e.scene, args.n
     numba.set_num_threads(2)
@@ -131,17 +117,17 @@ def main() -> None:
     steps = call()
     T, M = T[:steps], M[:steps]
     us = lambda a: np.median(a) / 1e3  # noqa: E731
-    print(f"N = {n}, packed, 2 threads, {steps} steps: {us(np.diff(M[:, 0])):.1f} us a step"
+    print(f"N = {n}, v_f = {args.velocity:g} m/s, 2 threads, {steps} steps: {us(np.diff(M[:, 0])):.1f} us a step"
           " (median)")
-    names = ("walls, cells, link", "even pass", "odd pass", "update")
-    for k, (m0, m1) in enumerate(((0, 1), (2, 3), (3, 4), (4, 5))):
+    print(f"{'walls, cells, link':20} wall {us(M[:, 2] - M[:, 0]):5.1f} us (with the crossed rows)")
+    names = ("", "even pass", "odd pass", "update")
+    for k, (m0, m1) in ((1, (2, 3)), (2, (3, 4)), (3, (4, 5))):
         busy = T[:, k, :, 1] - T[:, k, :, 0]
         lag = T[:, k, :, 0] - M[:, m0, None]
         wait = M[:, m1, None] - T[:, k, :, 1]
         print(f"{names[k]:20} wall {us(M[:, m1] - M[:, m0]):5.1f} | busy {us(busy[:, 0]):5.1f} {us(busy[:, 1]):5.1f}"
               f" | start after {us(lag[:, 0]):4.1f} {us(lag[:, 1]):4.1f} | end to return {us(wait[:, 0]):4.1f}"
               f" {us(wait[:, 1]):4.1f} us")
-    print(f"{'crossed rows':20} wall {us(M[:, 2] - M[:, 1]):5.1f} us")
 
 
 if __name__ == "__main__":

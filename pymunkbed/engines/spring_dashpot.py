@@ -139,12 +139,22 @@ def cell_work(nx: int, ny: int, n: int) -> tuple[np.ndarray, ...]:
 
 
 @njit(inline="always")
+def _column_of(i, pos, cell, nx):
+    """Particle i's column of cells; one outside the box is clamped into the nearest."""
+    return min(max(int(pos[i, 0] / cell), 0), nx - 1)
+
+
+@njit(inline="always")
+def _row_of(i, pos, cell, ny):
+    """Particle i's row of cells from the floor; one outside the box is clamped into the
+    nearest."""
+    return min(max(int(pos[i, 1] / cell), 0), ny - 1)
+
+
+@njit(inline="always")
 def _cell_of(i, pos, cell, nx, ny):
-    """Particle i's cell, row by row from the floor; one outside the box is clamped
-    into the nearest cell."""
-    cx = min(max(int(pos[i, 0] / cell), 0), nx - 1)
-    cy = min(max(int(pos[i, 1] / cell), 0), ny - 1)
-    return cy * nx + cx
+    """Particle i's cell, row by row from the floor."""
+    return _row_of(i, pos, cell, ny) * nx + _column_of(i, pos, cell, nx)
 
 
 @njit(inline="always")
@@ -212,8 +222,8 @@ def _walls_and_cells(first, pos, vel, radius, k, gamma, width, height, cell, nx,
     for i in range(pos.shape[0]):  # from 0, so numba knows i ≥ 0: over a share's own
         # range of rows each index was tested for a negative one, and the loop took 30 % longer
         _wall_force(i, pos, vel, radius, k, gamma, width, height, f)
-        cx = min(max(int(pos[i, 0] / cell), 0), nx - 1)  # _cell_of, its column kept
-        c = min(max(int(pos[i, 1] / cell), 0), ny - 1) * nx + cx
+        cx = _column_of(i, pos, cell, nx)  # _cell_of, its column kept for the test below
+        c = _row_of(i, pos, cell, ny) * nx + cx
         cells[i] = c
         top = max(top, c)
         if lo <= cx < hi:
@@ -461,6 +471,19 @@ def _drag_factors(drag, mass, dt, kick, drift):
 
 
 @njit(inline="always")
+def _euler_move(i, pos, vel, fc, f0, drag, uf, mass, dt):
+    """Explicit Euler (Eq. 12) for particle i: position and velocity from time t, under
+    the contact force ``fc``, the body forces ``f0`` and the drag drag[i] (uf[i] − v)."""
+    inv_m = 1.0 / mass[i]
+    ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
+    ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
+    pos[i, 0] += vel[i, 0] * dt
+    pos[i, 1] += vel[i, 1] * dt
+    vel[i, 0] += ax * dt
+    vel[i, 1] += ay * dt
+
+
+@njit(inline="always")
 def _first_outside(pos, width, height):
     """The first particle that is outside the box or non-finite, or −1."""
     for i in range(pos.shape[0]):
@@ -510,13 +533,7 @@ def _steppers(contact):
         contact(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, fc, shares)
         if scheme == 0:  # explicit Euler (Eq. 12): everything from time t
             for i in prange(n):
-                inv_m = 1.0 / mass[i]
-                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
-                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
-                pos[i, 0] += vel[i, 0] * dt
-                pos[i, 1] += vel[i, 1] * dt
-                vel[i, 0] += ax * dt
-                vel[i, 1] += ay * dt
+                _euler_move(i, pos, vel, fc, f0, drag, uf, mass, dt)
                 outside += _outside(i, pos, width, height)
         elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt
             for i in prange(n):
@@ -833,13 +850,7 @@ def _advance_full(pos, vel, spin, fc, tq, steps, dt, scheme, radius, mass, inert
             contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
                                 head, nxt, cells, place, number, fc, tq, slot_j, slot_d, new_j, new_d, wall_d, overflow)
             for i in range(n):
-                inv_m = 1.0 / mass[i]
-                ax = (fc[i, 0] + f0[i, 0] - drag[i] * (vel[i, 0] - uf[i, 0])) * inv_m
-                ay = (fc[i, 1] + f0[i, 1] - drag[i] * (vel[i, 1] - uf[i, 1])) * inv_m
-                pos[i, 0] += vel[i, 0] * dt
-                pos[i, 1] += vel[i, 1] * dt
-                vel[i, 0] += ax * dt
-                vel[i, 1] += ay * dt
+                _euler_move(i, pos, vel, fc, f0, drag, uf, mass, dt)
                 if turn:
                     spin[i] += tq[i] / inertia[i] * dt
         elif scheme == 1:  # semi-implicit Euler, exact drag with the forces held over dt

@@ -2,6 +2,7 @@
 
 import math
 
+import numba
 import numpy as np
 import pytest
 
@@ -12,11 +13,22 @@ from pymunkbed.engines.spring_dashpot import (SpringDashpotEngine, cell_work, co
 from pymunkbed.validate import floor_bounce, one_particle, pair_bounce, place, stokes_rise_exact
 
 INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
+TWO_CORES = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="one core: numba has no second thread")
+# Each integrator under Stokes drag, and a bed law: the runs the thread-count tests compare.
+THREAD_CASES = [("semi-implicit-euler", "stokes"), ("velocity-verlet", "stokes"), ("euler", "stokes"),
+                ("semi-implicit-euler", "gidaspow")]
 
 
 def dt_for(scene, integrator):
     """t_c/50, except explicit Euler, which needs ω₀dt ~ 1e-3 to keep e within 2 %."""
     return scene.contact_duration() / (50 if integrator != "euler" else 2000)
+
+
+def _wide_bed(drag):
+    """The paper's bed, 3000 particles in a box 5 m wide, under ``drag``: packed under
+    Stokes drag (v_f = 0), just moving under a bed law (v_f = 0.03 m/s)."""
+    sc = load_scenario(overrides=["particles.count=3000", "box.width=5.0", f"flow.drag={drag}"])
+    return build_scene(sc, "liquid", 0.0 if drag == "stokes" else 0.03)
 
 
 def dense_state(n=400, width=0.15, height=0.12, seed=1):
@@ -183,17 +195,12 @@ def test_info_and_run_through_runner(tmp_path):
         make_engine("spring-dashpot", res.scene, 1e-4, integrator="rk4")
 
 
-@pytest.mark.parametrize("integrator, drag", [("semi-implicit-euler", "stokes"), ("velocity-verlet", "stokes"),
-                                              ("euler", "stokes"), ("semi-implicit-euler", "gidaspow")])
+@pytest.mark.parametrize("integrator, drag", THREAD_CASES)
+@TWO_CORES
 def test_results_do_not_depend_on_the_thread_count(integrator, drag):
     # Each particle sums its own contacts in a fixed order: 1 and 2 threads agree bit for bit.
-    import numba
-
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("one core: numba has no second thread")
-    sc = load_scenario(overrides=["particles.count=3000", "box.width=5.0", f"flow.drag={drag}"])
-    scene = build_scene(sc, "liquid", 0.0 if drag == "stokes" else 0.03)
-    dt = scene.contact_duration() / (50 if integrator != "euler" else 2000)
+    scene = _wide_bed(drag)
+    dt = dt_for(scene, integrator)
     out = []
     for threads in (1, 2):
         eng = make_engine("spring-dashpot", scene, dt, integrator=integrator, threads=threads)
@@ -239,8 +246,6 @@ def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
     # columns; the rest are linked after, on one core. Here the shares' columns are
     # set for the rows as they were, and then a third of the rows move anywhere: the
     # lists, the walls' force and the rows of cells must be those of the serial build.
-    import numba
-
     from pymunkbed.engines.spring_dashpot import _cell_of, _cells_in_shares, _link, _wall_force, share_work
 
     @numba.njit(parallel=parallel)
@@ -281,18 +286,15 @@ def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
         assert np.array_equal(work[2], ref_work[2]) and np.array_equal(f, ref_f)
 
 
+@TWO_CORES
 def test_rows_outside_their_shares_columns_change_no_result(monkeypatch):
     # Without re-sorting, and with the seam between the shares' columns moved away from
     # the one between their rows, many rows lie outside their share's columns at every
     # step: the crossed rows' serial link must keep every list, and so the run, that of
     # one core. The bed is the jittered, pressed and moving lattice below, every
     # particle in contact (the lifting bench bed has none).
-    import numba
-
     from pymunkbed.engines import spring_dashpot
 
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("one core: numba has no second thread")
     monkeypatch.setattr(spring_dashpot, "SORT_EVERY", 10**9)
     scene = _pressed_lattice()
     dt = scene.contact_duration() / 50
@@ -326,18 +328,15 @@ def _same_run(a, b):
                                                   (a.contact_forces(), b.contact_forces())))
 
 
+@TWO_CORES
 def test_rows_sorted_by_cell_change_no_result():
     # On 2 threads the engine stores the particles column of cells by column, sorted
     # again every SORT_EVERY steps, while each cell's list keeps the particles' own
     # order: the run is bit for bit the 1-thread one, and a checkpoint, contact_forces()
     # or rows in any order (here shuffled) change nothing. Velocity Verlet carries the
     # contact force from step to step, so a force summed in another order would show.
-    import numba
-
     from pymunkbed.engines.spring_dashpot import SORT_EVERY
 
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("one core: numba has no second thread")
     # Cells of one to three particles, each pressed into its neighbours, so that a sum
     # in another order would differ in its last bits; and moving: rows change cells
     # between sorts.
@@ -360,19 +359,14 @@ def test_rows_sorted_by_cell_change_no_result():
         assert _same_run(one, eng)
 
 
-@pytest.mark.parametrize("integrator, drag", [("semi-implicit-euler", "stokes"), ("velocity-verlet", "stokes"),
-                                              ("euler", "stokes"), ("semi-implicit-euler", "gidaspow")])
+@pytest.mark.parametrize("integrator, drag", THREAD_CASES)
+@TWO_CORES
 def test_the_escape_names_the_same_particle_on_any_thread_count(integrator, drag):
     # On several threads the run stops after the same step, in the same state, as on
     # one core: under each integrator, and under a bed law, whose drag is refreshed
     # between steps.
-    import numba
-
-    if numba.config.NUMBA_NUM_THREADS < 2:
-        pytest.skip("one core: numba has no second thread")
-    sc = load_scenario(overrides=["particles.count=3000", "box.width=5.0", f"flow.drag={drag}"])
-    scene = build_scene(sc, "liquid", 0.0 if drag == "stokes" else 0.03)
-    dt = scene.contact_duration() / (50 if integrator != "euler" else 2000)
+    scene = _wide_bed(drag)
+    dt = dt_for(scene, integrator)
     reasons, ends = [], []
     for threads in (1, 2):
         eng = make_engine("spring-dashpot", scene, dt, integrator=integrator, threads=threads)

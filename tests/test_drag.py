@@ -21,16 +21,125 @@ def test_wen_yu_reference_values():
     assert drag.wen_yu_u_mf(0.01, 2000, 1.1644, 1.85e-5) == pytest.approx(2.57, abs=0.01)
 
 
-@pytest.mark.parametrize("law,tol", [("schiller-naumann", 0.01), ("gidaspow", 0.01), ("di-felice", 0.05)])
-def test_isolated_sphere_at_low_re_is_stokes(law, tol):
+@pytest.mark.parametrize("law", ["schiller-naumann", "gidaspow"])
+def test_isolated_sphere_at_low_re_is_stokes(law):
     w = 1e-5  # Re = 1e-3
     slip = np.array([[0.0, w]])
-    eps = np.array([1.0])
     f = {"schiller-naumann": lambda: drag.schiller_naumann(slip, RHO, MU, D),
-         "gidaspow": lambda: drag.gidaspow(slip, np.array([0.99999]), RHO, MU, D),
-         "di-felice": lambda: drag.di_felice(slip, eps, RHO, MU, D)}[law]()
-    # Di Felice's C_d = (0.63 + 4.8/√Re)² tends to 23.04/Re, 4 % under Stokes's 24/Re.
-    assert f[0, 1] == pytest.approx(stokes(w), rel=tol)
+         "gidaspow": lambda: drag.gidaspow(slip, np.array([0.99999]), RHO, MU, D)}[law]()
+    assert f[0, 1] / stokes(w) == pytest.approx(1.0, rel=0.01)  # a ratio: approx's abs=1e-12 N would be 10 %
+
+
+def test_di_felice_isolated_sphere_at_low_re_is_dallavalle_not_stokes():
+    # C_d Re = (0.63 √Re + 4.8)² → 4.8² = 23.04 as Re → 0: Di Felice's (Dallavalle's) drag
+    # is 23.04/24 = 0.96 of Stokes's 24/Re there (not 23.2/24, as issue text had it).
+    # At Re = 1e-6 the next term, 2·0.63·4.8 √Re = 0.006, is 0.03 % of it; plain Stokes
+    # drag (ratio 1) is 4 % off and fails.
+    w = 1e-8  # Re = ρ d w / μ ≈ 1e-6
+    f = drag.di_felice(np.array([[0.0, w]]), np.array([1.0]), RHO, MU, D)
+    assert f[0, 1] / stokes(w) == pytest.approx(4.8**2 / 24, rel=5e-3)
+
+
+# --- the published laws, written out independently of pymunkbed.drag ---------------------
+# Slip w is interstitial (the fluid between the particles relative to them); εw is the
+# superficial slip. Forces are on one sphere of diameter D, drag only (no pressure share).
+# They are compared as ratios: the forces are 1e-10 N, where approx's default abs=1e-12 would
+# loosen a rel=1e-12 check to about 1 %.
+
+
+def di_felice_published(w, eps):
+    """Di Felice (1994), Int. J. Multiphase Flow 20:153, Eqs. (4), (10), (11): F = F₀ ε^(−β)
+    with F₀ = C_d0 · ½ ρ (εw)² · πd²/4 the unhindered drag at the superficial slip εw,
+    C_d0 = (0.63 + 4.8/√Re)² (Dallavalle), Re = ρ d ε w / μ, and
+    β = 3.7 − 0.65 exp(−(1.5 − log₁₀Re)²/2)."""
+    re = RHO * D * eps * w / MU
+    cd0 = (0.63 + 4.8 / math.sqrt(re)) ** 2
+    beta = 3.7 - 0.65 * math.exp(-((1.5 - math.log10(re)) ** 2) / 2)
+    return cd0 * 0.5 * RHO * (eps * w) ** 2 * math.pi * D**2 / 4 * eps ** (-beta)
+
+
+def wen_yu_published(w, eps):
+    """Gidaspow's dilute branch, Wen & Yu (1966): β = ¾ C_d ε(1−ε) ρ w/d · ε^(−2.65) with
+    C_d = 24/Re (1 + 0.15 Re^0.687), Re = ε ρ d w/μ; a sphere's share, β V_p w/(1−ε)."""
+    re = RHO * D * eps * w / MU
+    cd = 24 / re * (1 + 0.15 * re**0.687)
+    beta = 0.75 * cd * eps * (1 - eps) * RHO * w / D * eps**-2.65
+    return beta * (math.pi * D**3 / 6) * w / (1 - eps)
+
+
+def slip_at(re, eps):
+    """Interstitial slip w (m/s) with ρ d ε w / μ = re."""
+    return re * MU / (RHO * D * eps)
+
+
+# Re = 10^1.5 is where the exponential term is whole (β = 3.05); 1e-3 and 1e3 where it is not.
+@pytest.mark.parametrize("re", [1e-3, 10**1.5, 1e3])
+def test_di_felice_voidage_factor_at_a_dense_voidage_is_the_published_one(re):
+    eps = 0.4
+    w = slip_at(re, eps)
+    f = drag.di_felice(np.array([[0.0, w]]), np.array([eps]), RHO, MU, D)[0, 1]
+    assert f / di_felice_published(w, eps) == pytest.approx(1.0, rel=1e-12)
+    # The voidage factor itself: over the unhindered drag at the same superficial slip
+    # (same Re), F/F₀ = ε^(−β), β = 3.05 at Re = 10^1.5 and → 3.7 far from it.
+    f0 = drag.di_felice(np.array([[0.0, eps * w]]), np.array([1.0]), RHO, MU, D)[0, 1]
+    beta = 3.7 - 0.65 * math.exp(-((1.5 - math.log10(re)) ** 2) / 2)
+    assert math.log(f / f0) / math.log(eps) == pytest.approx(-beta, abs=1e-9)
+    if re == 10**1.5:
+        assert beta == pytest.approx(3.05, abs=1e-12)
+
+
+@pytest.mark.parametrize("re", [1e-3, 10**1.5, 1e3])
+def test_di_felice_bed_coefficients_are_the_published_drag_over_voidage(re):
+    # BedDrag: a particle at rest in a uniform bed of voidage ε sees the slip U/ε; its K u_t
+    # is the published drag plus its share of the pressure gradient, F/ε (module notes).
+    eps = 0.4
+    w = slip_at(re, eps)
+    bed = drag.BedDrag("di-felice", RHO, MU, np.array([D]), (0.0, eps * w), (1.0, 1.0), 1.0)
+    bed.voidage = lambda positions: np.array([eps])  # a uniform bed of voidage ε
+    k, target = bed.coefficients_reference(np.zeros((1, 2)), np.zeros((1, 2)))
+    assert target[0, 1] == pytest.approx(w, rel=1e-12)
+    assert k[0] * target[0, 1] / (di_felice_published(w, eps) / eps) == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("law", ["di-felice", "gidaspow"])
+@pytest.mark.parametrize("re", [1e-3, 10**1.5])
+def test_coupled_fluid_beta_is_the_published_law(law, re):
+    # The coupled fluid's β at a node is a sphere's drag F per its volume, per unit slip,
+    # times the solids' fraction: β = F (1 − ε)/(V_p w) (Gidaspow's convention).
+    from pymunkbed.fluid_grid import DarcyFluid, Inlet
+
+    eps = 0.4 if law == "di-felice" else 0.9  # Gidaspow's Wen–Yu branch above ε = 0.8
+    w = slip_at(re, eps)
+    fluid = DarcyFluid(law, RHO, MU, np.array([D]), Inlet(velocity=0.0), (1.0, 1.0), 0.5)
+    published = (di_felice_published if law == "di-felice" else wen_yu_published)(w, eps)
+    beta = fluid.beta(np.array([eps]), np.array([w]))[0]
+    assert beta / (published * (1 - eps) / (math.pi * D**3 / 6 * w)) == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("re", [1e-3, 10.0, 500.0])
+def test_gidaspow_dilute_bed_force_is_wen_yu(re):
+    eps = 0.9
+    w = slip_at(re, eps)
+    f = drag.gidaspow(np.array([[0.0, w]]), np.array([eps]), RHO, MU, D)[0, 1]
+    assert f / wen_yu_published(w, eps) == pytest.approx(1.0, rel=1e-12)
+
+
+@pytest.mark.parametrize("re", [1e-3, 1.0, 100.0])
+def test_schiller_naumann_force_is_the_published_one(re):
+    w = re * MU / (RHO * D)
+    cd = 24 / re * (1 + 0.15 * re**0.687)
+    f = drag.schiller_naumann(np.array([[0.0, w]]), RHO, MU, D)[0, 1]
+    assert f / (cd * 0.5 * RHO * w**2 * math.pi * D**2 / 4) == pytest.approx(1.0, rel=1e-12)
+
+
+def test_wen_yu_u_mf_solves_wen_and_yus_ergun_balance():
+    # Wen & Yu (1966): at minimum fluidization Ar = 1650 Re + 24.5 Re², i.e. with their
+    # constants Re² + 2·33.7 Re = 0.0408 Ar exactly, Ar = d³ ρ_f (ρ_p − ρ_f) g / μ².
+    for d, rho_p, rho_f, mu in ((0.01, 2000, 1000, 1.0016e-3), (0.01, 2000, 1.1644, 1.85e-5),
+                                (1.545e-3, 1150, 1.28, 1.70e-5)):
+        ar = d**3 * rho_f * (rho_p - rho_f) * 9.81 / mu**2
+        re = drag.wen_yu_u_mf(d, rho_p, rho_f, mu) * rho_f * d / mu
+        assert re**2 + 2 * 33.7 * re == pytest.approx(0.0408 * ar, rel=1e-9)
 
 
 def test_newton_regime_drag_coefficient():

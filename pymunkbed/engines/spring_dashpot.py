@@ -1188,10 +1188,14 @@ class SpringDashpotEngine(Engine):
         """Positions (m), velocities (m/s), the contact force (N) velocity Verlet starts
         a step from, and the drag K (kg/s) and u (m/s): with them the next step is
         the one an uninterrupted run takes, bit for bit (the cell list is rebuilt
-        every step anyway)."""
-        return {"positions": self.positions(), "velocities": self.velocities(),
-                "contact_force": self._by_particle(self._fc), "drag": self._by_particle(self._drag),
-                "fluid_velocity": self._by_particle(self._uf), "bed": np.array(self._bed is not None)}
+        every step anyway). With unequal pairs or friction, the second set of
+        kernels' state too (:meth:`_Full.state`): spin, torque and contact history."""
+        out = {"positions": self.positions(), "velocities": self.velocities(),
+               "contact_force": self._by_particle(self._fc), "drag": self._by_particle(self._drag),
+               "fluid_velocity": self._by_particle(self._uf), "bed": np.array(self._bed is not None)}
+        if self._full is not None:
+            out.update(self._full.state(*self._cells[3:5]))
+        return out
 
     def restore(self, state: dict) -> None:
         self._unsort()
@@ -1202,12 +1206,16 @@ class SpringDashpotEngine(Engine):
             if value.shape != now.shape:
                 raise ValueError(f"checkpoint {name} has shape {value.shape}, this engine {now.shape}")
             new[name] = value
+        # Checked before anything is taken: a state that does not fit leaves the engine as it was.
+        full = None if self._full is None else self._full.checked(state)
         self._pos, self._vel, self._fc = new["positions"], new["velocities"], new["contact_force"]
         self._drag, self._uf = new["drag"], new["fluid_velocity"]
         # The exact drag's factors follow K: set_drag may have changed it since the start.
         _drag_factors(self._drag, self._mass, self.dt, self._kick, self._drift)
         if not bool(state["bed"]):
             self._bed = None  # set_drag had taken over from the bed law
+        if full is not None:
+            self._full.restore(full, *self._cells[3:5])
 
     def contact_forces(self) -> np.ndarray:
         """Contact forces (N, 2), N, at the current state."""
@@ -1259,6 +1267,54 @@ class _Full:
         self.new_d = np.zeros((n, slots))
         self.wall_d = np.zeros((n if self.mu > 0 else 0, 4))
         self.overflow = np.zeros(1, dtype=np.int64)
+
+    #: What :meth:`state` keeps: the spin ω (rad/s); the torque (N·m), whose last value
+    #: velocity Verlet's first half kick of ω uses; each contact's slip δ (m) and the
+    #: particle it is against (−1: an empty slot); the walls' δ; and the count of
+    #: contacts whose history found no slot (``info``'s ``history_overflows``).
+    STATE = ("spin", "torque", "history_partner", "history_slip", "wall_slip", "history_overflows")
+
+    def _arrays(self) -> tuple[np.ndarray, ...]:
+        return self.spin, self.torque, self.slot_j, self.slot_d, self.wall_d, self.overflow
+
+    def state(self, place: np.ndarray, number: np.ndarray) -> dict:
+        """:data:`STATE`, copies in the particles' own order: row ``place[q]`` holds
+        particle q, and row r particle ``number[r]`` (the engine's cell-list arrays)."""
+        out = {}
+        for name, now in zip(self.STATE, self._arrays()):
+            out[name] = now[place] if now.ndim and len(now) == len(place) else now.copy()
+        partner = out["history_partner"]  # rows, as the kernel keeps them: particles
+        out["history_partner"] = np.where(partner >= 0, number[np.maximum(partner, 0)], -1)
+        # An empty slot's δ is left over from the kernel's scratch copy and never read: 0.
+        out["history_slip"] = np.where(partner >= 0, out["history_slip"], 0.0)
+        return out
+
+    def checked(self, state: dict) -> dict:
+        """``state``'s :data:`STATE`, as arrays of this engine's shapes and types;
+        ValueError when one is missing or of another shape. Without friction nothing
+        turns and there is no history: a state without them (an older checkpoint's) is
+        complete."""
+        out = {}
+        for name, now in zip(self.STATE, self._arrays()):
+            if name not in state and self.mu == 0:
+                out[name] = now.copy()
+                continue
+            if name not in state:
+                raise ValueError(f"checkpoint has no {name} (the spin and contact history of friction "
+                                 "and unequal pairs)")
+            value = np.asarray(state[name])
+            if value.shape != now.shape:
+                raise ValueError(f"checkpoint {name} has shape {value.shape}, this engine {now.shape}")
+            out[name] = value.astype(now.dtype)
+        return out
+
+    def restore(self, state: dict, place: np.ndarray, number: np.ndarray) -> None:
+        """Take back :meth:`checked`'s arrays, particle q's into row ``place[q]``."""
+        partner = state["history_partner"]
+        state = {**state, "history_partner": np.where(partner >= 0, place[np.maximum(partner, 0)], -1)}
+        for name, now in zip(self.STATE, self._arrays()):
+            value = state[name]
+            now[...] = value[number] if now.ndim and len(now) == len(number) else value
 
     def info(self) -> dict:
         return {"damping_rule": "e fixed per pair kind, gamma from each pair's m*", "friction": self.mu,

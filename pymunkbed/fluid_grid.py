@@ -515,12 +515,19 @@ class FluidCoupling:
         self.seconds += time.perf_counter() - t0
 
     def state(self) -> dict:
-        """The lagged slip: with it a resumed run couples as the uninterrupted one did."""
-        return {} if self.fluid.slip is None else {"slip": self.fluid.slip.copy()}
+        """The lagged slip: with it a resumed run couples as the uninterrupted one did;
+        and the work so far (couplings, solves, seconds), so that a resumed run's summary
+        counts the whole run's, not only what it did since the checkpoint."""
+        work = {"couplings": np.array(self.couplings), "solves": np.array(self.solves),
+                "seconds": np.array(self.seconds)}
+        return work if self.fluid.slip is None else {"slip": self.fluid.slip.copy(), **work}
 
     def restore(self, state: dict) -> None:
         if "slip" in state:
             self.fluid.slip = np.array(state["slip"], dtype=float)
+        if "couplings" in state:
+            self.couplings, self.solves = int(state["couplings"]), int(state["solves"])
+            self.seconds = float(state["seconds"])
 
     def info(self, wall: float) -> dict:
         """The coupling's cost over a run of ``wall`` s inside the engine."""

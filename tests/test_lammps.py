@@ -179,8 +179,10 @@ def test_per_particle_drag_relaxes_each_particle_to_its_own_fluid_velocity_as_la
 
 @needs_lammps
 def test_a_bed_drag_law_is_refreshed_through_set_drag_and_holds_the_bed_as_spring_dashpot_does():
+    # At 0.12 m/s, twice the Wen–Yu u_mf (0.060 m/s), the bed expands; the drag frozen at the
+    # packed bed's K and u (no refresh) would lift it as a plug instead. Below u_mf it would not show.
     sc = load_scenario(overrides=["flow.drag=gidaspow"])
-    scene = build_scene(sc, "liquid", 0.03)
+    scene = build_scene(sc, "liquid", 0.12)
     ours = Simulation(scene, Method("lammps").build(sc, scene))
     assert any(type(op).__name__ == "DragRefresh" for op in ours.operations)  # lammps fuses nothing
     ref = Simulation(scene, Method("spring-dashpot", ours.engine.dt).build(sc, scene))

@@ -45,6 +45,12 @@ class ToyDashpot(Engine):
     def __init__(self, scene, dt):
         self.scene, self.dt = scene, dt
         self._inner = SpringDashpotEngine(scene, dt)
+        drag = scene.drag
+        if getattr(drag, "varies_with_state", False) and not getattr(drag, "solved_on_grid", False):
+            # Left alone, the inner engine re-linearises a bed law in its own kernel until the
+            # first set_drag. This engine fuses nothing: it starts from the drag linearised at
+            # the start (as LAMMPS does) and only the Simulation's DragRefresh moves it on.
+            self._inner.set_drag(*drag.coefficients(scene.positions, scene.velocities))
 
     def advance(self, steps):
         reason = self._inner.advance(steps)
@@ -109,11 +115,13 @@ def test_third_engine_agrees_with_spring_dashpot_on_a_resting_bed(toy):
 
 
 def test_simulation_refreshes_a_bed_law_for_an_engine_that_fuses_nothing(toy):
-    # A Gidaspow liquid bed below u_mf: the Simulation must re-linearise the drag for the
-    # toy engine (every n steps, through set_drag); the fused spring-dashpot does it in its
-    # kernel. Both hold the packed bed at the same height and the same pressure drop.
+    # A Gidaspow liquid bed at 0.12 m/s, twice its Wen–Yu u_mf (0.060 m/s): the Simulation
+    # must re-linearise the drag for the toy engine (every n steps, through set_drag); the
+    # fused spring-dashpot does it in its kernel. Both expand the bed alike. A drag frozen at
+    # the packed bed's K and u (no refresh) lifts it as a plug, far faster: below u_mf,
+    # where the bed stays packed, a frozen drag would change nothing.
     sc = load_scenario(overrides=["flow.drag=gidaspow"])
-    scene = build_scene(sc, "liquid", 0.03)
+    scene = build_scene(sc, "liquid", 0.12)
     choice = choose_engine(sc, scene, NAME)
     sim = Simulation(scene, choice.build(scene))
     assert any(isinstance(op, DragRefresh) for op in sim.operations)
@@ -121,6 +129,7 @@ def test_simulation_refreshes_a_bed_law_for_an_engine_that_fuses_nothing(toy):
     assert not any(isinstance(op, DragRefresh) for op in fused.operations)
     steps = int(0.3 / choice.dt)
     assert sim.run(steps) is None and fused.run(steps) is None
+    assert fused.positions()[:, 1].mean() > 1.3 * scene.positions[:, 1].mean()  # fluidized: expanding
     assert sim.positions()[:, 1].mean() == pytest.approx(fused.positions()[:, 1].mean(), rel=1e-3)
 
 

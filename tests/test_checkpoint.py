@@ -1,19 +1,19 @@
-"""Checkpoints (issue 13): engine state and restore, `--checkpoint-every`, `run --resume`
-after Ctrl-C and after SIGKILL at a random step, and a sweep resumed inside a point.
+"""Checkpoints: engine state and restore, `--checkpoint-every`, `run --resume` after
+Ctrl-C and after SIGKILL at chosen points (tests/kill_at.py kills the run from inside,
+so every run of these tests kills at the same step), and a sweep resumed inside a point.
 
 spring-dashpot resumes bit for bit. pymunk resumes from its pickled Chipmunk space
-(cached contact impulses included) but rebuilds the spatial index, so its pairs are
-solved in another order: a resumed run ends within rounding of an uninterrupted one
-at first, the difference growing as the bed's chaos amplifies it.
+(cached contact impulses included) but not bit for bit (see PymunkEngine.state): its
+resumed run has the uninterrupted run's rows up to the checkpoint, then its statistics,
+within the spread between seeds.
 """
 
 import json
-import os
-import random
+import math
 import signal
 import subprocess
 import sys
-import time
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,7 +24,6 @@ from pymunkbed.checkpoint import CHECKPOINT, interval
 from pymunkbed.cli import main
 from pymunkbed.runner import prepare, resume
 
-SEED = int(os.environ.get("PYMUNKBED_KILL_SEED", random.SystemRandom().randrange(10**6)))
 try:
     import h5py  # the trajectory, resumed too, where pymunkbed[io] is installed
 except ImportError:
@@ -95,60 +94,90 @@ def test_ctrl_c_keeps_the_checkpoint_and_resume_finishes_the_run(tmp_path, engin
         assert count[0] == count[1] >= 21
 
 
-def _start(tmp_path, args, **kw):
-    """``python -m pymunkbed ARGS`` from ``tmp_path`` (not the source tree, whose
-    pymunkbed/ would shadow the installed package), its stderr kept in a file."""
+KILL_AT = Path(__file__).with_name("kill_at.py")
+T_END = {"spring-dashpot": 6.0, "pymunk": 20.0}  # s
+#: pymunk's bed is placed at random, so that its runs from other seeds measure the
+#: spread its resumed run is judged by (benchmarks/resume_spread.py).
+SCENE = {"spring-dashpot": [], "pymunk": ["--set", "particles.packing=random"]}
+#: Between 10 seeds of that bed (liquid, 60 m/s, 20 s; benchmarks/resume_spread.py):
+#: the summary's mean height (its last fifth, the bed held at the roof) spreads by
+#: sd = 3.2e-4 m. A resumed run must land within 4 sd of its uninterrupted one.
+PYMUNK_MEAN_HEIGHT_SD = 3.2e-4
+
+
+def _start(tmp_path, args, kill=None):
+    """``pymunkbed ARGS`` in a session of its own from ``tmp_path`` (not the source
+    tree, whose pymunkbed/ would shadow the installed package), its stderr kept in a
+    file; ``kill=(when, at)`` kills it from inside at that point (tests/kill_at.py)."""
     err = open(tmp_path / "stderr.txt", "wb")
-    return subprocess.Popen([sys.executable, "-m", "pymunkbed", *args], cwd=tmp_path,
-                            stdout=subprocess.DEVNULL, stderr=err, **kw)
+    cmd = [sys.executable, str(KILL_AT), *map(str, kill), "--", *args] if kill else \
+        [sys.executable, "-m", "pymunkbed", *args]
+    return subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
 
 
-def _wait_for(paths, proc, tmp_path, timeout=120.0):
-    """Until ``paths()`` finds a file, while ``proc`` runs."""
-    t0 = time.monotonic()
-    while not paths():
-        if proc.poll() is not None:
-            pytest.fail(f"the run ended ({proc.returncode}) before its checkpoint: "
-                        + (tmp_path / "stderr.txt").read_text()[-2000:])
-        assert time.monotonic() - t0 < timeout, f"no checkpoint after {timeout} s"
-        time.sleep(0.02)
+def _killed(proc, tmp_path, what):
+    rc = proc.wait(timeout=300)
+    assert rc == -signal.SIGKILL, f"{what}: the run was not killed (exit {rc}): " + \
+        (tmp_path / "stderr.txt").read_text()[-2000:]
 
 
-@pytest.mark.parametrize("engine", ["spring-dashpot", "pymunk"])
-def test_sigkill_at_a_random_step_then_resume(tmp_path, engine):
-    rng = random.Random(SEED)
-    t_end = {"spring-dashpot": "6", "pymunk": "20"}[engine]
+@pytest.fixture(scope="module")
+def uninterrupted(tmp_path_factory):
+    """Each engine's run, once, to compare the killed and resumed ones with."""
+    done = {}
+
+    def get(engine):
+        if engine not in done:
+            out = tmp_path_factory.mktemp(f"whole-{engine}")
+            sc = load_scenario(overrides=SCENE[engine][1::2])
+            done[engine] = (run(sc, engine=engine, t_end=T_END[engine], out=out, dump=0.05 if h5py else None), out)
+        return done[engine]
+    return get
+
+
+#: Where each run is killed: seconds of bed time into it (0.61 just after the first
+#: checkpoint), or during the N-th checkpoint write.
+KILLS = [("spring-dashpot", ("time", 0.61)), ("spring-dashpot", ("time", 2.2)), ("spring-dashpot", ("time", 4.37)),
+         ("spring-dashpot", ("write", 3)), ("pymunk", ("time", 3.3)), ("pymunk", ("time", 10.0)),
+         ("pymunk", ("write", 5))]
+
+
+@pytest.mark.parametrize("engine, kill", KILLS, ids=[f"{e}-{w}-{a}" for e, (w, a) in KILLS])
+def test_sigkill_then_resume(tmp_path, engine, kill, uninterrupted):
+    what = f"{engine} killed at {'t = %g s' % kill[1] if kill[0] == 'time' else 'checkpoint write %d' % kill[1]}"
+    every = 0.5  # s between checkpoints
+    last = (math.floor(kill[1] / every + 1e-9) * every) if kill[0] == "time" else (kill[1] - 1) * every
+    whole, ref = uninterrupted(engine)
     dump = ["--dump", "0.05"] if h5py else []
-    args = ["run", "--engine", engine, "--t-end", t_end, *dump]
-    ref = tmp_path / "ref"
-    whole = run(load_scenario(), engine=engine, t_end=float(t_end), out=ref, dump=0.05 if h5py else None)
     cut = tmp_path / "cut"
-    proc = _start(tmp_path, [*args, "--checkpoint-every", "0.5", "--out", str(cut)])
-    try:
-        _wait_for((cut / CHECKPOINT).exists, proc, tmp_path)
-        time.sleep(rng.uniform(0.0, 0.6))
-        proc.send_signal(signal.SIGKILL)  # the run only: its trajectory writer sees it die
-    finally:
-        proc.wait()
-    assert proc.returncode == -signal.SIGKILL, f"seed {SEED}: the run finished before the kill"
+    args = ["run", "--engine", engine, "--t-end", str(T_END[engine]), *SCENE[engine], *dump,
+            "--checkpoint-every", str(every), "--out", str(cut)]
+    _killed(_start(tmp_path, args, kill), tmp_path, what)
+    assert not (cut / "summary.json").exists() or json.loads((cut / "summary.json").read_text())["status"] != "ok"
     again = resume(cut)
-    assert "resumed_from" in again.summary
+    assert again.summary["resumed_from"]["t"] == pytest.approx(last, abs=1e-3), what
+    assert not list(cut.glob(CHECKPOINT + "*")), f"{what}: a finished run leaves no checkpoint, whole or half"
     done, want = (json.loads((d / "summary.json").read_text()) for d in (cut, ref))
-    if engine == "spring-dashpot":
-        assert numbers(done) == numbers(want), f"seed {SEED}"
-        np.testing.assert_array_equal(again.positions, whole.positions)
+    rows, want_rows = ((d / "timeseries.csv").read_text().splitlines() for d in (cut, ref))
+    if engine == "spring-dashpot":  # bit for bit
+        assert numbers(done) == numbers(want), what
+        np.testing.assert_array_equal(again.positions, whole.positions, err_msg=what)
         # The final positions: the trajectory's last frame, and snapshot.png's bed.
         for name in ("timeseries.csv", "trajectory.extxyz") if h5py else ("timeseries.csv",):
-            assert (cut / name).read_bytes() == (ref / name).read_bytes(), f"seed {SEED}: {name}"
-    else:
-        assert done["status"] == "ok" and done["steps"] == want["steps"]
-        assert abs(done["mean_height"] - want["mean_height"]) < 1e-3 * want["mean_height"], f"seed {SEED}"
+            assert (cut / name).read_bytes() == (ref / name).read_bytes(), f"{what}: {name}"
+    else:  # the same rows up to the checkpoint, then the same statistics
+        upto = 1 + round(last / 0.1) + 1  # the header and the rows t = 0 … the checkpoint (0.1 s apart)
+        assert rows[:upto] == want_rows[:upto], what
+        assert len(rows) == len(want_rows) and done["status"] == "ok" and done["steps"] == want["steps"], what
+        off = abs(done["mean_height"] - want["mean_height"])
+        assert off < 4 * PYMUNK_MEAN_HEIGHT_SD, f"{what}: mean height off by {off:.3g} m, {off / PYMUNK_MEAN_HEIGHT_SD:.1f} sd"
     if h5py:
         with h5py.File(cut / "trajectory.h5") as a, h5py.File(ref / "trajectory.h5") as b:
-            assert len(a["particles/position"]) == len(b["particles/position"])
+            assert len(a["particles/position"]) == len(b["particles/position"]), what
             last = str(len(a["particles/position"]) - 1)
             if engine == "spring-dashpot":
-                np.testing.assert_array_equal(a[f"particles/position/{last}"][()], b[f"particles/position/{last}"][()])
+                np.testing.assert_array_equal(a[f"particles/position/{last}"][()], b[f"particles/position/{last}"][()],
+                                              err_msg=what)
 
 
 def test_cli_resume_after_ctrl_c(tmp_path, monkeypatch, ctrl_c_halfway):
@@ -185,25 +214,20 @@ def test_a_fresh_run_replaces_an_old_checkpoint(tmp_path):
 
 
 def test_sweep_resumes_inside_a_point_after_sigkill(tmp_path):
-    args = ["sweep", "--fluid", "liquid", "--velocities", "60", "--t-end", "6", "--engine", "spring-dashpot",
-            "--workers", "1"]
+    args = ["sweep", "--fluid", "liquid", "--velocities", "60", "--t-end", "1", "--engine", "spring-dashpot",
+            "--workers", "1", "--checkpoint-every", "0.2"]
     ref = tmp_path / "ref"
     res = CliRunner().invoke(main, [*args, "--out", str(ref)])
     assert res.exit_code == 0, res.output
     cut = tmp_path / "cut"
-    proc = _start(tmp_path, [*args, "--checkpoint-every", "0.5", "--out", str(cut)], start_new_session=True)
-    try:
-        _wait_for(lambda: list(cut.glob("liquid/points/*/partial/checkpoint.npz")), proc, tmp_path)
-        time.sleep(random.Random(SEED).uniform(0.0, 0.5))
-        os.killpg(proc.pid, signal.SIGKILL)  # the sweep, its worker and all
-    finally:
-        proc.wait()
-    assert not list(cut.glob("liquid/points/*/point.json")), f"seed {SEED}: the point finished before the kill"
-    res = CliRunner().invoke(main, [*args, "--checkpoint-every", "0.5", "--out", str(cut)])
+    # The worker is killed at t = 0.7 s of its point, and with it the sweep (its process group).
+    _killed(_start(tmp_path, [*args, "--out", str(cut)], ("time", 0.7)), tmp_path, "the sweep killed at t = 0.7 s")
+    assert list(cut.glob("liquid/points/*/partial/checkpoint.npz")) and not list(cut.glob("liquid/points/*/point.json"))
+    res = CliRunner().invoke(main, [*args, "--out", str(cut)])
     assert res.exit_code == 0, res.output
     [point] = cut.glob("liquid/points/*/")
     [same] = ref.glob("liquid/points/*/")
-    assert "resumed_from" in json.loads((point / "summary.json").read_text())
+    assert json.loads((point / "summary.json").read_text())["resumed_from"]["t"] == pytest.approx(0.6, abs=1e-3)
     assert not (point / "partial").exists()
     assert (point / "timeseries.csv").read_bytes() == (same / "timeseries.csv").read_bytes()
     assert (point / "positions.npy").read_bytes() == (same / "positions.npy").read_bytes()

@@ -267,9 +267,12 @@ class PymunkEngine(Engine):
     def state(self) -> dict:
         """The whole Chipmunk space as pymunk pickles it: bodies, shapes and the
         cached contacts with their accumulated impulses (Chipmunk's warm start), its
-        timestamp and last step. A space rebuilt from it steps bit for bit as the
-        original did; only its spatial index is rebuilt, from the shapes. Also the
-        drag set through :meth:`set_drag`, where one was."""
+        timestamp and last step. Not all of Chipmunk's step is in it: the spatial
+        index is rebuilt from the shapes (and the spatial hash, which the pickle
+        forgets, set again), and measured, a restored bed's first step leaves the
+        original's velocities by about 1e-4 m/s, with equal arbiters. So a resumed
+        pymunk run agrees with an uninterrupted one in its statistics, not bit for
+        bit. Also the drag set through :meth:`set_drag`, where one was."""
         out = {"space": np.frombuffer(pickle.dumps(self.space), dtype=np.uint8).copy(),
                "bed": np.array(self._bed is not None)}
         if self._drag_terms is not None:
@@ -285,6 +288,8 @@ class PymunkEngine(Engine):
         buf = batch.Buffer()
         if len(bodies) != len(self.bodies) or not np.array_equal(_row_order(space, bodies, buf), self._order):
             raise ValueError("the checkpoint's Chipmunk space does not hold this scene's particles")
+        if self.spatial_hash > 0:  # pymunk's pickle keeps the shapes, not the index they were in
+            space.use_spatial_hash(self.spatial_hash * self.scene.diameter, 4 * self.scene.n)
         self.space, self.bodies, self._buf = space, bodies, buf
         if not bool(state["bed"]):
             self._bed = None  # set_drag had taken over from the bed law

@@ -3,9 +3,15 @@ rule, sliding to rolling, friction and packing, two densities and two sizes unde
 Stokes drag, segregation. Each runs a case of pymunkbed.validate.species (the same
 records `pymunkbed validate` reports); the refined two-density sweep is slow."""
 
+import math
+
 import pytest
 
+from pymunkbed import load_scenario
 from pymunkbed.validate import species as cases
+
+#: The engines that take beds of several species: each case must have records of each.
+CORE = {"pymunk", "spring-dashpot"}
 
 
 def passed(records):
@@ -17,15 +23,27 @@ def passed(records):
 
 def test_unequal_pair_rebounds_with_the_rules_e_on_both_engines():
     got = passed(cases.case_unequal_pair(quick=True))
+    # The rule (contact.py): e = 0.9 for every pair, ζ = −ln e / √(π² + ln² e), and every
+    # particle meets a wall with ζ' = ζ/√2, so e_wall = exp(−ζ'π/√(1 − ζ'²)) ≈ 0.928 for both
+    # sizes. (One γ for both would give the large one, 8 times the mass, ζ/√16: e = 0.974.)
+    e = 0.9
+    zeta = -math.log(e) / math.sqrt(math.pi**2 + math.log(e) ** 2) / math.sqrt(2)
+    e_wall = math.exp(-zeta * math.pi / math.sqrt(1 - zeta**2))
     for engine in ("pymunk", "spring-dashpot"):
-        assert got[("unequal_pair_e", engine)]["measured"] == pytest.approx(0.9, rel=0.02)
-        assert got[("species_wall_e small", engine)]["expected"] == got[("species_wall_e large", engine)]["expected"]
+        assert got[("unequal_pair_e", engine)]["measured"] == pytest.approx(e, rel=0.02)
+        for size in ("small", "large"):
+            assert got[(f"species_wall_e {size}", engine)]["measured"] == pytest.approx(e_wall, rel=0.01)
 
 
 def test_sliding_sphere_rolls_at_five_sevenths_and_never_spins_without_friction():
     got = passed(cases.case_rolling(quick=True))
+    # A sphere (I = 2/5 m R²) launched at v0 without spin: friction μ m g slows it and spins it
+    # up until v = ωR, at v = 5/7 v0, after t = 2 v0 / (7 μ g).
+    v0, mu, g = cases.ROLLING_V0, cases.ROLLING_FRICTION, load_scenario().gravity
     for engine in ("pymunk", "spring-dashpot"):
-        assert got[("rolling: v = 5/7 v0", engine)]["expected"] == pytest.approx(5 / 7 * cases.ROLLING_V0)
+        assert got[("rolling: v = 5/7 v0", engine)]["measured"] == pytest.approx(5 / 7 * v0, rel=0.01)
+        assert got[("rolling: starts at 2v0/(7μg)", engine)]["measured"] == pytest.approx(2 * v0 / (7 * mu * g),
+                                                                                        rel=0.02)
         assert got[("rolling: μ = 0 never spins", engine)]["measured"] < 1e-9
 
 
@@ -46,12 +64,17 @@ def test_two_densities_lift_each_at_its_own_stokes_v_t():
 
 def test_two_sizes_the_smaller_lifts_first_at_its_own_v_t(tmp_path, monkeypatch):
     monkeypatch.setenv("PYMUNKBED_CACHE", str(tmp_path))
-    passed(cases.case_two_sizes(quick=True))
+    got = passed(cases.case_two_sizes(quick=True))
+    # Not vacuous: each core engine ran just below and just above the small species' v_t.
+    runs = {engine for (case, engine) in got if case.startswith("two sizes: 0.99 ")} \
+        & {engine for (case, engine) in got if case.startswith("two sizes: 1.01 ")}
+    assert CORE <= runs, sorted(got)
 
 
 def test_binary_mixture_segregates_with_the_large_species_lower(tmp_path, monkeypatch):
     monkeypatch.setenv("PYMUNKBED_CACHE", str(tmp_path))
     got = passed(cases.case_segregation(quick=True))
+    assert CORE <= {engine for (_, engine) in got}, sorted(got)  # not vacuous: each core engine ran it
     assert all(r["measured"] > 0 for r in got.values())
 
 

@@ -205,6 +205,10 @@ def test_run_cli_refusal_exit_2_and_unsafe(tmp_path):
     res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "0.005", "--unsafe",
                                     "--out", str(tmp_path / "c")])
     assert "Warning: unsafe run" in res.output
-    assert res.exit_code in (0, 1)
+    # Unsafe but not lost: Stokes τ_p = ρ_p d²/(18 μ) = 11 s, so in 5 ms the bed gains about
+    # U t/τ_p = 45 m/s and rises about U t²/(2 τ_p) ≈ 0.1 m: its top (0.06 m) stays under the
+    # roof (0.4 m), every particle stays in the box and the run ends ok, exit 0 (1 is a failed run).
+    assert res.exit_code == 0, res.output
+    assert json.loads((tmp_path / "c" / "summary.json").read_text())["status"] == "ok"
     bad = CliRunner().invoke(main, ["run", "--substeps", "x", "--out", str(tmp_path / "d")])
     assert bad.exit_code == 2

@@ -10,22 +10,14 @@ from click.testing import CliRunner
 
 from pymunkbed import ScenarioError, load_scenario, run
 from pymunkbed.cli import main
+# spring-dashpot is a core engine (numba is a core dependency): a broken import fails here,
+# it is not skipped.
+from pymunkbed.engines.spring_dashpot import SpringDashpotEngine  # noqa: F401
 from pymunkbed.packing import lattice_capacity
 from pymunkbed.runner import StabilityWarning
 from pymunkbed.stability import check
 
-
-def _spring_dashpot_usable() -> bool:
-    try:
-        from pymunkbed.engines.spring_dashpot import SpringDashpotEngine  # noqa: F401
-    except Exception:
-        return False
-    return True
-
-
-SD = pytest.param("spring-dashpot", marks=pytest.mark.skipif(not _spring_dashpot_usable(),
-                                                             reason="spring-dashpot engine not importable"))
-ENGINES = ["pymunk", SD]
+ENGINES = ["pymunk", "spring-dashpot"]
 
 TINY = ["particles.diameter=1e-4", "particles.count=20", "box.width=1.5e-3", "box.height=4e-3",
         "box.thickness=1.5e-3"]
@@ -55,7 +47,6 @@ def test_tiny_particles_pymunk_any_dt(v_f):
         assert res.summary["mean_height"] > res.scene.positions[:, 1].mean()
 
 
-@pytest.mark.skipif(not _spring_dashpot_usable(), reason="spring-dashpot engine not importable")
 def test_tiny_particles_spring_dashpot_exact_drag():
     # A soft contact scaled to the particle (k = 0.01 N/m passes the stiffness check) at auto dt.
     sc = load_scenario(overrides=TINY + ["contact.stiffness=0.01"])
@@ -91,7 +82,6 @@ def test_fast_flow_refused_then_pinned_at_roof_with_substeps(tmp_path):
     assert s["mean_height"] > 0.35
 
 
-@pytest.mark.skipif(not _spring_dashpot_usable(), reason="spring-dashpot engine not importable")
 def test_fast_flow_spring_dashpot_refused_as_too_soft():
     with pytest.raises(ScenarioError, match=r"\[contact\] stiffness: 2000 N/m is too soft.*smallest safe stiffness"):
         run(load_scenario(), "liquid", 1e5, t_end=0.01, engine="spring-dashpot")
@@ -125,7 +115,6 @@ def test_very_stiff(engine):
         assert res.summary["dt"] == 1e-3  # impulse contacts: the stiffness sets only e
 
 
-@pytest.mark.skipif(not _spring_dashpot_usable(), reason="spring-dashpot engine not importable")
 def test_very_soft_refused_naming_stiffness(tmp_path):
     res = CliRunner().invoke(main, ["run", "--engine", "spring-dashpot", "--set", "contact.stiffness=1",
                                     "--t-end", "0.1", "--out", str(tmp_path)])

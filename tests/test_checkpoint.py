@@ -95,10 +95,13 @@ def test_ctrl_c_keeps_the_checkpoint_and_resume_finishes_the_run(tmp_path, engin
 
 
 KILL_AT = Path(__file__).with_name("kill_at.py")
-T_END = {"spring-dashpot": 6.0, "pymunk": 20.0}  # s
+#: The runs the kill tests kill: an engine, the scenario and its overrides, t_end (s).
 #: pymunk's bed is placed at random, so that its runs from other seeds measure the
 #: spread its resumed run is judged by (benchmarks/resume_spread.py).
-SCENE = {"spring-dashpot": [], "pymunk": ["--set", "particles.packing=random"]}
+CASES = {"spring-dashpot": ("spring-dashpot", [], 6.0),
+         "friction": ("spring-dashpot", ["--set", "contact.friction=0.5"], 2.0),
+         "mixture": ("spring-dashpot", ["mixture", "--set", "contact.friction=0.5"], 1.0),
+         "pymunk": ("pymunk", ["--set", "particles.packing=random"], 20.0)}
 #: Between 10 seeds of that bed (liquid, 60 m/s, 20 s; benchmarks/resume_spread.py):
 #: the summary's mean height (its last fifth, the bed held at the roof) spreads by
 #: sd = 3.2e-4 m. A resumed run must land within 4 sd of its uninterrupted one.
@@ -123,39 +126,45 @@ def _killed(proc, tmp_path, what):
 
 @pytest.fixture(scope="module")
 def uninterrupted(tmp_path_factory):
-    """Each engine's run, once, to compare the killed and resumed ones with."""
+    """Each case's run, once, to compare the killed and resumed ones with."""
     done = {}
 
-    def get(engine):
-        if engine not in done:
-            out = tmp_path_factory.mktemp(f"whole-{engine}")
-            sc = load_scenario(overrides=SCENE[engine][1::2])
-            done[engine] = (run(sc, engine=engine, t_end=T_END[engine], out=out, dump=0.05 if h5py else None), out)
-        return done[engine]
+    def get(case):
+        if case not in done:
+            engine, args, t_end = CASES[case]
+            out = tmp_path_factory.mktemp(f"whole-{case}")
+            sc = load_scenario(*([args[0]] if args and args[0] != "--set" else []),
+                               overrides=[a for a in args if "=" in a])
+            done[case] = (run(sc, engine=engine, t_end=t_end, out=out, dump=0.05 if h5py else None), out, sc)
+        return done[case]
     return get
 
 
 #: Where each run is killed: seconds of bed time into it (0.61 just after the first
 #: checkpoint), or during the N-th checkpoint write.
 KILLS = [("spring-dashpot", ("time", 0.61)), ("spring-dashpot", ("time", 2.2)), ("spring-dashpot", ("time", 4.37)),
-         ("spring-dashpot", ("write", 3)), ("pymunk", ("time", 3.3)), ("pymunk", ("time", 10.0)),
-         ("pymunk", ("write", 5))]
+         ("spring-dashpot", ("write", 3)), ("friction", ("time", 1.3)), ("mixture", ("write", 2)),
+         ("pymunk", ("time", 3.3)), ("pymunk", ("time", 10.0)), ("pymunk", ("write", 5))]
 
 
-@pytest.mark.parametrize("engine, kill", KILLS, ids=[f"{e}-{w}-{a}" for e, (w, a) in KILLS])
-def test_sigkill_then_resume(tmp_path, engine, kill, uninterrupted):
-    what = f"{engine} killed at {'t = %g s' % kill[1] if kill[0] == 'time' else 'checkpoint write %d' % kill[1]}"
-    every = 0.5  # s between checkpoints
-    last = (math.floor(kill[1] / every + 1e-9) * every) if kill[0] == "time" else (kill[1] - 1) * every
-    whole, ref = uninterrupted(engine)
+@pytest.mark.parametrize("case, kill", KILLS, ids=[f"{c}-{w}-{a}" for c, (w, a) in KILLS])
+def test_sigkill_then_resume(tmp_path, case, kill, uninterrupted):
+    engine, scene, t_end = CASES[case]
+    what = f"{case} killed at {'t = %g s' % kill[1] if kill[0] == 'time' else 'checkpoint write %d' % kill[1]}"
+    every = 0.5 if t_end > 1 else 0.2  # s between checkpoints
+    whole, ref, sc = uninterrupted(case)
+    # The checkpoint it resumes from: the last before the kill, at the run's own steps.
+    dt, sample = whole.summary["dt"], sc.sample_interval
+    apart = interval(every, dt, max(1, round(sample / dt))) * dt
+    last = (math.floor(round(kill[1] / dt) * dt / apart) * apart) if kill[0] == "time" else (kill[1] - 1) * apart
     dump = ["--dump", "0.05"] if h5py else []
     cut = tmp_path / "cut"
-    args = ["run", "--engine", engine, "--t-end", str(T_END[engine]), *SCENE[engine], *dump,
+    args = ["run", *scene, "--engine", engine, "--t-end", str(t_end), *dump,
             "--checkpoint-every", str(every), "--out", str(cut)]
     _killed(_start(tmp_path, args, kill), tmp_path, what)
     assert not (cut / "summary.json").exists() or json.loads((cut / "summary.json").read_text())["status"] != "ok"
     again = resume(cut)
-    assert again.summary["resumed_from"]["t"] == pytest.approx(last, abs=1e-3), what
+    assert again.summary["resumed_from"]["t"] == pytest.approx(last, rel=1e-9), what
     assert not list(cut.glob(CHECKPOINT + "*")), f"{what}: a finished run leaves no checkpoint, whole or half"
     done, want = (json.loads((d / "summary.json").read_text()) for d in (cut, ref))
     rows, want_rows = ((d / "timeseries.csv").read_text().splitlines() for d in (cut, ref))

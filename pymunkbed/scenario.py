@@ -360,11 +360,13 @@ def load_scenario(path: str | Path | None = None, overrides: tuple[str, ...] | l
     if path is None:
         path = default_scenario_path()
     path = Path(path)
-    if not path.exists() and path.suffix == "" and str(path) in bundled_scenarios():
+    if not path.is_file() and path.suffix == "" and str(path) in bundled_scenarios():  # a folder never shadows it
         path = bundled_scenarios()[str(path)]
     source = str(path)
     if path.is_dir():
         raise ScenarioError(f"{source}: is a folder, not a scenario file")
+    if not path.exists() and path.suffix == "":
+        raise ScenarioError(f"{source}: no such file, nor a bundled scenario ({', '.join(sorted(bundled_scenarios()))})")
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not an error
     except OSError as err:

@@ -116,7 +116,7 @@ def test_explicit_positions_checked(tmp_path):
     (["bench", "--n", "100000000000"], "--n"),
     (["tradeoff", "--tolerance", "nan"], "--tolerance"),
     (["animate", "--t-end", "inf"], "--t-end"),
-    (["run", "/"], "is a directory"),
+    (["run", "/"], "/: is a folder, not a scenario file"),
     (["run", "--t-end", "0.05", "--out", "/proc/pymunkbed-cannot-write"], "cannot write"),
 ])
 def test_bad_options_one_line_exit_2(args, message):

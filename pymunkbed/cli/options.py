@@ -35,7 +35,8 @@ def bad_input():
         raise BadInput(str(err)) from None
 
 
-scenario_argument = click.argument("scenario", required=False, type=click.Path(dir_okay=False))
+# A plain string: load_scenario resolves it (a file, else a bundled name) and says what is wrong.
+scenario_argument = click.argument("scenario", required=False)
 set_option = click.option(
     "--set", "assignments", multiple=True, metavar="SECTION.KEY=VALUE",
     help="Override a scenario key (repeatable); the value is TOML, or a bare word as a string.",

@@ -1,17 +1,16 @@
 """`pymunkbed sweep --scheduler`: the same points on a Dask cluster give the same
-result files, and resume the same way, as a local sweep. Skipped without the
-optional extra (pip install 'pymunkbed[dask]')."""
+result files, and resume the same way, as a local sweep. The `test` extra brings
+Dask, so these always run with the README's test line."""
 
 import csv
 import json
 
+import distributed
 import numpy as np
 import pytest
 from click.testing import CliRunner
 
-distributed = pytest.importorskip("distributed")
-
-from pymunkbed.cli import main  # noqa: E402
+from pymunkbed.cli import main
 
 ARGS = ("--fluid", "liquid", "--velocities", "50,60", "--t-end", 2)
 SAME = ("fluid_velocity", "mean_height", "max_height", "pressure_drop", "status", "n_in_box", "max_overlap",

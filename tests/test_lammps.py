@@ -192,6 +192,34 @@ def test_a_bed_drag_law_is_refreshed_through_set_drag_and_holds_the_bed_as_sprin
 
 
 @needs_lammps
+def test_fix_external_applies_the_bed_laws_drag_to_each_atom_by_its_id_after_lammps_sorts_them():
+    # The gas bed of the Di Felice plateau check (2 x Wen-Yu u_mf). Past step 1000 LAMMPS has
+    # sorted its atoms, so the local order is not the IDs'. The callback's force on each atom must
+    # be F_const + K (u - v) with the K and u that the refresh took from the state one step before
+    # (every 10 steps here), from the half-step velocity: 4e-5 of the largest force from the
+    # full-step one.
+    from pymunkbed.drag import wen_yu_u_mf
+    from pymunkbed.forces import constant_force
+
+    sc = load_scenario(overrides=["flow.drag=di-felice"])
+    f, p = sc.fluids["gas"], sc.particles
+    scene = build_scene(sc, "gas", 2 * wen_yu_u_mf(p.diameter, p.density, f.density, f.viscosity, sc.gravity))
+    sim = Simulation(scene, Method("lammps").build(sc, scene))
+    refresh = next(op for op in sim.operations if type(op).__name__ == "DragRefresh")
+    assert sim.run(1200 - 1200 % refresh.every) is None  # a refresh is due at the end: it is applied
+    k, u = scene.drag.coefficients(sim.positions(), sim.velocities())
+    assert sim.run(1) is None
+    lmp, n = sim.engine.lmp, scene.n
+    tag = lmp.numpy.extract_atom("id")[:n]
+    assert not np.array_equal(tag, np.arange(1, n + 1))  # LAMMPS's own order, not the IDs'
+    force = lmp.fix_external_get_force("external")
+    applied = np.empty((n, 2))
+    applied[tag - 1] = [[force[j][0], force[j][1]] for j in range(n)]
+    expected = constant_force(scene.forces, n) + k[:, None] * (u - sim.velocities())
+    assert np.abs(applied - expected).max() <= 1e-3 * np.abs(expected).max()
+
+
+@needs_lammps
 def test_a_particle_that_leaves_the_box_stops_the_run_at_that_step():
     # 100 m/s toward the right wall at dt = 1e-4 s: 1 cm a step, so its centre crosses
     # x = W on step 8 (spring-dashpot's too), and the run stops there.

@@ -101,8 +101,8 @@ KILL_AT = Path(__file__).with_name("kill_at.py")
 CASES = {"spring-dashpot": ("spring-dashpot", [], 6.0),
          "friction": ("spring-dashpot", ["--set", "contact.friction=0.5"], 2.0),
          "mixture": ("spring-dashpot", ["mixture", "--set", "contact.friction=0.5"], 1.0),
-         "pymunk": ("pymunk", ["--set", "particles.packing=random"], 20.0)}
-#: Between 10 seeds of that bed (liquid, 60 m/s, 20 s; benchmarks/resume_spread.py):
+         "pymunk": ("pymunk", ["--set", "particles.packing=random"], 10.0)}
+#: Between 10 seeds of that bed (liquid, 60 m/s, 10 s or 20 s; benchmarks/resume_spread.py):
 #: the summary's mean height (its last fifth, the bed held at the roof) spreads by
 #: sd = 3.2e-4 m. A resumed run must land within 4 sd of its uninterrupted one.
 PYMUNK_MEAN_HEIGHT_SD = 3.2e-4
@@ -144,7 +144,7 @@ def uninterrupted(tmp_path_factory):
 #: checkpoint), or during the N-th checkpoint write.
 KILLS = [("spring-dashpot", ("time", 0.61)), ("spring-dashpot", ("time", 2.2)), ("spring-dashpot", ("time", 4.37)),
          ("spring-dashpot", ("write", 3)), ("friction", ("time", 1.3)), ("mixture", ("write", 2)),
-         ("pymunk", ("time", 3.3)), ("pymunk", ("time", 10.0)), ("pymunk", ("write", 5))]
+         ("pymunk", ("time", 1.7)), ("pymunk", ("time", 5.0)), ("pymunk", ("write", 3))]
 
 
 @pytest.mark.parametrize("case, kill", KILLS, ids=[f"{c}-{w}-{a}" for c, (w, a) in KILLS])

@@ -30,11 +30,22 @@ def test_validate_quick_passes_and_writes_files(tmp_path):
         assert {(case, "pymunk"), (case, "spring-dashpot")} <= engines
 
 
-def test_validate_exits_1_when_a_check_fails(tmp_path, monkeypatch):
+def test_a_tolerance_missed_fails_its_check(monkeypatch):
+    # The stokes rise alone, not the whole quick suite again: it passes at its own
+    # tolerance, and at 1e-9 its measured rise misses on every engine.
+    records = validate_module.case_stokes_rise(True, {})
+    assert records and all(r["passed"] for r in records)
     monkeypatch.setitem(validate_module.TOLERANCES, "stokes_rise", 1e-9)
+    records = validate_module.case_stokes_rise(True, {})
+    assert records and not any(r["passed"] for r in records)
+
+
+def test_validate_exits_1_when_a_check_fails(tmp_path, monkeypatch):
+    failing = validate_module.record("stokes_rise", "pymunk", 1.1, 1.0, 0.01)
+    monkeypatch.setattr(validate_module, "validate", lambda quick, out: [failing])
     result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
     assert result.exit_code == 1, result.output
-    assert "FAIL" in result.output
+    assert "FAIL stokes_rise" in result.output and "0/1 checks passed" in result.output
 
 
 @pytest.mark.slow

@@ -203,6 +203,9 @@ def test_richardson_zaki_exponent_runs_from_4_7_to_2_34():
     assert drag.richardson_zaki_exponent(0.0) == pytest.approx(4.7)
     assert drag.richardson_zaki_exponent(1e12) == pytest.approx(0.41 / 0.175, rel=1e-3)
     assert drag.richardson_zaki_exponent(1.0) == pytest.approx(5.11 / 1.175)
+    # In the intermediate regime Rowe's fit follows Richardson and Zaki's own n = 4.4 Re_t^(−0.1).
+    for re_t in (10.0, 50.0):
+        assert drag.richardson_zaki_exponent(re_t) == pytest.approx(4.4 * re_t**-0.1, rel=0.03)
     ns = [drag.richardson_zaki_exponent(r) for r in (0.1, 1.0, 10.0, 100.0, 1000.0)]
     assert ns == sorted(ns, reverse=True)
 

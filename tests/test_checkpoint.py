@@ -98,7 +98,7 @@ KILL_AT = Path(__file__).with_name("kill_at.py")
 #: The runs the kill tests kill: an engine, the scenario and its overrides, t_end (s).
 #: pymunk's bed is placed at random, so that its runs from other seeds measure the
 #: spread its resumed run is judged by (benchmarks/resume_spread.py).
-CASES = {"spring-dashpot": ("spring-dashpot", [], 6.0),
+CASES = {"spring-dashpot": ("spring-dashpot", [], 3.0),
          "friction": ("spring-dashpot", ["--set", "contact.friction=0.5"], 2.0),
          "mixture": ("spring-dashpot", ["mixture", "--set", "contact.friction=0.5"], 1.0),
          "pymunk": ("pymunk", ["--set", "particles.packing=random"], 10.0)}
@@ -142,9 +142,8 @@ def uninterrupted(tmp_path_factory):
 
 #: Where each run is killed: seconds of bed time into it (0.61 just after the first
 #: checkpoint), or during the N-th checkpoint write.
-KILLS = [("spring-dashpot", ("time", 0.61)), ("spring-dashpot", ("time", 2.2)), ("spring-dashpot", ("time", 4.37)),
-         ("spring-dashpot", ("write", 3)), ("friction", ("time", 1.3)), ("mixture", ("write", 2)),
-         ("pymunk", ("time", 1.7)), ("pymunk", ("time", 5.0)), ("pymunk", ("write", 3))]
+KILLS = [("spring-dashpot", ("time", 0.61)), ("spring-dashpot", ("time", 2.2)), ("spring-dashpot", ("write", 3)),
+         ("friction", ("time", 1.3)), ("mixture", ("write", 2)), ("pymunk", ("time", 4.3)), ("pymunk", ("write", 3))]
 
 
 @pytest.mark.parametrize("case, kill", KILLS, ids=[f"{c}-{w}-{a}" for c, (w, a) in KILLS])

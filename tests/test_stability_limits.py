@@ -110,6 +110,9 @@ def test_the_binding_dt_limit_is_the_smallest_binding_safe_dt():
     assert st.largest_safe_dt(fs) == 1e-4
     assert st.binding([_f("c", binding=False, safe_dt=1e-6), _f("d", safe_dt=None)]) is None
     assert st.binding([]) is None
+    # No binding dt limit: no largest safe dt.
+    assert st.largest_safe_dt([]) == math.inf
+    assert st.largest_safe_dt([_f("c", binding=False, safe_dt=1e-6), _f("k", parameter="stiffness")]) == math.inf
 
 
 def test_a_too_soft_contact_binds_before_any_dt_limit_the_stiffest_demand_first():
@@ -120,6 +123,9 @@ def test_a_too_soft_contact_binds_before_any_dt_limit_the_stiffest_demand_first(
     assert st.binding(fs).name == "soft2"
     # A refusing stiffness finding with no number still binds.
     assert st.binding([_f("a", safe_dt=1e-9), _f("soft", ok=False, parameter="stiffness")]).name == "soft"
+    # A known demand, however small, binds before one with no number.
+    assert st.binding([_f("soft", ok=False, parameter="stiffness"),
+                       _f("tiny", ok=False, parameter="stiffness", safe_stiffness=0.5)]).name == "tiny"
 
 
 # --- substeps -----------------------------------------------------------------------

@@ -15,8 +15,11 @@ from pymunkbed.validate import floor_bounce, one_particle, pair_bounce, place, s
 INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")
 TWO_CORES = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="one core: numba has no second thread")
 # Each integrator under Stokes drag, and a bed law: the runs the thread-count tests compare.
-THREAD_CASES = [("semi-implicit-euler", "stokes"), ("velocity-verlet", "stokes"), ("euler", "stokes"),
-                ("semi-implicit-euler", "gidaspow")]
+#: The other integrators' and the bed law's parallel kernels each take about 30 s to
+#: compile on a fresh clone, a third of the suite's budget: they run under -m slow.
+THREAD_CASES = [("semi-implicit-euler", "stokes"),
+                *(pytest.param(*case, marks=pytest.mark.slow) for case in
+                  (("velocity-verlet", "stokes"), ("euler", "stokes"), ("semi-implicit-euler", "gidaspow")))]
 
 
 def dt_for(scene, integrator):

@@ -269,7 +269,9 @@ def test_sub_m_s_sweep_with_bed_drag(tmp_path):
 
 # --- --substeps and --unsafe ---------------------------------------------------------
 
-EULER = ("--engine", "spring-dashpot", "--dt", "1e-3", "--set", "spring_dashpot.integrator=euler")
+# One thread: explicit Euler's parallel kernel is compiled only by the slow thread tests.
+EULER = ("--engine", "spring-dashpot", "--dt", "1e-3", "--set", "spring_dashpot.integrator=euler",
+         "--set", "spring_dashpot.threads=1")
 
 
 def test_refused_settings_stop_the_sweep_before_any_point(tmp_path):
@@ -386,9 +388,12 @@ def test_sweep_points_share_the_cores_through_the_engines_threads_option(tmp_pat
 
     cores = os.cpu_count() or 1
     pool = object.__new__(_LocalPool)
-    assert _spare_threads("spring-dashpot", pool, 1) == (("threads", cores),)
-    assert _spare_threads("spring-dashpot", pool, 2 * cores) == (("threads", 1),)
-    assert _spare_threads("pymunk", pool, 1) == ()
+    sc = load_scenario()
+    assert _spare_threads("spring-dashpot", pool, 1, sc) == (("threads", cores),)
+    assert _spare_threads("spring-dashpot", pool, 2 * cores, sc) == (("threads", 1),)
+    assert _spare_threads("pymunk", pool, 1, sc) == ()
+    # A count the scenario sets itself is its own: the sweep leaves it.
+    assert _spare_threads("spring-dashpot", pool, 1, load_scenario(overrides=["spring_dashpot.threads=1"])) == ()
     res = sweep_module.sweep(load_scenario(), ["liquid"], [0.0, 10.0], t_end=0.002, engine="spring-dashpot", workers=2,
                 out=tmp_path, figures=False)["liquid"]
     for p in res.points:

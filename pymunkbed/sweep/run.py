@@ -95,7 +95,7 @@ def sweep(
                            checkpoint_every, persist, max_steps) for name in names}
     jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
     pool, workers = _pool(scheduler, workers, refine, len(jobs))
-    spare = _spare_threads(engine, pool, workers if refine else min(workers, max(1, len(jobs))))
+    spare = _spare_threads(engine, pool, workers if refine else min(workers, max(1, len(jobs))), scenario)
 
     for st in states.values():
         st.points_dir.mkdir(parents=True, exist_ok=True)
@@ -176,13 +176,15 @@ def _pool(scheduler, workers: int | None, refine: bool, n_jobs: int):
     return _LocalPool(workers if refine else min(workers, max(1, n_jobs))), workers
 
 
-def _spare_threads(engine: str, pool, busy: int) -> tuple:
+def _spare_threads(engine: str, pool, busy: int, scenario) -> tuple:
     """The engine option that gives each point the cores no other point uses: threads =
     cores // points running at once (at least 1, so that points never fight over
     cores), for an engine that has a ``threads`` option; 1 on a Dask cluster, whose
-    workers already run a point per thread. Results do not depend on it, so it is
-    not part of a point's key."""
+    workers already run a point per thread; none where the scenario sets its own
+    count. Results do not depend on it, so it is not part of a point's key."""
     if "threads" not in {o.key for o in engines.get(engine).options}:
+        return ()
+    if scenario.engine_options(engine).get("threads", 0):  # the scene's own count, not "auto" (0)
         return ()
     if not isinstance(pool, _LocalPool):
         return (("threads", 1),)

@@ -103,10 +103,7 @@ class PymunkEngine(Engine):
         space = pymunk.Space()
         space.iterations = self.iterations
         space.collision_slop = self.slop * d
-        if self.spatial_hash > 0:
-            # Chipmunk's default bounding-box tree re-balances as fast particles leave their
-            # boxes: in a moving bed that dominates the step (see the README's Performance).
-            space.use_spatial_hash(self.spatial_hash * d, 4 * scene.n)
+        self._use_spatial_index(space)
         space.gravity = (0.0, 0.0)  # gravity comes from the force pass
         self.space = space
 
@@ -172,6 +169,13 @@ class PymunkEngine(Engine):
         self._read_state()
         # Seconds spent inside Chipmunk's own step: the rest of advance() is ours.
         self.library_seconds = 0.0
+
+    def _use_spatial_index(self, space) -> None:
+        """The spatial hash where ``spatial_hash`` asks for it (else the tree, Chipmunk's own)."""
+        if self.spatial_hash > 0:
+            # Chipmunk's default bounding-box tree re-balances as fast particles leave their
+            # boxes: in a moving bed that dominates the step (see the README's Performance).
+            space.use_spatial_hash(self.spatial_hash * self.scene.diameter, 4 * self.scene.n)
 
     def _read_state(self) -> None:
         self._buf.clear()
@@ -288,8 +292,7 @@ class PymunkEngine(Engine):
         buf = batch.Buffer()
         if len(bodies) != len(self.bodies) or not np.array_equal(_row_order(space, bodies, buf), self._order):
             raise ValueError("the checkpoint's Chipmunk space does not hold this scene's particles")
-        if self.spatial_hash > 0:  # pymunk's pickle keeps the shapes, not the index they were in
-            space.use_spatial_hash(self.spatial_hash * self.scene.diameter, 4 * self.scene.n)
+        self._use_spatial_index(space)  # pymunk's pickle keeps the shapes, not the index they were in
         self.space, self.bodies, self._buf = space, bodies, buf
         if not bool(state["bed"]):
             self._bed = None  # set_drag had taken over from the bed law

@@ -98,10 +98,10 @@ KILL_AT = Path(__file__).with_name("kill_at.py")
 #: The runs the kill tests kill: an engine, the scenario and its overrides, t_end (s).
 #: pymunk's bed is placed at random, so that its runs from other seeds measure the
 #: spread its resumed run is judged by (benchmarks/resume_spread.py).
-CASES = {"spring-dashpot": ("spring-dashpot", [], 3.0),
-         "friction": ("spring-dashpot", ["--set", "contact.friction=0.5"], 2.0),
-         "mixture": ("spring-dashpot", ["mixture", "--set", "contact.friction=0.5"], 1.0),
-         "pymunk": ("pymunk", ["--set", "particles.packing=random"], 10.0)}
+CASES = {"spring-dashpot": ("spring-dashpot", None, [], 3.0),
+         "friction": ("spring-dashpot", None, ["contact.friction=0.5"], 2.0),
+         "mixture": ("spring-dashpot", "mixture", ["contact.friction=0.5"], 1.0),
+         "pymunk": ("pymunk", None, ["particles.packing=random"], 10.0)}
 #: Between 10 seeds of that bed (liquid, 60 m/s, 10 s or 20 s; benchmarks/resume_spread.py):
 #: the summary's mean height (its last fifth, the bed held at the roof) spreads by
 #: sd = 3.2e-4 m. A resumed run must land within 4 sd of its uninterrupted one.
@@ -131,10 +131,9 @@ def uninterrupted(tmp_path_factory):
 
     def get(case):
         if case not in done:
-            engine, args, t_end = CASES[case]
+            engine, name, overrides, t_end = CASES[case]
             out = tmp_path_factory.mktemp(f"whole-{case}")
-            sc = load_scenario(*([args[0]] if args and args[0] != "--set" else []),
-                               overrides=[a for a in args if "=" in a])
+            sc = load_scenario(name, overrides)
             done[case] = (run(sc, engine=engine, t_end=t_end, out=out, dump=0.05 if h5py else None), out, sc)
         return done[case]
     return get
@@ -148,7 +147,7 @@ KILLS = [("spring-dashpot", ("time", 0.61)), ("spring-dashpot", ("time", 2.2)), 
 
 @pytest.mark.parametrize("case, kill", KILLS, ids=[f"{c}-{w}-{a}" for c, (w, a) in KILLS])
 def test_sigkill_then_resume(tmp_path, case, kill, uninterrupted):
-    engine, scene, t_end = CASES[case]
+    engine, name, overrides, t_end = CASES[case]
     what = f"{case} killed at {'t = %g s' % kill[1] if kill[0] == 'time' else 'checkpoint write %d' % kill[1]}"
     every = 0.5 if t_end > 1 else 0.2  # s between checkpoints
     whole, ref, sc = uninterrupted(case)
@@ -158,6 +157,7 @@ def test_sigkill_then_resume(tmp_path, case, kill, uninterrupted):
     last = (math.floor(round(kill[1] / dt) * dt / apart) * apart) if kill[0] == "time" else (kill[1] - 1) * apart
     dump = ["--dump", "0.05"] if h5py else []
     cut = tmp_path / "cut"
+    scene = ([name] if name else []) + [a for o in overrides for a in ("--set", o)]
     args = ["run", *scene, "--engine", engine, "--t-end", str(t_end), *dump,
             "--checkpoint-every", str(every), "--out", str(cut)]
     _killed(_start(tmp_path, args, kill), tmp_path, what)

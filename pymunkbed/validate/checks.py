@@ -266,9 +266,9 @@ def fluidization_curve(law: str, fluid: str, engine: str, factors, t_end: float,
         r = run_prepared(prep)
         s = r.summary
         t, dp = r.timeseries["t"], r.timeseries["pressure_drop"]
-        settled = t >= settle - 1e-9 if settle is not None else np.zeros(len(t), bool)
+        settled_dp = s["pressure_drop"] if settle is None else float(np.mean(dp[t >= settle - 1e-9]))
         rows.append({"u": x * u_wy, "pressure_drop": s["pressure_drop"], "mean_height": s["mean_height"],
-                     "settled_pressure_drop": float(np.mean(dp[settled])) if settled.any() else s["pressure_drop"],
+                     "settled_pressure_drop": settled_dp,
                      "max_overlap": s["max_overlap"], "bed_weight_pressure": s["bed_weight_pressure"],
                      "wen_yu": u_wy, "positions": r.positions, "radius": r.scene.radius, "width": r.scene.width})
     return rows

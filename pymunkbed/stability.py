@@ -33,46 +33,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Callable
 
 import numpy as np
 
 from . import contact
+from .engines.base import Limits
 from .forces import constant_force
 
 MIN_STEPS_PER_CONTACT = 10.0
 MAX_OVERLAP_FRACTION = 0.5  # of the radius R
 MAX_SUBSTEPS = 10_000  # per dt: beyond this a run would crawl, so lower dt instead
-
-
-@dataclass(frozen=True)
-class Limits:
-    """What an engine is, as far as the time-step limits go (each engine builds its own).
-
-    ``engine``: its name; ``integrator``: its integrator's name, where it has a choice.
-    ``wall_thickness`` (m): its walls' thickness (0 for planes); ``wall_reach`` (m):
-    how far a particle may move in one step before it is lost through a wall, and
-    ``wall_label`` says why. ``resolves_contacts``: a spring contact resolved in
-    time, so steps per contact and the overlap of the spring bind.
-    ``contact_step(omega, zeta, dt)``: the 2×2 step matrix of the damped contact
-    oscillator under its integrator (None: impulse contacts, whose restitution is
-    exact at any dt). ``explicit_drag``: drag integrated explicitly, so dt ≤ τ_p
-    binds. ``notes``: what a non-binding limit says about this engine, by finding
-    name (``"steps_per_contact"``, ``"restitution"`` with ``{pair}`` and ``{wall}``
-    fields, ``"stiffness"``)."""
-
-    engine: str
-    wall_thickness: float
-    wall_reach: float
-    wall_label: str
-    resolves_contacts: bool
-    contact_step: Callable[[float, float, float], np.ndarray] | None = None
-    explicit_drag: bool = False
-    integrator: str | None = None
-    notes: tuple[tuple[str, str], ...] = ()
-
-    def note(self, name: str) -> str:
-        return dict(self.notes).get(name, "")
 
 
 def limits_of(scene, engine, options: dict | None = None) -> Limits:

@@ -42,7 +42,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, Callable, ClassVar
 
 import numpy as np
 
@@ -57,7 +57,7 @@ class Option:
     ``added_later=True`` marks an option added after the first release whose default
     leaves every result as it was: at its default it is left out of a scenario's
     digest, so digests (and the caches they key) stay valid. ``bounds``: its physical
-    range (a :class:`pymunkbed.scenario.Bounds`), where it has one: outside it a
+    range (a :class:`pymunkbed.errors.Bounds`), where it has one: outside it a
     scenario warns, or refuses."""
 
     key: str
@@ -85,6 +85,36 @@ def contact_dt(section: str, scene, options: dict, t_end: float | None = None) -
     # Named by the keys that set it: a message about this dt is about them.
     return step, (f"[{section}] steps_per_contact (dt = \"auto\": t_c/{n:g}, "
                   f"t_c {t_c:.3g} s from [contact] stiffness)")
+
+
+@dataclass(frozen=True)
+class Limits:
+    """What an engine is, as far as the time-step limits go (each engine builds its own).
+
+    ``engine``: its name; ``integrator``: its integrator's name, where it has a choice.
+    ``wall_thickness`` (m): its walls' thickness (0 for planes); ``wall_reach`` (m):
+    how far a particle may move in one step before it is lost through a wall, and
+    ``wall_label`` says why. ``resolves_contacts``: a spring contact resolved in
+    time, so steps per contact and the overlap of the spring bind.
+    ``contact_step(omega, zeta, dt)``: the 2×2 step matrix of the damped contact
+    oscillator under its integrator (None: impulse contacts, whose restitution is
+    exact at any dt). ``explicit_drag``: drag integrated explicitly, so dt ≤ τ_p
+    binds. ``notes``: what a non-binding limit says about this engine, by finding
+    name (``"steps_per_contact"``, ``"restitution"`` with ``{pair}`` and ``{wall}``
+    fields, ``"stiffness"``)."""
+
+    engine: str
+    wall_thickness: float
+    wall_reach: float
+    wall_label: str
+    resolves_contacts: bool
+    contact_step: Callable[[float, float, float], np.ndarray] | None = None
+    explicit_drag: bool = False
+    integrator: str | None = None
+    notes: tuple[tuple[str, str], ...] = ()
+
+    def note(self, name: str) -> str:
+        return dict(self.notes).get(name, "")
 
 
 class Engine:
@@ -147,7 +177,7 @@ class Engine:
 
     @classmethod
     def stability_limits(cls, scene, options: dict):
-        """A :class:`pymunkbed.stability.Limits` for this engine and options."""
+        """The :class:`Limits` of this engine and options."""
         raise NotImplementedError
 
     @classmethod

@@ -49,10 +49,9 @@ from numba import njit
 
 from .. import contact
 from ..forces import constant_force
-from ..scenario import ScenarioError
-from ..stability import Limits
+from ..errors import ScenarioError
 from . import register
-from .base import Engine, Option, contact_dt
+from .base import Engine, Limits, Option, contact_dt
 
 INSTALL = "pip install 'pymunkbed[lammps]'"
 #: Neighbour skin, in diameters: a list is rebuilt when any particle has moved half of it.

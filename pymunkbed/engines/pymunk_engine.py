@@ -34,10 +34,9 @@ import pymunk.batch as batch
 
 from .. import contact
 from ..forces import constant_force, exact_drag_velocity
-from ..scenario import Bounds
-from ..stability import Limits
+from ..errors import Bounds
 from . import register
-from .base import Engine, Option
+from .base import Engine, Limits, Option
 
 _IDS = batch.BodyFields.BODY_ID
 _GET = batch.BodyFields.POSITION | batch.BodyFields.VELOCITY  # the order is fixed: no ids per step

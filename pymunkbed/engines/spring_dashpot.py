@@ -45,10 +45,9 @@ from numba import njit, prange
 from .. import contact
 from ..drag import _bed_coefficients_into
 from ..forces import constant_force
-from ..scenario import Bounds
-from ..stability import Limits
+from ..errors import Bounds
 from . import register
-from .base import Engine, Option, contact_dt
+from .base import Engine, Limits, Option, contact_dt
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
 TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n

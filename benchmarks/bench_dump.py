@@ -18,8 +18,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from pymunkbed import load_scenario, run
-from pymunkbed import trajectory
+from pymunkbed import load_scenario, run, trajectory
 
 
 def timed_run(sc, args, out, dump):

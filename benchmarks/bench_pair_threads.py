@@ -28,9 +28,9 @@ import time
 
 import numba
 import numpy as np
+from bench_spring_dashpot import engines
 from numba import njit, prange
 
-from bench_spring_dashpot import engines
 from pymunkbed.engines.spring_dashpot import _column_pairs, cell_work, contact_forces
 
 

@@ -18,9 +18,9 @@ import numpy as np
 from matplotlib.animation import PillowWriter
 
 from . import metrics
-from .plotting import draw_bed, draw_voidage, plt, voidage_colorbar
 from .operations import SteadyState
-from .runner import MAX_STEPS, prepare
+from .plotting import draw_bed, draw_voidage, plt, voidage_colorbar
+from .preparation import MAX_STEPS, prepare
 from .scenario import STOPS, Scenario, ScenarioError
 from .simulation import Reporter
 

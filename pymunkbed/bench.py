@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 
 from . import engines as registry
+from .preparation import choose_engine
 from .results import write_json
-from .runner import choose_engine
 from .scenario import load_scenario
 from .scene import build_scene
 from .simulation import Simulation

@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .operations import Operation
-from .runner import choose_engine
+from .preparation import choose_engine
 from .scenario import Scenario, load_scenario
 from .scene import Scene, build_scene
 from .simulation import Simulation

@@ -9,7 +9,6 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
-
 #: Face and edge colours of species 0, 1, …: the first is the one-species bed's.
 SPECIES_COLORS = (("#c9742c", "#5a2e0c"), ("#3b7dd8", "#163a6b"), ("#4caf50", "#1b5e20"), ("#9c27b0", "#4a148c"),
                   ("#9e9e9e", "#424242"))

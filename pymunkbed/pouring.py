@@ -19,11 +19,12 @@ from __future__ import annotations
 
 import math
 import os
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
-from . import __version__
+from . import __version__, placement
 from .forces import Gravity
 from .operations import Operation
 from .packing import random_positions_mixed
@@ -58,6 +59,7 @@ class Settled(Operation):
         return self.calm >= SETTLED_CHECKS
 
 
+@partial(placement.register, "poured")
 def poured_positions(scenario: Scenario, radius: np.ndarray, mass: np.ndarray, species, seed: int) -> np.ndarray:
     """The settled bed's positions (N, 2) in m, from the cache or poured now."""
     path = cache_dir() / f"{scenario.digest()}-{seed}-{__version__}.npy"
@@ -79,7 +81,7 @@ def poured_positions(scenario: Scenario, radius: np.ndarray, mass: np.ndarray, s
 
 
 def _pour(scenario: Scenario, radius, mass, species, seed: int) -> np.ndarray:
-    from .runner import choose_engine, stability_check  # the runner builds on scenes: import late
+    from .preparation import choose_engine, stability_check  # preparation builds on scenes: import late
     from .scene import Scene, contact_damping
     from .simulation import Simulation
 

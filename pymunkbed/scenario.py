@@ -21,10 +21,11 @@ from typing import Any
 
 import numpy as np
 
+from . import placement
 from .errors import Bounds, ScenarioError, ScenarioWarning
 from .species import Species, check_diameter
 
-PACKINGS = ("lattice", "random", "explicit", "poured")
+PACKINGS = placement.available()  # [particles] packing: every registered placement
 STOPS = ("t_end", "steady")  # [run] stop: at t_end (the paper's protocol), or once the bed is steady
 
 # Keys added after the first release, at the default that leaves every result as it

@@ -10,10 +10,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import contact
+from . import contact, placement
 from .drag import BedDrag
 from .forces import Buoyancy, Gravity, StokesDrag, sphere_volume
-from .packing import lattice_positions, random_positions, random_positions_mixed
+from .packing import lattice_positions
 from .scenario import Fluid, Scenario, ScenarioError
 from .species import draw_all
 
@@ -171,7 +171,6 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     fl = scenario.fluid(fluid)
     v_f = scenario.default_velocity if velocity is None else float(velocity)
     seed = p.seed if seed is None else seed
-    n = p.count
     diameter, index = draw_all(p.species, p.seed, box.width, box.height)
     radius = diameter / 2
     volume = sphere_volume(diameter)
@@ -179,19 +178,7 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     mass = (densities[index] if p.mixed else p.density) * volume
     where = "[particles] count" if not p.mixed else f"[species.{p.species[-1].name}] count"
     try:
-        if p.packing == "lattice":
-            # Species of one size fill the lattice in the order listed, the first on the floor.
-            positions = lattice_positions(n, box.width, box.height, float(diameter[0]))
-        elif p.packing == "explicit":
-            positions = np.array(p.positions, dtype=float).reshape(n, 2)
-        elif p.packing == "poured":
-            from .pouring import poured_positions  # runs an engine: imported only when asked for
-
-            positions = poured_positions(scenario, radius, mass, index, seed)
-        elif np.all(diameter == diameter[0]):
-            positions = random_positions(n, box.width, box.height, float(diameter[0]), seed)
-        else:
-            positions = random_positions_mixed(radius, box.width, box.height, seed)
+        positions = placement.place(p.packing, scenario, radius, mass, index, seed)
     except ScenarioError:
         raise
     except ValueError as err:

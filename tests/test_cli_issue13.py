@@ -3,11 +3,9 @@ demanding new user found (one test each)."""
 
 import importlib.abc
 import json
-import os
 import sys
 import warnings
 
-import numpy as np
 import pytest
 from click.testing import CliRunner
 

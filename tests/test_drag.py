@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pymunkbed import build_scene, load_scenario
-from pymunkbed import drag
+from pymunkbed import build_scene, drag, load_scenario
 
 MU, RHO, D = 1.0016e-3, 1000.0, 1e-4
 

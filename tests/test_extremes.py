@@ -10,6 +10,7 @@ from click.testing import CliRunner
 
 from pymunkbed import ScenarioError, load_scenario, run
 from pymunkbed.cli import main
+
 # spring-dashpot is a core engine (numba is a core dependency): a broken import fails here,
 # it is not skipped.
 from pymunkbed.engines.spring_dashpot import SpringDashpotEngine  # noqa: F401

@@ -17,8 +17,18 @@ import pytest
 from click.testing import CliRunner
 
 from pymunkbed import build_scene, engines, load_scenario, run, stability
-from pymunkbed.cases import (Method, bed_height, floor_bounce, floor_scene, pair_bounce, pair_scene, place,
-                             rise_curve, rise_scene, stokes_rise_exact)
+from pymunkbed.cases import (
+    Method,
+    bed_height,
+    floor_bounce,
+    floor_scene,
+    pair_bounce,
+    pair_scene,
+    place,
+    rise_curve,
+    rise_scene,
+    stokes_rise_exact,
+)
 from pymunkbed.cli import main
 from pymunkbed.engines import lammps_engine
 from pymunkbed.scenario import ScenarioError

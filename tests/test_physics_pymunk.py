@@ -5,8 +5,7 @@ import math
 import numpy as np
 import pytest
 
-from pymunkbed import build_scene, load_scenario, run
-from pymunkbed import contact
+from pymunkbed import build_scene, contact, load_scenario, run
 from pymunkbed.engines import make_engine
 from pymunkbed.scene import packed_mean_height
 

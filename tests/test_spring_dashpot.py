@@ -8,8 +8,13 @@ import pytest
 
 from pymunkbed import build_scene, contact, load_scenario, run
 from pymunkbed.engines import make_engine
-from pymunkbed.engines.spring_dashpot import (SpringDashpotEngine, cell_work, contact_forces,
-                                              contact_forces_reference, overlapping_pairs)
+from pymunkbed.engines.spring_dashpot import (
+    SpringDashpotEngine,
+    cell_work,
+    contact_forces,
+    contact_forces_reference,
+    overlapping_pairs,
+)
 from pymunkbed.validate import floor_bounce, one_particle, pair_bounce, place, stokes_rise_exact
 
 INTEGRATORS = ("euler", "semi-implicit-euler", "velocity-verlet")

@@ -9,10 +9,9 @@ from click.testing import CliRunner
 
 from pymunkbed import ScenarioError, build_scene, contact, load_scenario, run
 from pymunkbed.cli import main
-from pymunkbed.runner import StabilityWarning
 from pymunkbed.engines.spring_dashpot import step_matrix
-from pymunkbed.stability import (auto_substeps, check, discrete_restitution, largest_safe_dt, max_speed,
-                                 time_scales)
+from pymunkbed.runner import StabilityWarning
+from pymunkbed.stability import auto_substeps, check, discrete_restitution, largest_safe_dt, max_speed, time_scales
 
 M = 2000 * math.pi * 0.01**3 / 6  # kg, the paper's particle
 E09_ZETA = -math.log(0.9) / math.sqrt(math.pi**2 + math.log(0.9) ** 2)

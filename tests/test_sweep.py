@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pymunkbed import load_scenario, sweep as sweep_module
+from pymunkbed import load_scenario
+from pymunkbed import sweep as sweep_module
 from pymunkbed.cli import main
 from pymunkbed.drag import wen_yu_u_mf
 from pymunkbed.sweep import bracket, ergun_fit, parse_velocities, point_key, pressure_fit, pressure_u_mf

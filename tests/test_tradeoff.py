@@ -14,8 +14,17 @@ from pymunkbed import engines
 from pymunkbed.cli import main
 from pymunkbed.engines.spring_dashpot import SpringDashpotEngine
 from pymunkbed.scenario import load_scenario
-from pymunkbed.tradeoff import (COLUMNS, OBSERVABLES, QUICK, Setting, bounce_restitution, floor_scene, grid, pair_scene,
-                                pareto_front)
+from pymunkbed.tradeoff import (
+    COLUMNS,
+    OBSERVABLES,
+    QUICK,
+    Setting,
+    bounce_restitution,
+    floor_scene,
+    grid,
+    pair_scene,
+    pareto_front,
+)
 
 
 @pytest.fixture(scope="module")

@@ -9,8 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from pymunkbed import load_scenario, run
-from pymunkbed import trajectory
+from pymunkbed import load_scenario, run, trajectory
 from pymunkbed.cli import main
 
 

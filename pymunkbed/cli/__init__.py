@@ -7,13 +7,13 @@ import sys
 import click
 
 from .. import __version__
-from .bench import bench_command
-from .run import run_command
-from .validate import validate_command
-from .sweep import sweep_command
 from .animate import animate_command
+from .bench import bench_command
 from .check import check_command
+from .run import run_command
+from .sweep import sweep_command
 from .tradeoff import tradeoff_command
+from .validate import validate_command
 
 
 class _OneLineErrors(click.Group):

@@ -7,8 +7,20 @@ import sys
 import click
 
 from ..animate import animate
-from .options import (BadInput, bad_input, dt_option, engine_option, load, max_steps_option, progress_bar,
-                      scenario_argument, set_option, t_end_option, until_option, velocity_option)
+from .options import (
+    BadInput,
+    bad_input,
+    dt_option,
+    engine_option,
+    load,
+    max_steps_option,
+    progress_bar,
+    scenario_argument,
+    set_option,
+    t_end_option,
+    until_option,
+    velocity_option,
+)
 from .run import substeps_option, unsafe_option
 
 

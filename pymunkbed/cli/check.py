@@ -7,10 +7,22 @@ import sys
 
 import click
 
-from ..runner import cost_line, estimate, fluid_line, prepare
+from ..preparation import estimate, prepare
 from ..stability import binding, largest_safe_dt
-from .options import (bad_input, dt_option, engine_flags, engine_option, load, max_steps_option, own_options,
-                      scenario_argument, set_option, t_end_option, velocity_option)
+from .lines import cost_line, fluid_line
+from .options import (
+    bad_input,
+    dt_option,
+    engine_flags,
+    engine_option,
+    load,
+    max_steps_option,
+    own_options,
+    scenario_argument,
+    set_option,
+    t_end_option,
+    velocity_option,
+)
 from .run import substeps_option
 
 

@@ -13,7 +13,7 @@ from contextlib import contextmanager
 import click
 
 from .. import engines
-from ..runner import MAX_STEPS
+from ..preparation import MAX_STEPS
 from ..scenario import STOPS, ScenarioError, ScenarioWarning, load_scenario
 
 #: Seconds between progress lines when stderr is not a terminal (a pipe, a log file).

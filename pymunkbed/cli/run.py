@@ -10,11 +10,30 @@ from click.core import ParameterSource
 
 from .. import trajectory
 from ..checkpoint import CHECKPOINT
-from ..runner import cost_line, estimate, one_line, prepare, resume, run_prepared
+from ..preparation import estimate, prepare
+from ..runner import resume, run_prepared
 from ..trajectory import EXTXYZ, HDF5, XDMF
-from .options import (BadInput, bad_input, checkpoint_option, dt_option, dump_option, engine_flags, engine_option,
-                      load, max_steps_option, own_options, progress_bar, scenario_argument, seed_option, set_option,
-                      shown, t_end_option, until_option, velocity_option)
+from .lines import cost_line, one_line
+from .options import (
+    BadInput,
+    bad_input,
+    checkpoint_option,
+    dt_option,
+    dump_option,
+    engine_flags,
+    engine_option,
+    load,
+    max_steps_option,
+    own_options,
+    progress_bar,
+    scenario_argument,
+    seed_option,
+    set_option,
+    shown,
+    t_end_option,
+    until_option,
+    velocity_option,
+)
 
 
 def _substeps(ctx, param, value):

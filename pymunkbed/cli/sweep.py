@@ -7,9 +7,22 @@ import sys
 import click
 
 from ..sweep import SchedulerError, comparison_text, parse_velocities, sweep, table
-from .options import (BadInput, bad_input, checkpoint_option, dt_option, dump_option, engine_option, load,
-                      max_steps_option, progress_bar, scenario_argument, set_option, shown, t_end_option,
-                      until_option)
+from .options import (
+    BadInput,
+    bad_input,
+    checkpoint_option,
+    dt_option,
+    dump_option,
+    engine_option,
+    load,
+    max_steps_option,
+    progress_bar,
+    scenario_argument,
+    set_option,
+    shown,
+    t_end_option,
+    until_option,
+)
 from .run import substeps_option, unsafe_option
 
 

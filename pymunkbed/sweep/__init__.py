@@ -33,9 +33,22 @@ printed table), :mod:`.run` (the driver) and :mod:`.figures` (matplotlib).
 """
 
 from ..drag import archimedes_number, wen_yu_u_mf  # one implementation, in drag.py
-from .analysis import (OFF_LINE, PAPER, PLATEAU_BAND, REFINE_MAX_ROUNDS, REFINE_TOLERANCE, RISING_FRACTION,
-                       PressureFit, bracket, criterion_text, ergun_fit, fluidized_threshold, parse_velocities,
-                       pressure_fit, pressure_u_mf)
+from .analysis import (
+                       OFF_LINE,
+                       PAPER,
+                       PLATEAU_BAND,
+                       REFINE_MAX_ROUNDS,
+                       REFINE_TOLERANCE,
+                       RISING_FRACTION,
+                       PressureFit,
+                       bracket,
+                       criterion_text,
+                       ergun_fit,
+                       fluidized_threshold,
+                       parse_velocities,
+                       pressure_fit,
+                       pressure_u_mf,
+)
 from .points import point_key, run_point
 from .pools import DASK_EXTRA, SchedulerError
 from .report import CSV_COLUMNS, SweepResult, comparison_text, load_sweep, table, u_mf_line

@@ -14,12 +14,21 @@ from typing import Callable
 
 from .. import __version__
 from ..drag import archimedes_number, wen_yu_u_mf
+from ..preparation import MAX_STEPS, StabilityWarning, choose_engine, prepare
 from ..results import write_atomic, write_json
-from ..runner import MAX_STEPS, StabilityWarning, choose_engine, prepare
 from ..scenario import Scenario, ScenarioError
 from ..scene import packed_bed_mean_height
-from .analysis import (OFF_LINE, PAPER, PLATEAU_BAND, REFINE_TOLERANCE, RISING_FRACTION, bracket, criterion_text,
-                       fluidized_threshold, pressure_fit)
+from .analysis import (
+    OFF_LINE,
+    PAPER,
+    PLATEAU_BAND,
+    REFINE_TOLERANCE,
+    RISING_FRACTION,
+    bracket,
+    criterion_text,
+    fluidized_threshold,
+    pressure_fit,
+)
 from .points import _Job, point_key
 
 CSV_COLUMNS = ("fluid_velocity", "mean_height", "max_height", "pressure_drop", "fluidized",

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__, engines, trajectory
-from ..runner import MAX_STEPS
+from ..preparation import MAX_STEPS
 from ..scenario import Scenario, ScenarioError
 from .analysis import REFINE_MAX_ROUNDS
 from .points import _Job, _write_point
@@ -182,7 +182,7 @@ def _spare_threads(engine: str, pool, busy: int, scenario) -> tuple:
     cores), for an engine that has a ``threads`` option; 1 on a Dask cluster, whose
     workers already run a point per thread; none where the scenario sets its own
     count. Results do not depend on it, so it is not part of a point's key."""
-    if "threads" not in {o.key for o in engines.get(engine).options}:
+    if not engines.get(engine).can(engines.THREADS):
         return ()
     if scenario.engine_options(engine).get("threads", 0):  # the scene's own count, not "auto" (0)
         return ()

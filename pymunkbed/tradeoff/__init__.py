@@ -54,11 +54,26 @@ from typing import Callable
 from ..cases import BOUNCE_GAP, floor_scene, pair_scene
 from ..scenario import Scenario, load_scenario
 from ..scene import build_scene
-from .analysis import (NEAR_TIE, cheapest, errors, near_ties, pareto_front, reference_setting, references,
-                       rows as make_rows)
+from .analysis import NEAR_TIE, cheapest, errors, near_ties, pareto_front, reference_setting, references
+from .analysis import rows as make_rows
 from .figure import ERROR_FLOOR, choice, markdown, notes, table, tradeoff_figure, write
-from .measure import (FULL, OBSERVABLES, QUICK, RISE_FLOW, RISE_SAMPLES, Plan, Setting, bed_fluid,
-                      bounce_restitution, columns, grid, measure, method_label, option_keys, warm_up)
+from .measure import (
+    FULL,
+    OBSERVABLES,
+    QUICK,
+    RISE_FLOW,
+    RISE_SAMPLES,
+    Plan,
+    Setting,
+    bed_fluid,
+    bounce_restitution,
+    columns,
+    grid,
+    measure,
+    method_label,
+    option_keys,
+    warm_up,
+)
 
 
 def tradeoff(scenario: Scenario | str | Path | None = None, quick: bool = False, tolerance: float = 0.02,

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..cases import stokes_rise_exact
 from ..scenario import Scenario
-from .measure import OBSERVABLES, Plan, Setting, bed_fluid, flow_rise_scene, floor_scene, option_keys, pair_scene
+from .measure import OBSERVABLES, Plan, Setting, bed_fluid, floor_scene, flow_rise_scene, option_keys, pair_scene
 
 NEAR_TIE = 0.10  # wall times closer than this (relative) are within a shared machine's timing noise
 

@@ -10,8 +10,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import engines, stability
-from ..cases import (BOUNCE_GAP, Clock, Method, bed_height, bed_scene, floor_bounce, floor_scene,
-                     minimum_fluidization, one_particle, pair_bounce, pair_scene, rise_curve, rise_scene)
+from ..cases import (
+    BOUNCE_GAP,
+    Clock,
+    Method,
+    bed_height,
+    bed_scene,
+    floor_bounce,
+    floor_scene,
+    minimum_fluidization,
+    one_particle,
+    pair_bounce,
+    pair_scene,
+    rise_curve,
+    rise_scene,
+)
 from ..scenario import Scenario
 from ..scene import Scene, build_scene
 from ..simulation import Simulation

@@ -18,13 +18,35 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
-from ..cases import (FLUIDIZED_RISE, bisect_fluidization, floor_bounce, minimum_fluidization, one_particle,
-                     pair_bounce, place, stokes_rise_exact)
+from ..cases import (
+    FLUIDIZED_RISE,
+    bisect_fluidization,
+    floor_bounce,
+    minimum_fluidization,
+    one_particle,
+    pair_bounce,
+    place,
+    stokes_rise_exact,
+)
 from ..results import jsonable, write_atomic, write_json
-from .checks import (BED_LAWS, EULER_TABLE, TOLERANCES, case_bed_drag, case_bed_height, case_euler,
-                     case_expansion, case_floor_bounce, case_pair, case_resting_overlap, case_stokes_rise,
-                     case_u_mf, euler_gain, fluidization_curve, record)
 from . import fluid, species
+from .checks import (
+    BED_LAWS,
+    EULER_TABLE,
+    TOLERANCES,
+    case_bed_drag,
+    case_bed_height,
+    case_euler,
+    case_expansion,
+    case_floor_bounce,
+    case_pair,
+    case_resting_overlap,
+    case_stokes_rise,
+    case_u_mf,
+    euler_gain,
+    fluidization_curve,
+    record,
+)
 from .figures import bed_figure, figure, markdown
 
 

@@ -20,8 +20,18 @@ import tempfile
 import numpy as np
 
 from .. import engines
-from ..cases import (Method, floor_bounces, pair_bounce, poured_voidage, rolling_curve, rolling_scene,
-                     rolling_start, species_floor_scene, two_species, unequal_pair_scene)
+from ..cases import (
+    Method,
+    floor_bounces,
+    pair_bounce,
+    poured_voidage,
+    rolling_curve,
+    rolling_scene,
+    rolling_start,
+    species_floor_scene,
+    two_species,
+    unequal_pair_scene,
+)
 from ..drag import wen_yu_u_mf
 from ..runner import run
 from ..scenario import load_scenario

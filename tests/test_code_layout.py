@@ -1,0 +1,36 @@
+"""The code's own rules, run with the suite so that CI fails on a break: the
+layers contract (import-linter, pyproject.toml's [tool.importlinter]: no import
+cycles, no layer importing one above it) and ruff's lint (pyproject.toml's
+[tool.ruff])."""
+
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _tool(name: str) -> str:
+    # The venv's own, beside this Python, before any on PATH.
+    here = Path(sys.executable).parent / name
+    found = str(here) if here.exists() else shutil.which(name)
+    if found is None:
+        pytest.fail(f"{name} is not installed: pip install '.[test]'")
+    return found
+
+
+def _run(*cmd: str) -> subprocess.CompletedProcess:
+    return subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
+
+
+def test_layers_contract_is_kept():
+    p = _run(_tool("lint-imports"), "--no-cache")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
+
+
+def test_ruff_lint_is_clean():
+    p = _run(_tool("ruff"), "check", "--no-cache", "pymunkbed", "tests", "benchmarks")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]

@@ -248,6 +248,7 @@ def test_an_engine_without_state_refuses_checkpoints_at_once(tmp_path):
 
     class Stateless(SpringDashpotEngine):
         section = "stateless"
+        capabilities = SpringDashpotEngine.capabilities - {engines.CHECKPOINT}
         state, restore = Engine.state, Engine.restore
 
     engines.register("stateless", Stateless)

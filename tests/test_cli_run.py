@@ -5,14 +5,13 @@ import json
 import os
 
 import pytest
-
 from click.testing import CliRunner
 
 from pymunkbed.cli import main
 
 SUMMARY_KEYS = {"scenario", "engine", "fluid", "fluid_velocity", "dt", "t_end", "steps", "seed", "n_particles",
                 "n_in_box", "mean_height", "max_height", "max_overlap", "wall_time_s", "pymunkbed_version",
-                "pymunk_version"}
+                "engine_info"}
 
 
 def test_run_writes_summary_timeseries_snapshot(tmp_path):

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from importlib import import_module, metadata
 
-from .base import Engine, Option
+from .base import CAPABILITIES, CHECKPOINT, EXPLICIT_EULER, FRICTION, FUSED_DRAG, SPECIES, THREADS, Engine, Option
 
 ENTRY_POINT_GROUP = "pymunkbed.engines"
 DEFAULT = "pymunk"  # a scenario's [run] engine when it names none: the paper's scene on Chipmunk
@@ -116,4 +116,5 @@ def sections() -> dict[str, type[Engine]]:
 
 
 __all__ = ["Engine", "Option", "DEFAULT", "EngineUnavailable", "register", "unregister", "available", "unavailable",
-           "get", "make_engine", "sections", "ENTRY_POINT_GROUP"]
+           "get", "make_engine", "sections", "ENTRY_POINT_GROUP", "CAPABILITIES", "CHECKPOINT", "EXPLICIT_EULER", "FRICTION",
+           "FUSED_DRAG", "SPECIES", "THREADS"]

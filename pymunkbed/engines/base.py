@@ -36,11 +36,18 @@ A built engine has:
   MPI every rank must take the same steps.
 - ``state() -> dict`` and ``restore(state)``: everything needed to continue a run
   from where it is (a checkpoint), as a dict of numpy arrays, and back.
+
+``advance``, ``positions`` and ``velocities`` are abstract: an engine without one
+cannot be built. What an engine can do beyond them it declares in
+``capabilities`` (:data:`CHECKPOINT`, :data:`SPECIES`, :data:`FRICTION`,
+:data:`THREADS`, :data:`FUSED_DRAG`, :data:`EXPLICIT_EULER`), and the rest of
+pymunkbed asks :meth:`Engine.can` instead of guessing from its methods or options.
 """
 
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 from typing import Any, Callable, ClassVar
 
@@ -117,19 +124,50 @@ class Limits:
         return dict(self.notes).get(name, "")
 
 
-class Engine:
-    """Base class of the engines. Subclasses set ``name``, ``section`` and
-    ``options`` and implement the stepping interface (see the module notes)."""
+#: Capabilities an engine declares (``Engine.capabilities``):
+#: ``state()``/``restore()``, so runs checkpoint and resume;
+CHECKPOINT = "checkpoint"
+#: beds of several species (unequal sizes and masses);
+SPECIES = "species"
+#: Coulomb friction at contacts ([contact] friction > 0), with spin;
+FRICTION = "friction"
+#: a ``threads`` option, whose results do not depend on it;
+THREADS = "threads"
+#: the scene's bed-drag refresh taken into its own loop (``fuse``);
+FUSED_DRAG = "fused-drag"
+#: the paper's explicit Euler among its integrators (:meth:`Engine.integrator_options`).
+EXPLICIT_EULER = "explicit-euler"
+CAPABILITIES = (CHECKPOINT, SPECIES, FRICTION, THREADS, FUSED_DRAG, EXPLICIT_EULER)
+
+
+class Engine(ABC):
+    """Base class of the engines. Subclasses set ``name``, ``section``, ``options``
+    and ``capabilities``, and implement the stepping interface (see the module notes)."""
 
     name: ClassVar[str] = ""
     section: ClassVar[str] = ""
     options: ClassVar[tuple[Option, ...]] = ()
+    #: What this engine can do beyond stepping a frictionless bed of one species (:data:`CAPABILITIES`).
+    capabilities: ClassVar[frozenset[str]] = frozenset()
     #: Whether the section's defaults enter every scenario's digest (False: only where a
     #: scenario file sets the section). An engine added later says False, so that adding it
     #: changes no existing scenario's digest, nor the summaries that record it.
     digest_defaults: ClassVar[bool] = True
 
     # --- declared before a run -------------------------------------------------
+
+    @classmethod
+    def can(cls, capability: str) -> bool:
+        """Whether this engine declares ``capability`` (one of :data:`CAPABILITIES`)."""
+        if capability not in CAPABILITIES:
+            raise ValueError(f"unknown engine capability {capability!r} (known: {', '.join(CAPABILITIES)})")
+        return capability in cls.capabilities
+
+    @classmethod
+    def integrator_options(cls, integrator: str) -> dict | None:
+        """The options that select ``integrator`` (e.g. ``"euler"``) on this engine, or
+        None where it has no such integrator (the default: no choice of integrator)."""
+        return None
 
     @classmethod
     def option_defaults(cls) -> dict:
@@ -203,6 +241,18 @@ class Engine:
     steps_taken: int = 0
     writes_output: bool = True
     ranks: int = 1
+
+    @abstractmethod
+    def advance(self, steps: int) -> str | None:
+        """Take ``steps`` steps of dt; None, or why the run must stop (see the module notes)."""
+
+    @abstractmethod
+    def positions(self) -> np.ndarray:
+        """Centres (N, 2), m, in particle order."""
+
+    @abstractmethod
+    def velocities(self) -> np.ndarray:
+        """Velocities (N, 2), m/s, in particle order."""
 
     def fuse(self, operation) -> bool:
         """Run ``operation`` inside this engine's own loop; False: it cannot."""

@@ -48,8 +48,8 @@ import numpy as np
 from numba import njit
 
 from .. import contact
-from ..forces import constant_force
 from ..errors import ScenarioError
+from ..forces import constant_force
 from . import register
 from .base import Engine, Limits, Option, contact_dt
 

@@ -33,10 +33,11 @@ import pymunk
 import pymunk.batch as batch
 
 from .. import contact
-from ..forces import constant_force, exact_drag_velocity
 from ..errors import Bounds
+from ..forces import constant_force, exact_drag_velocity
+from ..operations import DragRefresh
 from . import register
-from .base import Engine, Limits, Option
+from .base import CHECKPOINT, FRICTION, FUSED_DRAG, SPECIES, Engine, Limits, Option
 
 _IDS = batch.BodyFields.BODY_ID
 _GET = batch.BodyFields.POSITION | batch.BodyFields.VELOCITY  # the order is fixed: no ids per step
@@ -67,6 +68,7 @@ class PymunkEngine(Engine):
     """
 
     section = "pymunk"
+    capabilities = frozenset({CHECKPOINT, SPECIES, FRICTION, FUSED_DRAG})
     options = (
         Option("iterations", "posint", 10, "Chipmunk solver iterations per step",
                bounds=Bounds(1, 100, refuse_hi=10_000, why="a step costs an iteration over every contact, and "
@@ -240,7 +242,7 @@ class PymunkEngine(Engine):
 
     def fuse(self, operation) -> bool:
         """The scene's own drag refresh runs every step inside :meth:`advance`."""
-        return getattr(operation, "drag", None) is self.scene.drag and self._bed is not None
+        return isinstance(operation, DragRefresh) and operation.drag is self.scene.drag and self._bed is not None
 
     def _bed_force(self, pos, vel):
         """The force that moves v exactly as F_const + K (u_t − v) would over dt."""

@@ -44,10 +44,11 @@ from numba import njit, prange
 
 from .. import contact
 from ..drag import _bed_coefficients_into
-from ..forces import constant_force
 from ..errors import Bounds
+from ..forces import constant_force
+from ..operations import DragRefresh
 from . import register
-from .base import Engine, Limits, Option, contact_dt
+from .base import CHECKPOINT, EXPLICIT_EULER, FRICTION, FUSED_DRAG, SPECIES, THREADS, Engine, Limits, Option, contact_dt
 
 INTEGRATOR_CODES = {"euler": 0, "semi-implicit-euler": 1, "velocity-verlet": 2}
 TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n
@@ -925,6 +926,7 @@ class SpringDashpotEngine(Engine):
     """
 
     section = "spring_dashpot"
+    capabilities = frozenset({CHECKPOINT, SPECIES, FRICTION, THREADS, FUSED_DRAG, EXPLICIT_EULER})
     options = (
         Option("dt", "dt_or_auto", "auto", "time step, s, or \"auto\": t_c / steps_per_contact", init=False),
         Option("integrator", INTEGRATORS, DEFAULT_INTEGRATOR,
@@ -935,6 +937,10 @@ class SpringDashpotEngine(Engine):
                f"{PARALLEL_FROM} particles, else 1); results do not depend on it", flag="--threads",
                added_later=True),
     )
+
+    @classmethod
+    def integrator_options(cls, integrator: str) -> dict | None:
+        return {"integrator": integrator} if integrator in INTEGRATORS else None
 
     @classmethod
     def default_dt(cls, scene, options: dict, run_dt: float, t_end: float | None = None) -> tuple[float, str]:
@@ -1031,7 +1037,7 @@ class SpringDashpotEngine(Engine):
 
     def fuse(self, operation) -> bool:
         """The scene's own bed-drag refresh runs inside the compiled kernel."""
-        return getattr(operation, "drag", None) is self.scene.drag and self._bed is not None
+        return isinstance(operation, DragRefresh) and operation.drag is self.scene.drag and self._bed is not None
 
     def _refresh_contact(self) -> None:
         if self._full is not None:

@@ -52,7 +52,6 @@ from ..results import jsonable, write_atomic, write_json
 from ..runner import prepare, run
 from ..scenario import Scenario, ScenarioWarning, load_scenario
 
-ENGINE = "spring-dashpot"
 #: The bed statistics, each over the run's second half: (row key, timeseries column, "mean" or "std").
 STATS = (("mean_height_mean", "mean_height", "mean"), ("mean_height_std", "mean_height", "std"),
          ("pressure_drop_mean", "pressure_drop", "mean"), ("pressure_drop_std", "pressure_drop", "std"),
@@ -142,14 +141,14 @@ def setting_scenario(base: Scenario, s: FluidSetting, every: int | None = None) 
     return base.with_overrides("flow.coupling=darcy", *extra)
 
 
-def _one_thread() -> dict:
-    """One thread, where the engine has the option: the CPU time is then the run's alone."""
-    return engines.get(ENGINE).declared({"threads": 1})
+def _one_thread(sc: Scenario) -> dict:
+    """One thread, where the scenario's engine has the option: the CPU time is then the run's alone."""
+    return engines.get(sc.engine).declared({"threads": 1})
 
 
 def default_every(sc: Scenario) -> int:
     """The coupling interval (engine steps) the run of ``sc`` would choose: n·dt ≤ τ_p/20."""
-    prep = prepare(sc, engine=ENGINE, unsafe=True, on_warning=lambda _: None, **_one_thread())
+    prep = prepare(sc, unsafe=True, on_warning=lambda _: None, **_one_thread(sc))
     return prep.scene.drag.default_every(prep.scene, prep.dt / prep.substeps)
 
 
@@ -174,7 +173,7 @@ def measure(base: Scenario, s: FluidSetting, default: int) -> dict:
     sc = setting_scenario(base, s, every)
     refusals: list[str] = []
     c0, w0 = time.process_time(), time.perf_counter()
-    res = run(sc, engine=ENGINE, unsafe=True, on_warning=refusals.append, **_one_thread())
+    res = run(sc, unsafe=True, on_warning=refusals.append, **_one_thread(sc))
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     grid = res.summary.get("fluid_grid", {})
     row = {"label": s.label, "model": "coupled" if s.coupled else "imposed",
@@ -392,14 +391,14 @@ def fluid_tradeoff(scenario: Scenario | str | Path | None = "bubbling", quick: b
     default = default_every(setting_scenario(base, FluidSetting("base", plan.base_cell)))
     # Compile numba's kernels (or load them) before anything is timed.
     for s in plan_settings[:2]:
-        run(setting_scenario(base, s), t_end=2 * base.sample_interval, engine=ENGINE, unsafe=True,
-            on_warning=lambda _: None, **_one_thread())
+        run(setting_scenario(base, s), t_end=2 * base.sample_interval, unsafe=True,
+            on_warning=lambda _: None, **_one_thread(base))
     c, f, n = plan.reference
     result = {
         "scenario": base.source, "quick": plan is QUICK, "plan": dict(plan.__dict__),
         "bed": {"particles": base.particles.count, "box_m": [base.box.width, base.box.height],
                 "diameter_m": base.particles.diameter, "velocity": base.default_velocity,
-                "u_mf": base.default_velocity / plan.gas_factor, "t_end": base.t_end, "engine": ENGINE},
+                "u_mf": base.default_velocity / plan.gas_factor, "t_end": base.t_end, "engine": base.engine},
         "default_every_steps": default,
         "reference": f"the finest setting: cell {c:g} d, every {f:g} x the default interval, {n} solves per coupling",
         "rows": [], "noise": {}, "verdict": "",

@@ -9,10 +9,24 @@ import math
 import numpy as np
 
 from .. import contact, engines
-from ..cases import (FLUIDIZED_RISE, U_MF_BRACKET, Method, bed_height, floor_bounce, floor_scene,
-                     minimum_fluidization, one_particle, pair_bounce, pair_scene, place, rise_curve, rise_scene,
-                     stokes_rise_exact)
-from ..runner import choose_engine, prepare, run, run_prepared
+from ..cases import (
+    FLUIDIZED_RISE,
+    U_MF_BRACKET,
+    Method,
+    bed_height,
+    floor_bounce,
+    floor_scene,
+    minimum_fluidization,
+    one_particle,
+    pair_bounce,
+    pair_scene,
+    place,
+    rise_curve,
+    rise_scene,
+    stokes_rise_exact,
+)
+from ..preparation import choose_engine, prepare
+from ..runner import run_prepared
 from ..scenario import load_scenario
 from ..scene import build_scene, packed_mean_height
 from ..simulation import Simulation
@@ -72,13 +86,15 @@ def resolving_engines(scene) -> list[str]:
     return [n for n in engines.available() if choose_engine(sc, scene, n).limits(scene).resolves_contacts]
 
 
-def euler_engines(scene) -> list[str]:
-    """The contact-resolving engines that offer explicit Euler as their "integrator"."""
-    def offers(name):
-        kinds = {o.key: o.kind for o in engines.get(name).options}
-        return isinstance(kinds.get("integrator"), tuple) and EULER in kinds["integrator"]
+def impulse_engines(scene) -> list[str]:
+    """The engines whose contacts are impulses, not resolved in time (pymunk's)."""
+    sc = load_scenario()
+    return [n for n in engines.available() if not choose_engine(sc, scene, n).limits(scene).resolves_contacts]
 
-    return [n for n in resolving_engines(scene) if offers(n)]
+
+def euler_engines(scene) -> list[str]:
+    """The contact-resolving engines that offer the paper's explicit Euler."""
+    return [n for n in resolving_engines(scene) if engines.get(n).can(engines.EXPLICIT_EULER)]
 
 
 # --- cases -----------------------------------------------------------------------------
@@ -196,7 +212,7 @@ def euler_gain(name: str, k: float, dt: float, integrator: str = EULER, e: float
     out = []
     for j in range(phases):
         scene = place(base, [[x, y + (j + 0.5) / phases * dt]], base.velocities)
-        out.append(floor_bounce(Method(name, dt, {"integrator": integrator}).build(sc, scene), r))
+        out.append(floor_bounce(Method(name, dt, engines.get(name).integrator_options(integrator)).build(sc, scene), r))
     return np.array(out)
 
 
@@ -211,7 +227,7 @@ def case_euler(quick: bool, sweep: dict) -> list[dict]:
     m = float(scene.mass[0])
     out = []
     for name in euler_engines(scene):
-        own = choose_engine(sc, scene, name).options["integrator"]
+        own = choose_engine(sc, scene, name).limits(scene).integrator
         for k in stiffnesses:
             for integrator in dict.fromkeys((EULER, own)):
                 sweep[(name, k, integrator)] = [(dt, euler_gain(name, k, dt, integrator)) for dt in dts]

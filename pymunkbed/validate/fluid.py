@@ -9,10 +9,11 @@ import numpy as np
 
 from .. import engines
 from ..drag import wen_yu_u_mf
+from ..fluid_grid import BUBBLE_VOIDAGE
 from ..runner import run
 from ..scenario import load_scenario
-from ..fluid_grid import BUBBLE_VOIDAGE
-from .checks import record
+from ..scene import build_scene
+from .checks import impulse_engines, record
 
 #: A narrower, shallower bubbling bed: 1200 discs of 1.545 mm in 0.045 × 0.3 m, sampled every 0.02 s.
 SMALL = ("particles.count=1200", "box.width=0.045", "box.height=0.3", "run.sample_interval=0.02")
@@ -49,7 +50,9 @@ def _late(res, skip: float = T_END / 2) -> dict:
 OPTIONS = {"threads": 1, "spatial_hash": 2.0}
 
 
-def _run(scenario, engine="spring-dashpot", t_end=T_END, **kw):
+def _run(scenario, engine=None, t_end=T_END, **kw):
+    """A run on ``engine`` (default: the scenario's own, bubbling.toml's [run] engine)."""
+    engine = engine or scenario.engine
     return run(scenario, engine=engine, t_end=t_end, snapshot=False, **kw, **engines.get(engine).declared(OPTIONS))
 
 
@@ -77,10 +80,10 @@ def case_contrast(quick: bool = False) -> list[dict]:
     sc = _scenario()
     gas = _late(_run(sc, fluid="gas", velocity=2 * _u_mf(sc, "gas")))
     liquid = _late(_run(sc, fluid="liquid", velocity=2 * _u_mf(sc, "liquid")))
-    return [record("fluid: gas bubbles at 2 u_mf", "spring-dashpot", gas["bubble_share"], BUBBLE_SHARE, 0,
+    return [record("fluid: gas bubbles at 2 u_mf", sc.engine, gas["bubble_share"], BUBBLE_SHARE, 0,
                    mode="absolute", passed=gas["bubble_share"] >= BUBBLE_SHARE,
                    note="share of the late samples with a bubble, at least 0.5"),
-            record("fluid: liquid homogeneous at 2 u_mf", "spring-dashpot", liquid["bubble_fraction"], HOMOGENEOUS,
+            record("fluid: liquid homogeneous at 2 u_mf", sc.engine, liquid["bubble_fraction"], HOMOGENEOUS,
                    0, mode="absolute", passed=liquid["bubble_fraction"] < HOMOGENEOUS,
                    note="time-averaged bubble fraction, below 1 %")]
 
@@ -119,22 +122,31 @@ def case_jet(quick: bool = False) -> list[dict]:
         share = spout_share(folder, width / 2)
     # Reported, not passed or failed: with no fluid inertia the jet spreads into the bed and
     # dilates a channel above it, but no spout of eps > 0.8 reaches the surface (README).
-    return [record("fluid: a jet opens a spout", "spring-dashpot", share, BUBBLE_SHARE, 0, mode="compare",
+    return [record("fluid: a jet opens a spout", sc.engine, share, BUBBLE_SHARE, 0, mode="compare",
                    note="share of the late samples with a channel eps > 0.8 from the floor to the surface above "
                         "the jet; the issue asks for a spout, and this Darcy model (no fluid inertia) makes none")]
 
 
 def case_engines(quick: bool = False) -> list[dict]:
-    """pymunk and spring-dashpot agree on the bubbling bed's time-averaged ΔP and surface."""
-    a, b = _whole("spring-dashpot", 4.0), _whole("pymunk", 4.0)
-    return [record(f"fluid: engines agree on {k}", "pymunk", b[k], a[k], AGREE, units=u,
-                   note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s, against spring-dashpot")
-            for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))]
+    """An impulse engine (pymunk) and the scenario's spring-dashpot agree on the
+    bubbling bed's time-averaged ΔP and surface: each engine whose contacts are not
+    resolved in time against the scenario's own, which resolves them."""
+    sc = load_scenario("bubbling")
+    ref = sc.engine
+    a = _whole(ref, 4.0)
+    out = []
+    for name in impulse_engines(build_scene(sc)):
+        b = _whole(name, 4.0)
+        out += [record(f"fluid: engines agree on {k}", name, b[k], a[k], AGREE, units=u,
+                       note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s, against {ref}")
+                for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))]
+    return out
 
 
 def case_grid(quick: bool = False) -> list[dict]:
     """Refining the grid from 4 d to 3 d moves the time-averaged ΔP and surface by < 5 %."""
-    coarse, fine = _whole("spring-dashpot", 4.0), _whole("spring-dashpot", 3.0)
-    return [record(f"fluid: grid 3 d against 4 d, {k}", "spring-dashpot", fine[k], coarse[k], AGREE, units=u,
+    ref = load_scenario("bubbling").engine
+    coarse, fine = _whole(ref, 4.0), _whole(ref, 3.0)
+    return [record(f"fluid: grid 3 d against 4 d, {k}", ref, fine[k], coarse[k], AGREE, units=u,
                    note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s")
             for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))]

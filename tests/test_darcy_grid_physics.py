@@ -27,8 +27,26 @@ import numpy as np
 import pytest
 
 from pymunkbed.drag import di_felice, gidaspow_beta, voidage_3d
-from pymunkbed.fluid_grid import (BUBBLE_DIAMETERS, BUBBLE_VOIDAGE, COUPLING_FRACTION, EPS_CAP, DarcyFluid,
-                                  FluidCoupling, Inlet)
+from pymunkbed.fluid_grid import BUBBLE_DIAMETERS, BUBBLE_VOIDAGE, COUPLING_FRACTION, EPS_CAP, DarcyFluid, Inlet
+
+try:  # the coupling beside the fluid, which holds the lagged slip …
+    from pymunkbed.fluid_grid import FluidCoupling
+except ImportError:  # … or in the fluid model's module, holding the slip itself (a refactoring under way)
+    from pymunkbed.fluids.darcy import DarcyCoupling as FluidCoupling
+
+
+def lagged(coupling):
+    """The slip a coupling left for the next one's β (the coupling's, or its fluid's)."""
+    return coupling.slip if hasattr(coupling, "slip") else coupling.fluid.slip
+
+
+def fields_at(fluid, pos, vel, slip):
+    """``fluid.state_fields`` with β from ``slip`` (an argument, or the fluid's own attribute)."""
+    try:
+        return fluid.state_fields(pos, vel, slip)
+    except TypeError:
+        fluid.slip = slip
+        return fluid.state_fields(pos, vel)
 
 AIR = (1.28, 1.7e-5)  # kg/m³, Pa·s
 D = 1e-3  # m
@@ -334,6 +352,16 @@ def test_the_bed_surface_is_where_the_voidage_crosses_the_midpoint():
     assert fl.bed_surface(eps) == pytest.approx(want, rel=1e-12)
 
 
+def test_the_bed_surface_follows_the_scenes_voidage_model():
+    fl = empty(voidage_model="hoomans")
+    packed = float(voidage_3d(np.array([math.pi / (2 * math.sqrt(3))]), "hoomans")[0])
+    level = 0.5 * (packed + 1)
+    assert packed != pytest.approx(float(voidage_3d(np.array([math.pi / (2 * math.sqrt(3))]))[0]), rel=1e-3)
+    eps = np.ones(fl.shape)
+    eps[:5] = packed
+    assert fl.bed_surface(eps) == pytest.approx(fl.y[4] + (level - packed) / (1.0 - packed) * fl.dy, rel=1e-12)
+
+
 def test_bubbles_are_dilute_regions_below_the_surface_at_least_two_diameters_across():
     fl = DarcyFluid("gidaspow", *AIR, np.full(1, 4e-3), Inlet("uniform", 0.1), (0.1, 0.2), 4e-3)
     eps = np.full(fl.shape, 0.4)
@@ -343,16 +371,21 @@ def test_bubbles_are_dilute_regions_below_the_surface_at_least_two_diameters_acr
     big = math.pi / 4 * (BUBBLE_DIAMETERS * 4e-3) ** 2  # 50 mm²: a disc of 2 d
     eps[5:8, 5:9] = 0.95  # 3 × 4 nodes: 192 mm²
     eps[15, 15] = BUBBLE_VOIDAGE + 0.01  # one node: 16 mm², under 2 d
-    eps[20, 10] = BUBBLE_VOIDAGE  # not above the threshold
+    eps[24:27, 2:6] = BUBBLE_VOIDAGE  # 3 × 4 nodes, but not above the threshold
     eps[20:22, 20:24] = 0.9  # 2 × 4 nodes: 128 mm²
+    eps[10, 15:18] = 0.9  # 3 nodes in a row: 48 mm², just under 2 d
+    eps[15:17, 20:22] = 0.9  # 2 × 2 nodes: 64 mm², just over
     count, fraction, labels = fl.bubbles(eps, surface)
-    assert count == 2
-    area = fl.control[5:8, 5:9].sum() + fl.control[20:22, 20:24].sum()
+    assert count == 3
+    area = fl.control[5:8, 5:9].sum() + fl.control[20:22, 20:24].sum() + fl.control[15:17, 20:22].sum()
     assert area > 2 * big
     assert fraction == pytest.approx(area / (0.1 * surface), rel=1e-12)
+    assert labels[10, 16] == 0 and labels[25, 3] == 0
     assert labels[15, 15] == 0 and labels[6, 6] > 0 and labels[21, 21] > 0 and labels[6, 6] != labels[21, 21]
     # A dilute region above the surface is freeboard, not a bubble.
     assert fl.bubbles(eps, fl.y[4])[:2] == (0, 0.0)
+    # Strictly below: a bubble whose lowest row is the surface's is above it.
+    assert fl.bubbles(eps, fl.y[5])[:2] == (0, 0.0)
     assert fl.bubbles(eps, 0.0)[:2] == (0, 0.0)
 
 
@@ -391,9 +424,10 @@ def test_the_coupling_interval_is_the_most_steps_within_a_twentieth_of_tau(tau, 
     assert fl.default_every(_Scene(tau), dt) == n
     if tau is not None and math.isfinite(tau) and n > 1:
         assert n * dt <= tau / COUPLING_FRACTION * (1 + 1e-12) and (n + 1) * dt > tau / COUPLING_FRACTION
-    c = fl.coupling(_Scene(tau), dt)
-    assert isinstance(c, FluidCoupling) and c.fluid is fl and c.every == n
-    assert empty(every=7).coupling(_Scene(tau), dt).every == 7
+    if hasattr(fl, "coupling"):  # the fluid makes its coupling operation (before the fluid models)
+        c = fl.coupling(_Scene(tau), dt)
+        assert isinstance(c, FluidCoupling) and c.fluid is fl and c.every == n
+        assert empty(every=7).coupling(_Scene(tau), dt).every == 7
 
 
 class _Engine:
@@ -417,7 +451,7 @@ class _Sim:
 
 
 def test_a_coupling_converges_first_then_solves_lagged_and_counts_its_work():
-    fluid, pos = bed(u=0.3, iterations=2)
+    fluid, pos = bed(u=0.3, iterations=3)
     c = FluidCoupling(fluid, 0)
     assert c.every == 1  # at least every step
     first_state = c.state()
@@ -428,26 +462,33 @@ def test_a_coupling_converges_first_then_solves_lagged_and_counts_its_work():
     k, u = sim.engine.drag
     k0, u0 = fluid.exchange(fluid.deposit(pos, np.zeros_like(pos)), c.last)
     assert k == pytest.approx(k0) and u == pytest.approx(u0)
-    assert fluid.slip is c.last.slip
+    assert lagged(c) is c.last.slip
+    assert c.last.solves > fluid.iterations  # the first coupling converged
     first = c.solves
+    c.seconds = 100.0  # as if restored: the work adds up
+    sim.engine.pos = pos * [1.0, 1.2]  # the bed has expanded since
     c.apply(sim)
-    assert c.couplings == 2 and c.solves == first + 2  # the fluid's two solves per coupling
+    assert c.couplings == 2 and c.solves == first + 3  # then the fluid's three solves per coupling
+    assert 100.0 < c.seconds < 200.0
     state = c.state()
-    assert np.array_equal(state["slip"], fluid.slip) and state["slip"] is not fluid.slip
+    assert np.array_equal(state["slip"], lagged(c)) and state["slip"] is not lagged(c)
     assert (int(state["couplings"]), int(state["solves"])) == (2, c.solves)
     # Restored into a fresh coupling, the work so far and the lagged slip come back.
-    fresh_fluid, _ = bed(u=0.3, iterations=2)
+    fresh_fluid, _ = bed(u=0.3, iterations=3)
     other = FluidCoupling(fresh_fluid, 1)
     other.restore(state)
     assert (other.couplings, other.solves, other.seconds) == (2, c.solves, pytest.approx(c.seconds))
-    assert np.array_equal(fresh_fluid.slip, fluid.slip)
-    # A state without a slip leaves the fluid's as it is, and one without counts leaves the counts.
+    assert np.array_equal(lagged(other), lagged(c))
+    # A state without a slip leaves the slip as it is, and one without counts leaves the counts.
     keep = FluidCoupling(fresh_fluid, 1)
+    before = lagged(keep)
     keep.restore({"couplings": np.array(5), "solves": np.array(9), "seconds": np.array(1.5)})
     assert (keep.couplings, keep.solves, keep.seconds) == (5, 9, 1.5)
-    assert np.array_equal(fresh_fluid.slip, fluid.slip)
+    assert lagged(keep) is before
     keep.restore({})
     assert (keep.couplings, keep.solves) == (5, 9)
+    keep.restore({"slip": [[[0, 1]] * fresh_fluid.shape[1]] * fresh_fluid.shape[0]})  # m/s, from a checkpoint
+    assert lagged(keep).dtype == np.float64 and lagged(keep).shape == fresh_fluid.shape + (2,)
 
 
 def test_the_couplings_cost_is_its_share_of_the_run():
@@ -456,6 +497,9 @@ def test_the_couplings_cost_is_its_share_of_the_run():
     info = c.info(6.0)
     assert info == {"every_steps": 4, "couplings": 10, "solves": 12, "seconds": 2.0,
                     "seconds_per_coupling": 0.2, "fraction_of_run": 0.25}
+    c.couplings, c.seconds = 1, 0.1
+    short = c.info(0.3)
+    assert short["seconds_per_coupling"] == 0.1 and short["fraction_of_run"] == pytest.approx(0.25)
     idle = FluidCoupling(empty(), 1).info(0.0)
     assert idle["seconds_per_coupling"] == 0.0 and idle["fraction_of_run"] == 0.0
 
@@ -463,13 +507,13 @@ def test_the_couplings_cost_is_its_share_of_the_run():
 def test_the_first_state_solved_is_kept_for_tau_p_and_the_summary():
     fluid, pos = bed(u=0.3)
     vel = np.zeros_like(pos)
-    dep, f = fluid.state_fields(pos, vel)
-    assert fluid.state_fields(pos, vel)[1] is f  # memoised
-    fluid.slip = f.slip * 1.5  # a later coupling's lagged slip
+    dep, f = fields_at(fluid, pos, vel, None)
+    assert fields_at(fluid, pos, vel, None)[1] is f  # memoised
+    later = f.slip * 1.5  # a later coupling's lagged slip
     moved = pos + 1e-5
-    _, g = fluid.state_fields(moved, vel)
+    _, g = fields_at(fluid, moved, vel, later)
     assert g is not f and g.solves == 1  # lagged, one solve
-    assert fluid.state_fields(moved, vel)[1] is g
-    assert fluid.state_fields(pos, vel)[1] is f  # the start is still the converged one
-    fluid.slip = f.slip * 2.0  # the slip moved on: the memo of the other state is stale
-    assert fluid.state_fields(moved, vel)[1] is not g
+    assert fields_at(fluid, moved, vel, later)[1] is g
+    assert fields_at(fluid, pos, vel, later)[1] is f  # the start is still the converged one
+    # The slip moved on: the memo of the other state is stale.
+    assert fields_at(fluid, moved, vel, f.slip * 2.0)[1] is not g

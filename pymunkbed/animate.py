@@ -19,20 +19,20 @@ from matplotlib.animation import PillowWriter
 
 from . import metrics
 from .operations import SteadyState
-from .plotting import draw_bed, draw_voidage, plt, voidage_colorbar
+from .plotting import draw_bed, plt
 from .preparation import MAX_STEPS, prepare
 from .scenario import STOPS, Scenario, ScenarioError
 from .simulation import Reporter
 
 
 class Frames(Reporter):
-    """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer; with a
-    ``voidage`` mesh, the scene's coupled fluid's voidage is redrawn in it each frame."""
+    """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer; ``redraw``
+    (the scene's fluid model's, where it draws itself) redraws the fluid each frame."""
 
     def __init__(self, writer, discs, title, scene, step: float, steps: int, frames: int, progress=None,
-                 voidage=None):
+                 redraw=None):
         self.writer, self.discs, self.title, self.scene, self.step = writer, discs, title, scene, step
-        self.steps, self.frames, self.progress, self.voidage = steps, frames, progress, voidage
+        self.steps, self.frames, self.progress, self.redraw = steps, frames, progress, redraw
         self.targets = [round(i * steps / (frames - 1)) for i in range(frames)]
         self.written = 0
 
@@ -47,9 +47,8 @@ class Frames(Reporter):
         for _ in range(due):
             pos = sim.positions()
             self.discs.set_offsets(pos)
-            if self.voidage is not None:
-                _, f = self.scene.drag.state_fields(pos, sim.velocities())
-                self.voidage.set_array(f.eps)
+            if self.redraw is not None:
+                self.redraw(sim)
             h = metrics.mean_height(pos)
             self.title.set_text(f"{name}, v_f = {self.scene.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
                                 f"mean height {h:.3f} m")
@@ -96,20 +95,17 @@ def animate(
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
-    fluid = scene.coupled_fluid
-    fig, ax = plt.subplots(figsize=(2.4, 5.0) if fluid is None else (3.0, 5.0))
+    model = scene.fluid_model
+    fig, ax = plt.subplots(figsize=(2.4 + model.figure_width, 5.0))
     draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height, species=scene.species,
              names=scene.species_names if scene.species is not None else None)
     discs = ax.collections[0]
-    voidage = None
-    if fluid is not None:  # behind the particles, as in the snapshot; redrawn at every frame
-        _, f = fluid.state_fields(scene.positions, np.zeros_like(scene.positions))
-        voidage = draw_voidage(ax, fluid.x, fluid.y, f.eps)
-        voidage_colorbar(fig, voidage, ax)
+    # The fluid behind the particles, as in the snapshot (no arrows); redrawn at every frame.
+    redraw = model.draw(fig, ax, scene.positions, np.zeros_like(scene.positions), arrows=False)
     title = ax.set_title("", fontsize=8)
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):
-        grab = Frames(writer, discs, title, scene, step, steps, frames, progress, voidage)
+        grab = Frames(writer, discs, title, scene, step, steps, frames, progress, redraw)
         steady = [SteadyState(scene, step / prep.substeps, prep.t_end)] if until == "steady" else []
         sim = prep.simulation(operations=steady, reporters=[grab])
         sim.run(steps)

@@ -1,5 +1,6 @@
-"""A fluid of its own: a two-way coupled gas or liquid on a coarse grid
-(``[flow] coupling = "darcy"``), so that beds bubble, channel and spout.
+"""A fluid of its own: a two-way coupled gas or liquid on a coarse grid, so that
+beds bubble, channel and spout: the physics of the ``darcy`` fluid model
+(:mod:`pymunkbed.fluids.darcy`, ``[flow] coupling = "darcy"``), which couples it.
 
 Model (volume-averaged, incompressible, no fluid inertia; SI units):
 
@@ -150,15 +151,13 @@ class DarcyFluid:
     ``every`` the coupling interval in engine steps (None: n·dt ≤ τ_p/20);
     ``iterations`` the solves per coupling (1: lagged).
 
-    ``coefficients(positions, velocities)`` is the exchange at a state, as every drag
-    law has it: (K (N,), u (N, 2)), F = K (u − v), solved as a coupling there would
-    solve it (:meth:`state_fields`). The run's coupling is :meth:`coupling`, an
-    operation every n steps."""
+    ``coefficients(positions, velocities, slip)`` is the exchange at a state, as every
+    drag law has it: (K (N,), u (N, 2)), F = K (u − v), solved as a coupling there
+    would solve it (:meth:`state_fields`) with β from ``slip``, the lagged slip the
+    last coupling left (None: converged). The object holds no state of a run: the
+    coupling (:class:`pymunkbed.fluids.darcy.DarcyCoupling`) keeps the slip."""
 
     varies_with_state = True
-    #: K and u come from a solve over the whole grid, run as its own operation
-    #: (:class:`FluidCoupling`): an engine does not evaluate it inside its loop.
-    solved_on_grid = True
 
     def __init__(self, law, density, viscosity, diameter, inlet: Inlet, box, cell,
                  voidage_model="monolayer", every: int | None = None, iterations: int = 1):
@@ -190,8 +189,6 @@ class DarcyFluid:
         hi = np.clip(self.x + dx / 2, 0.0, self.box[0])
         self.inlet_nodes = inlet.flux(lo, hi, self.box[0])
         self._memo = self._first = None
-        #: The slip (m/s, on the nodes) the last coupling left: the lagged β's; None before the first.
-        self.slip = None
 
     # --- the grid -----------------------------------------------------------------
     @property
@@ -387,32 +384,29 @@ class DarcyFluid:
             force = force[dep.solid > 0]
         return force.reshape(-1, 2).sum(axis=0)
 
-    def state_fields(self, positions, velocities) -> tuple[Deposit, Fields]:
+    def state_fields(self, positions, velocities, slip=None) -> tuple[Deposit, Fields]:
         """The deposit and the solve at a state, as a coupling there would make it: β
-        from the last coupling's slip (converged before the first). Memoised on the
-        last state, so that the observables of one sample cost one solve."""
+        from ``slip`` (m/s on the nodes, the last coupling's), converged where None.
+        Memoised on the last state and slip, so that the observables of one sample
+        cost one solve."""
         pos, vel = np.asarray(positions, dtype=float), np.asarray(velocities, dtype=float)
         # The first state solved (the scene's start, converged) is kept: τ_p and the stability
         # check read it there before the run and the summary after, and must read the same.
         for memo in (self._first, self._memo):
-            if memo is not None and (memo is self._first or memo[4] is self.slip) \
+            if memo is not None and (memo is self._first or memo[4] is slip) \
                     and np.array_equal(memo[0], pos) and np.array_equal(memo[1], vel):
                 return memo[2], memo[3]
         dep = self.deposit(pos, vel)
-        f = self.solve(dep) if self.slip is None else self.solve(dep, self.slip, self.iterations)
-        self._memo = (pos.copy(), vel.copy(), dep, f, self.slip)
-        if self._first is None and self.slip is None:
+        f = self.solve(dep) if slip is None else self.solve(dep, slip, self.iterations)
+        self._memo = (pos.copy(), vel.copy(), dep, f, slip)
+        if self._first is None and slip is None:
             self._first = self._memo
         return dep, f
 
-    def coefficients(self, positions, velocities):
+    def coefficients(self, positions, velocities, slip=None):
         """(K, u) with F = K (u − v) at this state (:meth:`state_fields`)."""
-        dep, f = self.state_fields(positions, velocities)
+        dep, f = self.state_fields(positions, velocities, slip)
         return self.exchange(dep, f)
-
-    def coupling(self, scene, dt: float) -> FluidCoupling:
-        """The operation that couples this fluid every n engine steps of ``dt`` (s)."""
-        return FluidCoupling(self, self.every or self.default_every(scene, dt))
 
     def default_every(self, scene, dt: float) -> int:
         """n with n·dt ≤ τ_p/20, τ_p = min m/K in the initial bed at rest."""
@@ -422,11 +416,11 @@ class DarcyFluid:
         return max(1, int(tau / COUPLING_FRACTION // dt))
 
     # --- what is measured ----------------------------------------------------
-    def grid_fields(self, positions, velocities=None):
+    def grid_fields(self, positions, velocities=None, slip=None):
         """The fluid on the nodes, for trajectories: ``((dx, dy), fields)`` with the
         voidage, the pressure (Pa) and the interstitial fluid velocity (m/s, (…, 3))."""
         vel = np.zeros_like(positions) if velocities is None else velocities
-        _, f = self.state_fields(positions, vel)
+        _, f = self.state_fields(positions, vel, slip)
         u = np.zeros(f.eps.shape + (3,))
         u[..., :2] = f.u
         return (self.dx, self.dy), {"voidage": f.eps, "pressure": f.p, "fluid_velocity": u}
@@ -468,10 +462,10 @@ class DarcyFluid:
         bed = self.box[0] * surface
         return len(keep), float(areas[keep - 1].sum() / bed) if bed > 0 else 0.0, labels
 
-    def observe(self, positions, velocities) -> dict:
+    def observe(self, positions, velocities, slip=None) -> dict:
         """The coupled fluid's observables at a state: ``pressure_drop_grid`` (Pa),
         ``bed_surface`` (m), ``bubble_count`` and ``bubble_fraction``."""
-        _, f = self.state_fields(positions, velocities)
+        _, f = self.state_fields(positions, velocities, slip)
         surface = self.bed_surface(f.eps)
         count, fraction, _ = self.bubbles(f.eps, surface)
         return {"pressure_drop_grid": self.pressure_drop(f), "bed_surface": surface,
@@ -487,50 +481,3 @@ class DarcyFluid:
 
 #: The observables a coupled fluid adds to ``timeseries.csv``.
 COLUMNS = ("pressure_drop_grid", "bed_surface", "bubble_count", "bubble_fraction")
-
-
-class FluidCoupling:
-    """The operation that couples the fluid every ``every`` engine steps: deposit
-    the particles, solve for p (``fluid.iterations`` solves, β from the last
-    coupling's slip), and hand each particle its K and u through ``engine.set_drag``.
-    ``solves`` and ``seconds`` count the work, for the cost the summary reports."""
-
-    def __init__(self, fluid: DarcyFluid, every: int):
-        self.fluid, self.every = fluid, max(1, int(every))
-        self.last: Fields | None = None
-        self.couplings = self.solves = 0
-        self.seconds = 0.0
-
-    def apply(self, sim) -> None:
-        import time
-
-        t0 = time.perf_counter()
-        fl = self.fluid
-        dep = fl.deposit(sim.engine.positions(), sim.engine.velocities())
-        f = fl.solve(dep, fl.slip, None if fl.slip is None else fl.iterations)
-        fl.slip, self.last = f.slip, f
-        sim.engine.set_drag(*fl.exchange(dep, f))
-        self.couplings += 1
-        self.solves += f.solves
-        self.seconds += time.perf_counter() - t0
-
-    def state(self) -> dict:
-        """The lagged slip: with it a resumed run couples as the uninterrupted one did;
-        and the work so far (couplings, solves, seconds), so that a resumed run's summary
-        counts the whole run's, not only what it did since the checkpoint."""
-        work = {"couplings": np.array(self.couplings), "solves": np.array(self.solves),
-                "seconds": np.array(self.seconds)}
-        return work if self.fluid.slip is None else {"slip": self.fluid.slip.copy(), **work}
-
-    def restore(self, state: dict) -> None:
-        if "slip" in state:
-            self.fluid.slip = np.array(state["slip"], dtype=float)
-        if "couplings" in state:
-            self.couplings, self.solves = int(state["couplings"]), int(state["solves"])
-            self.seconds = float(state["seconds"])
-
-    def info(self, wall: float) -> dict:
-        """The coupling's cost over a run of ``wall`` s inside the engine."""
-        return {"every_steps": self.every, "couplings": self.couplings, "solves": self.solves,
-                "seconds": self.seconds, "seconds_per_coupling": self.seconds / max(self.couplings, 1),
-                "fraction_of_run": self.seconds / (self.seconds + wall) if self.seconds + wall > 0 else 0.0}

@@ -29,6 +29,36 @@ class Operation:
         raise NotImplementedError
 
 
+class Reporter:
+    """Base class: what a reporter is called with, and when.
+
+    ``every`` is in steps of dt (0: only at the start and the end). ``report(sim)``
+    runs at step 0, every ``every`` steps, at the last step, and where a run stops
+    early; ``finish(sim)`` once at the end, in the order reporters were attached.
+    ``state()`` is what a checkpoint keeps of it (a dict: numpy arrays, or plain
+    JSON values), and ``restore(state)`` takes it back when a run resumes."""
+
+    every: int = 0
+
+    def next_step(self, done: int, total: int) -> int:
+        """The first step after ``done`` at which this reporter is due (≤ ``total``)."""
+        if self.every <= 0:
+            return total
+        return min(total, (done // self.every + 1) * self.every)
+
+    def report(self, sim) -> None:
+        pass
+
+    def finish(self, sim) -> None:
+        pass
+
+    def state(self) -> dict:
+        return {}
+
+    def restore(self, state: dict) -> None:
+        pass
+
+
 def drag_refresh_interval(mass: np.ndarray, coefficient: np.ndarray, dt: float) -> int:
     """Steps between re-linearisations of a drag F = K (u − v) whose K and u follow
     the bed: n·dt ≤ τ_p/100 with τ_p = min m/K (s), and 1 ≤ n ≤ 10. K and u change
@@ -51,13 +81,10 @@ class DragRefresh(Operation):
     @classmethod
     def for_scene(cls, scene, dt: float):
         """The refresh the scene's drag needs at step ``dt`` (s), or None when its K
-        and u do not follow the state (Stokes drag) or there is no drag. A fluid
-        solved on a grid brings its own (:class:`pymunkbed.fluid_grid.FluidCoupling`)."""
+        and u do not follow the state (Stokes drag) or there is no drag."""
         drag = scene.drag
         if drag is None or not getattr(drag, "varies_with_state", False):
             return None
-        if getattr(drag, "solved_on_grid", False):  # a coupled fluid: its own operation
-            return drag.coupling(scene, dt)
         k, _ = drag.coefficients(scene.positions, scene.velocities)
         return cls(drag, drag_refresh_interval(scene.mass, k, dt))
 
@@ -114,27 +141,26 @@ class SteadyState(Operation):
         energy = weight * d if weight > 0 else float(scene.mass.sum()) * (d / self.window) ** 2
         pressure = scene.bed_weight_pressure() if scene.drag is not None else 0.0
         self.scales = np.array([d, d, energy, pressure])
-        # A coupled fluid's bubbles too: a bubbling bed is not steady while its bubbles come and go.
-        self._fluid = scene.coupled_fluid
-        if self._fluid is not None:
-            self.NAMES = self.NAMES + ("bubble_fraction",)
-            self.scales = np.append(self.scales, 1.0)
+        # The fluid model's own observables too (a coupled fluid's bubbles), each with its scale.
+        self._model = scene.fluid_model
+        self.NAMES = self.NAMES + tuple(name for name, _ in self._model.steady)
+        self.scales = np.append(self.scales, [scale for _, scale in self._model.steady])
         self.rows: list[tuple] = []
         self.since: float | None = None
         self.means: dict | None = None
 
-    def observe(self, pos, vel) -> tuple:
+    def observe(self, sim) -> tuple:
+        """The observables at ``sim``'s state, in the order of :attr:`NAMES`."""
         from . import metrics  # observables are the metrics' own
 
-        s = self.scene
+        s, pos, vel = self.scene, sim.positions(), sim.velocities()
         out = (metrics.mean_height(pos), metrics.max_height(pos), metrics.kinetic_energy(s.mass, vel),
-               metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos))
-        if self._fluid is not None:
-            out += (self._fluid.observe(pos, vel)["bubble_fraction"],)
-        return out
+               metrics.pressure_drop(sim.drag, vel, s.width, s.thickness, pos))
+        seen = dict(zip(self._model.columns, self._model.observe(sim)))
+        return out + tuple(seen[name] for name, _ in self._model.steady)
 
     def apply(self, sim) -> bool:
-        self.rows.append((sim.t,) + self.observe(sim.positions(), sim.velocities()))
+        self.rows.append((sim.t,) + self.observe(sim))
         if len(self.rows) <= STEADY_SAMPLES:  # a full window after the first record
             return False
         last = np.array(self.rows[-STEADY_SAMPLES:])

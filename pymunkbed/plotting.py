@@ -67,12 +67,10 @@ def voidage_colorbar(fig, mesh, ax):
     return bar
 
 
-def draw_fluid(fig, ax, fluid, positions, velocities=None, every: int = 2) -> None:
-    """A coupled fluid at a state (positions and velocities in m, m/s; no velocities:
-    the particles at rest): the voidage behind the particles, with a colorbar, and the
-    interstitial fluid velocity as arrows on every ``every``-th node over them."""
-    vel = np.zeros_like(positions) if velocities is None else velocities
-    _, f = fluid.state_fields(positions, vel)
+def draw_fluid(fig, ax, fluid, f, every: int = 2) -> None:
+    """A coupled fluid's fields ``f`` (its :class:`~pymunkbed.fluid_grid.Fields` at a
+    state): the voidage behind the particles, with a colorbar, and the interstitial
+    fluid velocity as arrows on every ``every``-th node over them."""
     voidage_colorbar(fig, draw_voidage(ax, fluid.x, fluid.y, f.eps), ax)
     sub = (slice(None, None, every), slice(None, None, every))
     ux, uy = f.u[sub][..., 0], f.u[sub][..., 1]
@@ -90,19 +88,19 @@ def draw_fluid(fig, ax, fluid, positions, velocities=None, every: int = 2) -> No
     ax.quiverkey(q, 1.25, 0.1, key, f"u_f\n{key:g} m/s", labelpos="S", fontproperties={"size": 6})
 
 
-def snapshot_figure(summary: dict, scene, positions, path, velocities=None) -> None:
+def snapshot_figure(summary: dict, scene, positions, path, velocities=None, sim=None) -> None:
     """The final bed (``positions`` in m, a run's ``summary`` for the title), like
-    one panel of the paper's Fig. 3. A scene with a coupled fluid also shows its
-    voidage and fluid velocity at that state (:func:`draw_fluid`; ``velocities`` in
-    m/s, none: the particles taken at rest, which changes the arrows, not the voidage)."""
+    one panel of the paper's Fig. 3, with the scene's fluid model drawn behind it
+    where it draws itself (a coupled fluid's voidage and velocity; ``velocities`` in
+    m/s, none: the particles taken at rest; ``sim``: the run, whose state the fluid
+    is drawn in)."""
     s, sc = summary, scene
-    fluid = sc.coupled_fluid
-    fig, ax = plt.subplots(figsize=(2.4, 5.2) if fluid is None else (3.0, 5.2))
+    model = sc.fluid_model
+    fig, ax = plt.subplots(figsize=(2.4 + model.figure_width, 5.2))
     draw_bed(ax, positions, sc.radius, sc.width, sc.height,
              f"{s['fluid']}, v_f = {s['fluid_velocity']:g} m/s\nt = {s['t_reached']:g} s ({s['engine']})",
              sc.species, sc.species_names)
-    if fluid is not None:
-        draw_fluid(fig, ax, fluid, positions, velocities)
+    model.draw(fig, ax, positions, velocities, sim)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -195,18 +195,18 @@ def _check_steps(where: str, step: float, substeps: int, t_end: float, max_steps
 
 
 def estimate(prep: Prepared, seconds: float = 0.2) -> tuple[float, int]:
-    """``(wall seconds per step of dt, steps timed)``: the engine stepped on a copy of
-    the scene for about ``seconds`` (never more steps than the run has), after one
-    step that compiles what needs compiling, and at most a tenth of the run's steps.
-    Reporters and sampling are not timed."""
-    engine = prep.choice.build(prep.scene, prep.substeps)
-    if engine.advance(prep.substeps):
+    """``(wall seconds per step of dt, steps timed)``: the scene stepped through a
+    :class:`~pymunkbed.simulation.Simulation` of its own (with the operations its
+    fluid model brings, and no reporters) for about ``seconds``, never more than a
+    tenth of the run's steps, after one step that compiles what needs compiling."""
+    sim = prep.simulation()
+    if sim.run(1):
         return math.nan, 0
     timed, spent, chunk, most = 0, 0.0, 1, max(1, prep.steps // 10)
     while spent < seconds and timed < most:
         chunk = min(chunk, most - timed)
         t0 = time.perf_counter()
-        stopped = engine.advance(chunk * prep.substeps)
+        stopped = sim.run(chunk)
         spent += time.perf_counter() - t0
         timed += chunk
         if stopped:

@@ -35,17 +35,13 @@ def species_columns(names) -> tuple[str, ...]:
 class Timeseries(Reporter):
     """One row of every observable in :data:`COLUMNS` (SI; ``max_overlap`` in
     diameters) every ``every`` steps, streamed to CSV at ``path`` if given. A bed of
-    several species adds :func:`species_columns`."""
+    several species adds :func:`species_columns`, and the scene's fluid model its
+    own columns (``FluidModel.columns``)."""
 
     def __init__(self, scene, every: int, path: Path | None = None):
         self.scene, self.every, self.path = scene, every, path
         self.columns = COLUMNS + (species_columns(scene.species_names) if scene.species is not None else ())
-        # A coupled fluid adds its own observables (pymunkbed.fluid_grid.COLUMNS).
-        self._fluid = scene.coupled_fluid
-        if self._fluid is not None:
-            from .fluid_grid import COLUMNS as FLUID_COLUMNS
-
-            self.columns += FLUID_COLUMNS
+        self.columns += scene.fluid_model.columns
         self.rows: list[tuple] = []
         self._file = None
         self._open()
@@ -57,10 +53,13 @@ class Timeseries(Reporter):
             self._csv.writerow(self.columns)
 
     def report(self, sim) -> None:
-        self.take(sim.t, sim.positions(), sim.velocities())
+        self.take(sim.t, sim.positions(), sim.velocities(), sim)
 
-    def take(self, t: float, pos: np.ndarray, vel: np.ndarray) -> None:
+    def take(self, t: float, pos: np.ndarray, vel: np.ndarray, sim=None) -> None:
+        """One row at this state; ``sim``, the run, for its fluid model's state (its
+        drag as the run has it, its own columns)."""
         s = self.scene
+        drag = s.drag if sim is None else sim.drag
         inside = metrics.in_box(pos, s.width, s.height)
         finite = np.isfinite(pos).all(axis=1)
         p = pos[finite]
@@ -70,16 +69,14 @@ class Timeseries(Reporter):
             metrics.max_height(p) if len(p) else math.nan,
             metrics.kinetic_energy(s.mass, vel),
             int(inside.sum()),
-            metrics.pressure_drop(s.drag, vel, s.width, s.thickness, pos),
+            metrics.pressure_drop(drag, vel, s.width, s.thickness, pos),
             metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
         )
         if s.species is not None:
             per = metrics.species_heights(pos, s.species, len(s.species_names), s.width, s.height)
             row += tuple(v for triple in per for v in triple)
             row += (metrics.segregation_index(p, s.species[finite]) if len(p) else math.nan,)
-        if self._fluid is not None:
-            seen = self._fluid.observe(pos, vel)
-            row += (seen["pressure_drop_grid"], seen["bed_surface"], int(seen["bubble_count"]), seen["bubble_fraction"])
+        row += tuple(s.fluid_model.observe(sim))
         self._write(row)
         if self._file:
             self._file.flush()  # written as it is produced: a killed run keeps its rows
@@ -99,7 +96,8 @@ class Timeseries(Reporter):
         self.rows = []
         self._open()
         # Counts go back as integers, so the CSV is written as it was.
-        counts = {i for i, c in enumerate(self.columns) if c in ("n_in_box", "bubble_count") or c.startswith("n_in_box_")}
+        whole = ("n_in_box",) + self.scene.fluid_model.counts
+        counts = {i for i, c in enumerate(self.columns) if c in whole or c.startswith("n_in_box_")}
         for values in np.asarray(state["rows"], dtype=float):
             self._write(tuple(int(v) if i in counts else float(v) for i, v in enumerate(values)))
         if self._file:
@@ -116,49 +114,6 @@ class Timeseries(Reporter):
     def arrays(self) -> dict[str, np.ndarray]:
         data = np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
         return {c: data[:, i] for i, c in enumerate(self.columns)}
-
-
-class FluidFields(Reporter):
-    """The coupled fluid's fields at every sample, in ``fields.npz`` at ``path``: the
-    node coordinates ``x`` (nx+1,) and ``y`` (ny+1,) in m, the times ``t`` (s), and
-    per sample ``voidage``, ``pressure`` (Pa) and the interstitial fluid velocity
-    ``ux``, ``uy`` (m/s), each (samples, ny+1, nx+1). Rewritten whole at each
-    sample, so a killed run keeps every sample it took."""
-
-    def __init__(self, scene, every: int, path: Path | None = None):
-        self.fluid, self.every, self.path = scene.drag, every, path
-        self.t: list[float] = []
-        self.frames: dict[str, list] = {"voidage": [], "pressure": [], "ux": [], "uy": []}
-
-    def report(self, sim) -> None:
-        _, f = self.fluid.state_fields(sim.positions(), sim.velocities())
-        self.t.append(sim.t)
-        for name, value in (("voidage", f.eps), ("pressure", f.p), ("ux", f.u[..., 0]), ("uy", f.u[..., 1])):
-            self.frames[name].append(value.copy())
-        self.write()
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        return {"x": self.fluid.x, "y": self.fluid.y, "t": np.array(self.t),
-                **{k: np.array(v) for k, v in self.frames.items()}}
-
-    def write(self) -> None:
-        if self.path is None:
-            return
-        import io
-
-        from .results import write_atomic
-
-        buf = io.BytesIO()
-        np.savez(buf, **self.arrays())
-        write_atomic(self.path, buf.getvalue())
-
-    def state(self) -> dict:
-        return {"t": np.array(self.t), **{k: np.array(v) for k, v in self.frames.items()}}
-
-    def restore(self, state: dict) -> None:
-        self.t = [float(v) for v in np.asarray(state["t"]).ravel()]
-        self.frames = {k: list(np.asarray(state[k])) for k in self.frames}
-        self.write()
 
 
 class Progress(Reporter):
@@ -208,5 +163,5 @@ class Snapshot(Reporter):
         from .plotting import snapshot_figure
 
         tmp = self.path.with_name(self.path.name + ".tmp.png")
-        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp, velocities=sim.velocities())
+        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp, velocities=sim.velocities(), sim=sim)
         os.replace(tmp, self.path)

@@ -93,7 +93,8 @@ def build_summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | Non
         **_species_summary(scene, ts, late, sim),
         **({"friction": scene.friction, "max_spin": float(np.abs(sim.engine.angular_velocities()).max())}
            if scene.friction > 0 else {}),
-        **_fluid_summary(scene, sim, ts, late if stopped != "steady" else ts["t"] >= steady.since - 1e-12),
+        # The fluid model's block (a coupled fluid's grid and cost): over the same window.
+        **scene.fluid_model.summary(sim, ts, late if stopped != "steady" else ts["t"] >= steady.since - 1e-12),
     }
     if resumed is not None:
         out["resumed_from"] = resumed
@@ -120,20 +121,6 @@ def _nulls(summary: dict, scene: Scene) -> dict:
 
     walk({k: v for k, v in summary.items() if k != "stability"}, "", "")
     return out
-
-
-def _fluid_summary(scene: Scene, sim: Simulation, ts: dict, window: np.ndarray) -> dict:
-    """A coupled fluid's grid, its coupling's cost and the means of its observables over
-    the averaging ``window`` (rows of ``ts``: the last fifth, or the steady window);
-    nothing for a scene without one."""
-    fluid = scene.coupled_fluid
-    if fluid is None:
-        return {}
-    op = next((o for o in sim.operations if getattr(o, "fluid", None) is fluid), None)
-    from .fluid_grid import COLUMNS
-
-    return {"fluid_grid": {**fluid.describe(), **(op.info(sim.wall) if op else {}),
-                           **{k: float(np.mean(ts[k][window])) for k in COLUMNS}}}
 
 
 def _species_summary(scene: Scene, ts: dict, late: np.ndarray, sim: Simulation) -> dict:

@@ -16,7 +16,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__, checkpoint, engines, trajectory
+from . import __version__, checkpoint, engines, fluids, trajectory
 from .operations import SteadyState
 from .preparation import (
     MAX_STEPS,
@@ -29,13 +29,13 @@ from .preparation import (
     prepare,
     stability_check,
 )
-from .reporters import FluidFields, Progress, Snapshot, Summary, Timeseries
+from .reporters import Progress, Snapshot, Summary, Timeseries
 from .run_summary import build_summary
 from .scenario import Scenario, ScenarioError, scenario_from_raw
 from .scene import Scene
 
 #: Also importable from here, as before: what a notebook calls before :func:`run_prepared`.
-__all__ = ["RunResult", "run", "run_prepared", "resume", "RUN_FILES", "MAX_STEPS", "EngineChoice", "Prepared",
+__all__ = ["RunResult", "run", "run_prepared", "resume", "run_files", "MAX_STEPS", "EngineChoice", "Prepared",
            "StabilityWarning", "choose_engine", "estimate", "prepare", "stability_check"]
 
 
@@ -117,9 +117,11 @@ def run(
                         checkpoint_every=checkpoint_every)
 
 
-#: What a fresh run into a folder replaces: none of it may outlive the run it came from.
-RUN_FILES = ("summary.json", "snapshot.png", "fields.npz", "pressure.png", checkpoint.CHECKPOINT) + (
-    trajectory.EXTXYZ, trajectory.XDMF, trajectory.HDF5)
+def run_files() -> tuple[str, ...]:
+    """What a fresh run into a folder replaces, every fluid model's files included:
+    none of it may outlive the run it came from."""
+    return ("summary.json", "snapshot.png", *fluids.files(), checkpoint.CHECKPOINT, trajectory.EXTXYZ,
+            trajectory.XDMF, trajectory.HDF5)
 
 
 def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: bool = True,
@@ -148,7 +150,7 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
     out_dir = Path(out) if out is not None and engine.writes_output else None
     if out_dir is not None:
         out_dir.mkdir(parents=True, exist_ok=True)
-        for name in RUN_FILES:  # a fresh run's outputs, or a resumed one's that it rewrites
+        for name in run_files():  # a fresh run's outputs, or a resumed one's that it rewrites
             if resume_state is None or name in ("summary.json", "snapshot.png"):
                 (out_dir / name).unlink(missing_ok=True)
     series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
@@ -161,8 +163,8 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
                       out_dir / "summary.json" if out_dir else None)
     # Progress at every sample, as the series: neither adds a stop to the step loop.
     reporters = [series, Progress(progress or (lambda done, total: None), per_sample, steps)]
-    if prep.scene.coupled_fluid is not None:  # its fields at every sample
-        reporters.append(FluidFields(prep.scene, per_sample, out_dir / "fields.npz" if out_dir else None))
+    model = prep.scene.fluid_model
+    reporters += model.reporters(prep.scene, per_sample, out_dir)  # its own files (a grid's fields)
     if dump is not None:
         reporters.append(trajectory.Dump(prep.scene, max(1, int(round(dump / prep.dt))), out_dir))
     reporters.append(summary)
@@ -193,25 +195,13 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
                                    reason="interrupted while drawing snapshot.png, which was not written")
             summary.write()
         raise
-    if drawn and prep.scene.coupled_fluid is not None and sim.reason != "interrupted":
-        _pressure_figure(out_dir, sim.t)
+    if drawn and sim.reason != "interrupted":
+        model.figures(out_dir, sim.t)
     summary.write()  # last: a summary on disk is of a run whose files are all there
     if out_dir is not None and sim.reason != "interrupted":
         (out_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)  # finished: nothing left to resume
     return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene,
                      engine.writes_output)
-
-
-def _pressure_figure(out_dir: Path, t_reached: float) -> None:
-    """A coupled fluid's ``pressure.png``: ΔP_grid(t) and its spectrum, the run's first
-    fifth (at most 1 s: the start-up) left out of the spectrum; written whole or not at all."""
-    import os
-
-    from .fluid_figures import pressure_figure
-
-    tmp = out_dir / "pressure.tmp.png"
-    pressure_figure({"pressure_drop_grid": out_dir}, tmp, skip=min(1.0, 0.2 * t_reached))
-    os.replace(tmp, out_dir / "pressure.png")
 
 
 def resume(folder: str | Path, *, progress: Callable[[int, int], None] | None = None,

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 
+from . import fluids as fluid_models
 from . import placement
 from .errors import Bounds, ScenarioError, ScenarioWarning
 from .species import Species, check_diameter
@@ -90,13 +91,7 @@ _SCHEMA: dict[str, dict[str, tuple[Any, bool, Any]]] = {
         "drag": (("stokes", "schiller-naumann", "di-felice", "gidaspow"), False, "stokes"),
         "voidage_cell": ("pos", False, None),
         "voidage_model": (("monolayer", "hoomans"), False, "monolayer"),
-        "coupling": (("none", "darcy"), False, "none"),  # "darcy": a fluid of its own on a grid
-    },
-    # The coupled fluid's grid (pymunkbed.fluid_grid), read only with [flow] coupling = "darcy".
-    "fluid_grid": {
-        "cell": ("pos", False, None),  # m; default 4 d
-        "every": ("posint", False, None),  # engine steps between couplings; default n·dt <= tau_p/20
-        "iterations": ("posint", False, 1),  # pressure solves per coupling: 1 lagged, more Picard
+        # "coupling": a registered fluid model's name (pymunkbed.fluids), see _schema().
     },
     "run": {
         "dt": ("pos", True, None),
@@ -119,10 +114,14 @@ def _later_defaults() -> dict[tuple[str, str], Any]:
 
 
 def _schema() -> dict[str, dict[str, tuple[Any, bool, Any]]]:
-    """The sections above and, after them, one per registered engine, as it declares it."""
+    """The sections above, [flow] coupling's registered fluid models with their
+    sections, and one section per registered engine, as each declares it."""
     from . import engines  # the registry: engines declare their own sections
 
     out = dict(_SCHEMA)
+    out["flow"] = dict(out["flow"], coupling=(fluid_models.available(), False, fluid_models.DEFAULT))
+    for section, cls in fluid_models.sections().items():
+        out[section] = dict(cls.schema)
     for section, cls in engines.sections().items():
         out[section] = {o.key: (o.kind, False, o.default) for o in cls.options}
     return out
@@ -138,10 +137,6 @@ def _ranges() -> dict[str, dict[str, Bounds]]:
     return out
 
 
-#: [flow.inlet]: the coupled fluid's inlet at the floor (m, m/s).
-_INLET_SCHEMA = {"profile": (("uniform", "jet"), False, "uniform"), "jet_width": ("pos", False, None),
-                 "jet_velocity": ("nonneg", False, None), "background_velocity": ("nonneg", False, 0.0)}
-_OPT_IN = ("fluid_grid",)  # sections that join the resolved inputs (and the digest) only where given
 _FLUID_SCHEMA = {"density": ("nonneg", True, None), "viscosity": ("pos", True, None)}
 # [[species]]: an array of tables, each one kind of particle.
 _SPECIES_SCHEMA = {"name": ("str", True, None), "count": ("posint", True, None),
@@ -233,9 +228,8 @@ class Scenario:
     sample_interval: float
     engine: str
     stop: str = "t_end"
-    coupling: str = "none"
-    inlet: dict | None = None  # [flow.inlet], with coupling = "darcy"
-    fluid_grid: dict = dataclasses.field(default_factory=dict)  # [fluid_grid]
+    coupling: str = "none"  # [flow] coupling: the fluid model (pymunkbed.fluids)
+    coupling_options: dict = dataclasses.field(default_factory=dict)  # what that model read: its section, its tables
     engine_sections: dict[str, dict] = dataclasses.field(repr=False, compare=False, default_factory=dict)
     raw: dict = dataclasses.field(repr=False, compare=False, default_factory=dict)
 
@@ -380,13 +374,14 @@ def apply_assignment(raw: dict, text: str) -> None:
             raise ScenarioError(f"--set {text}: [fluids.{name}] has no key {key!r}")
         raw.setdefault("fluids", {}).setdefault(name, {})[key] = parse_value(value)
         return
-    if len(parts) == 3 and parts[:2] == ["flow", "inlet"]:
-        if parts[2] not in _INLET_SCHEMA:
-            raise ScenarioError(f"--set {text}: [flow.inlet] has no key {parts[2]!r}")
-        flow = raw.setdefault("flow", {})
-        if not isinstance(flow.get("inlet", {}), dict):
-            raise ScenarioError(f"--set {text}: [flow.inlet] must be a table")
-        flow.setdefault("inlet", {})[parts[2]] = parse_value(value)
+    table = ".".join(parts[:-1])
+    if len(parts) == 3 and table in fluid_models.tables():  # a fluid model's subtable, [flow.inlet]
+        if parts[2] not in fluid_models.tables()[table][1]:
+            raise ScenarioError(f"--set {text}: [{table}] has no key {parts[2]!r}")
+        outer = raw.setdefault(parts[0], {})
+        if not isinstance(outer.get(parts[1], {}), dict):
+            raise ScenarioError(f"--set {text}: [{table}] must be a table")
+        outer.setdefault(parts[1], {})[parts[2]] = parse_value(value)
         return
     if len(parts) == 3 and parts[0] == "species":
         _, name, key = parts
@@ -491,14 +486,17 @@ def _build(raw: dict, source: str) -> Scenario:
         schema = dict(schema)
         schema["particles"] = {k: v for k, v in schema["particles"].items() if k not in _SPECIES_KEYS}
 
-    inlet_raw = None
-    if isinstance(raw.get("flow"), dict) and "inlet" in raw["flow"]:
-        raw = dict(raw)
-        raw["flow"] = dict(raw["flow"])
-        inlet_raw = raw["flow"].pop("inlet")
+    # The fluid models' subtables ([flow.inlet]): out of their sections, read by their model.
+    tables_raw: dict[str, Any] = {}
+    for table in fluid_models.tables():
+        outer, inner = table.split(".")
+        if isinstance(raw.get(outer), dict) and inner in raw[outer]:
+            raw = dict(raw)
+            raw[outer] = dict(raw[outer])
+            tables_raw[table] = raw[outer].pop(inner)
     values = {section: _read_section(raw, source, section, keys) for section, keys in schema.items()}
     resolved: dict[str, Any] = dict(values)
-    for section in _OPT_IN:
+    for section in fluid_models.sections():  # a fluid model's section joins the inputs only where given
         if section not in raw:
             resolved.pop(section)
     from . import engines
@@ -536,10 +534,7 @@ def _build(raw: dict, source: str) -> Scenario:
     p["density"] = sum(s.count * s.density for s in species) / p["count"] if len(species) > 1 else species[0].density
     _check_explicit(source, p, box, species)
     _check_derived(source, p, box, contact)
-    inlet = _read_coupling(source, flow, inlet_raw, values["fluid_grid"], "fluid_grid" in raw, box, p["diameter"])
-    if inlet is not None:
-        given = {"profile": inlet["profile"], **{k: inlet[k] for k in (inlet_raw or {})}}
-        resolved["flow"] = dict(resolved["flow"], inlet=given)  # as given: read again, it reads the same
+    coupling_options = _read_coupling(source, flow, tables_raw, values, raw, box, p["diameter"], resolved)
     return Scenario(
         source=source,
         box=Box(**box),
@@ -559,48 +554,39 @@ def _build(raw: dict, source: str) -> Scenario:
         engine=run["engine"],
         stop=run["stop"],
         coupling=flow["coupling"],
-        inlet=inlet,
-        fluid_grid=values["fluid_grid"],
-        engine_sections={section: values[section] for section in schema if section not in _SCHEMA},
+        coupling_options=coupling_options,
+        engine_sections={section: values[section] for section in schema
+                         if section not in _SCHEMA and section not in fluid_models.sections()},
         raw=resolved,
     )
 
 
-def _read_coupling(source: str, flow: dict, inlet_raw, grid: dict, grid_given: bool, box: dict,
-                   diameter: float) -> dict | None:
-    """[flow] coupling with [flow.inlet] and [fluid_grid], checked; the inlet's values
-    (None without a coupled fluid, whose scenes read neither table)."""
-    darcy = flow["coupling"] == "darcy"
-    if not darcy:
-        # The same file runs with the imposed flow (--set flow.coupling=none), for comparison.
-        for given, label in ((inlet_raw is not None, "[flow.inlet]"), (grid_given, "[fluid_grid]")):
-            if given:
-                warnings.warn(f'{source}: {label}: only read with [flow] coupling = "darcy"; ignored',
-                              ScenarioWarning, stacklevel=2)
-        return None
-    if flow["drag"] not in ("gidaspow", "di-felice"):
-        raise ScenarioError(f'{source}: [flow] coupling: "darcy" needs a bed drag law ([flow] drag = "gidaspow" '
-                            f'or "di-felice"), not {flow["drag"]!r}')
-    if grid["cell"] is not None and grid["cell"] < 2 * diameter:
-        raise ScenarioError(f"{source}: [fluid_grid] cell: must be at least 2 particle diameters "
-                            f"({2 * diameter:g} m): a finer grid resolves single discs, not a voidage; got {grid['cell']!r}")
-    if inlet_raw is not None and not isinstance(inlet_raw, dict):
-        raise ScenarioError(f"{source}: [flow.inlet] must be a table")
-    inlet = _read_section({"flow.inlet": inlet_raw or {}}, source, "flow.inlet", _INLET_SCHEMA)
-    if inlet["profile"] == "uniform":
-        for key in ("jet_width", "jet_velocity"):
-            if inlet[key] is not None:
-                raise ScenarioError(f'{source}: [flow.inlet] {key}: only read with profile = "jet"')
-        if "background_velocity" in (inlet_raw or {}):
-            raise ScenarioError(f'{source}: [flow.inlet] background_velocity: only read with profile = "jet"')
-    else:
-        for key in ("jet_width", "jet_velocity"):
-            if inlet[key] is None:
-                raise ScenarioError(f'{source}: [flow.inlet] {key}: missing (profile = "jet" needs it)')
-        if inlet["jet_width"] > box["width"]:
-            raise ScenarioError(f"{source}: [flow.inlet] jet_width: {inlet['jet_width']:g} m is wider than the box "
-                                f"({box['width']:g} m)")
-    return inlet
+def _read_coupling(source: str, flow: dict, tables_raw: dict, values: dict, raw: dict, box: dict,
+                   diameter: float, resolved: dict) -> dict:
+    """[flow] coupling's fluid model reads what it needs (its section, its tables),
+    checked; its tables join ``resolved`` as it records them. Another model's
+    section or tables are ignored, with a warning: the same file runs with another
+    model (--set flow.coupling=none), for comparison."""
+    name = flow["coupling"]
+    model = fluid_models.get(name)
+    for other, cls in ((n, fluid_models.get(n)) for n in fluid_models.available() if n != name):
+        given = [f"[{t}]" for t in cls.tables if t in tables_raw] + ([f"[{cls.section}]"] if cls.section in raw else [])
+        for label in given:
+            warnings.warn(f'{source}: {label}: only read with [flow] coupling = "{other}"; ignored',
+                          ScenarioWarning, stacklevel=2)
+    tables = {}
+    for table, keys in model.tables.items():
+        if table not in tables_raw:
+            tables[table] = None
+            continue
+        if not isinstance(tables_raw[table], dict):
+            raise ScenarioError(f"{source}: [{table}] must be a table")
+        tables[table] = (_read_section({table: tables_raw[table]}, source, table, keys), tuple(tables_raw[table]))
+    options, recorded = model.read(source, flow, tables, values.get(model.section), box, diameter)
+    for table, value in recorded.items():
+        outer, inner = table.split(".")
+        resolved[outer] = dict(resolved[outer], **{inner: value})
+    return options
 
 
 def _read_section(raw: dict, source: str, section: str, keys: dict) -> dict:

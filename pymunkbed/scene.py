@@ -7,12 +7,12 @@ numpy arrays (SI units) and small force components.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
-from . import contact, placement
-from .drag import BedDrag
-from .forces import Buoyancy, Gravity, StokesDrag, sphere_volume
+from . import contact, fluids, placement
+from .forces import Buoyancy, Gravity, sphere_volume
 from .packing import lattice_positions
 from .scenario import Fluid, Scenario, ScenarioError
 from .species import draw_all
@@ -33,6 +33,10 @@ class Scene:
     that of :mod:`pymunkbed.contact`: e is fixed for each pair kind and γ follows
     each pair's m* (:meth:`pair_damping`). ``friction`` is the Coulomb μ; with
     μ > 0 the particles rotate, as spheres (I = 2/5 m R²).
+
+    ``fluid_model``: the :class:`~pymunkbed.fluids.FluidModel` the scene was built
+    with (``[flow] coupling``); a scene built by hand gets the default, which
+    imposes the flow through the drag among its ``forces``.
     """
 
     width: float
@@ -52,6 +56,11 @@ class Scene:
     species: np.ndarray | None = None
     species_names: tuple[str, ...] = ("particles",)
     friction: float = 0.0
+    fluid_model: Any = None
+
+    def __post_init__(self):
+        if self.fluid_model is None:
+            object.__setattr__(self, "fluid_model", fluids.default_model())
 
     @property
     def n(self) -> int:
@@ -97,13 +106,6 @@ class Scene:
         """The scene's drag, or None without a fluid: the force that can be written as
         F = K (u − v), i.e. the one with ``coefficients(positions, velocities)``."""
         return next((f for f in self.forces if hasattr(f, "coefficients")), None)
-
-    @property
-    def coupled_fluid(self):
-        """The scene's own fluid, solved on a grid ([flow] coupling = "darcy";
-        :class:`pymunkbed.fluid_grid.DarcyFluid`), or None under an imposed flow."""
-        drag = self.drag
-        return drag if getattr(drag, "solved_on_grid", False) else None
 
     # --- contact time scales (engine-independent physics) ---
     def _m(self) -> float:
@@ -188,23 +190,10 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
     forces: list = []
     if g > 0:
         forces.append(Gravity(mass, g))
-    if fl is not None:
-        if fl.density > 0 and g > 0:
-            forces.append(Buoyancy(fl.density, volume, g))
-        if scenario.coupling == "darcy":
-            forces.append(_coupled_fluid(scenario, fl, 2 * radius, v_f, velocity is not None))
-            v_f = forces[-1].fluid_velocity[1]  # the inlet's mean: a jet's is not [flow] velocity
-        elif scenario.drag == "stokes":
-            forces.append(StokesDrag.for_particles(fl.viscosity, radius, (0.0, v_f)))
-        else:
-            # Bed laws need a voidage grid: 2 d cells resolve a bed a few rows deep,
-            # and cloud-in-cell weights spread each particle over 4 d.
-            cell = scenario.voidage_cell or min(2 * float(diameter.max()), box.width)
-            forces.append(BedDrag(scenario.drag, fl.density, fl.viscosity, 2 * radius, (0.0, v_f),
-                                  (box.width, box.height), cell, scenario.voidage_model))
-
-    elif scenario.coupling == "darcy":
-        raise ScenarioError(f'{scenario.source}: [flow] coupling: "darcy" needs a fluid, and this run has none')
+    if fl is not None and fl.density > 0 and g > 0:
+        forces.append(Buoyancy(fl.density, volume, g))
+    model = fluids.get(scenario.coupling).build(scenario, fl, radius, volume, v_f, velocity is not None)
+    forces += model.forces
 
     c = scenario.contact
     return Scene(
@@ -220,37 +209,13 @@ def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | 
         damping=contact_damping(scenario, mass),
         gravity=g,
         fluid=fl,
-        fluid_velocity=v_f,
+        fluid_velocity=model.fluid_velocity,
         particle_density=p.density,
         species=index if p.mixed else None,
         species_names=tuple(s.name for s in p.species),
         friction=c.friction,
+        fluid_model=model,
     )
-
-
-def _coupled_fluid(scenario: Scenario, fl: Fluid, diameter: np.ndarray, v_f: float, given: bool):
-    """The scene's own fluid on a grid ([flow] coupling = "darcy"): its inlet from
-    [flow.inlet] (uniform at the run's velocity by default), its grid from [fluid_grid].
-    ``given``: the run's velocity was asked for, which a jet, with velocities of its own, refuses."""
-    from .fluid_grid import CELL_DIAMETERS, DarcyFluid, Inlet  # only a coupled scene loads it
-
-    spec = scenario.inlet or {"profile": "uniform"}
-    if spec["profile"] == "uniform":
-        if v_f < 0:
-            raise ScenarioError(f"{scenario.source}: [flow] velocity: the coupled fluid's inlet velocity must not be "
-                                f"negative (the floor is its inlet), got {v_f!r}")
-        inlet = Inlet("uniform", v_f)
-    elif given:
-        raise ScenarioError(f"{scenario.source}: --velocity: the inlet is a jet, whose velocities are its own "
-                            "([flow.inlet] jet_velocity and background_velocity)")
-    else:
-        inlet = Inlet("jet", 0.0, spec["jet_width"], spec["jet_velocity"], spec.get("background_velocity", 0.0))
-    grid = scenario.fluid_grid
-    box = scenario.box
-    cell = grid.get("cell") or CELL_DIAMETERS * float(diameter.max())
-    return DarcyFluid(scenario.drag, fl.density, fl.viscosity, diameter, inlet, (box.width, box.height),
-                      min(cell, max(box.width, box.height)), scenario.voidage_model, grid.get("every"),
-                      grid.get("iterations") or 1)
 
 
 def contact_damping(scenario: Scenario, mass: np.ndarray) -> float:

@@ -20,46 +20,18 @@ fixes every N steps)::
     finish every reporter
 
 An operation the engine fuses (``engine.fuse(op)``) runs inside the engine's own
-loop instead. The scene's state-dependent drag (a bed drag law) gets its
-:class:`~pymunkbed.operations.DragRefresh` here, so an engine that only offers
-``set_drag`` still sees it re-linearised.
+loop instead. The scene's fluid model adds its own operations here (a bed drag
+law's :class:`~pymunkbed.operations.DragRefresh`, a coupled fluid's coupling), so
+an engine that only offers ``set_drag`` still sees the drag re-linearised.
 """
 
 from __future__ import annotations
 
 import time
 
-from .operations import DragRefresh
+from .operations import Reporter
 
-
-class Reporter:
-    """Base class: what a reporter is called with, and when.
-
-    ``every`` is in steps of dt (0: only at the start and the end). ``report(sim)``
-    runs at step 0, every ``every`` steps, at the last step, and where a run stops
-    early; ``finish(sim)`` once at the end, in the order reporters were attached.
-    ``state()`` is what a checkpoint keeps of it (a dict: numpy arrays, or plain
-    JSON values), and ``restore(state)`` takes it back when a run resumes."""
-
-    every: int = 0
-
-    def next_step(self, done: int, total: int) -> int:
-        """The first step after ``done`` at which this reporter is due (≤ ``total``)."""
-        if self.every <= 0:
-            return total
-        return min(total, (done // self.every + 1) * self.every)
-
-    def report(self, sim) -> None:
-        pass
-
-    def finish(self, sim) -> None:
-        pass
-
-    def state(self) -> dict:
-        return {}
-
-    def restore(self, state: dict) -> None:
-        pass
+__all__ = ["Reporter", "Simulation"]  # Reporter lives with Operation, below the fluid models
 
 
 class Simulation:
@@ -73,9 +45,9 @@ class Simulation:
     def __init__(self, scene, engine, *, substeps: int = 1, operations=(), reporters=()):
         self.scene, self.engine, self.substeps = scene, engine, max(1, int(substeps))
         self.operations = [op for op in operations if not engine.fuse(op)]
-        refresh = DragRefresh.for_scene(scene, engine.dt)
-        if refresh is not None and not engine.fuse(refresh):
-            self.operations.insert(0, refresh)
+        # The fluid model's own (a drag refresh, a coupling), first, new for each simulation.
+        own = [op for op in scene.fluid_model.operations(scene, engine.dt) if not engine.fuse(op)]
+        self.operations[:0] = own
         self.reporters = list(reporters)
         self._due = {id(op): 0 for op in self.operations}  # the engine step each is next due at
         self.taken = self.done = 0
@@ -88,6 +60,12 @@ class Simulation:
     def t(self) -> float:
         """Simulated time reached, s."""
         return self.taken * self.engine.dt
+
+    @property
+    def drag(self):
+        """The scene's drag F = K (u − v) as this run has it (a coupled fluid's, with
+        its lagged state): anything with ``coefficients(positions, velocities)``."""
+        return self.scene.fluid_model.drag(self)
 
     def positions(self):
         return self.engine.positions()

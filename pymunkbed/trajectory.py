@@ -11,9 +11,10 @@ into two files.
 - ``trajectory.xdmf`` with ``trajectory.h5``: a time series that ParaView opens as
   one dataset. The temporal collection ``particles`` holds, per frame, the
   particles as points (XDMF Polyvertex) with ``velocity`` (m/s), ``position``
-  (m), ``radius`` (m) and ``species``. Where the scene's drag has grid fields (a
-  bed drag law: the voidage and the interstitial fluid velocity on its voidage
-  grid), a temporal collection ``fluid`` holds them on the same times.
+  (m), ``radius`` (m) and ``species``. Where the scene's fluid model has grid
+  fields (a bed drag law's voidage and interstitial fluid velocity on its voidage
+  grid; a coupled fluid's voidage, pressure and velocity), a temporal collection
+  ``fluid`` holds them on the same times, taken in the run at each frame.
 
 Every number is written at 17 significant digits (HDF5: float64), so a frame
 reads back as the run's state exactly. The HDF5 file is written with h5py
@@ -76,10 +77,15 @@ class Dump(Reporter):
         self._files = None
         self._times: list[float] = []
         self._data: list[np.ndarray] = []
+        self._grids: list = []
 
     def report(self, sim) -> None:
+        pos, vel = sim.positions(), sim.velocities()
         self._times.append(sim.t)
-        self._data.append(np.hstack((sim.positions(), sim.velocities())))
+        self._data.append(np.hstack((pos, vel)))
+        # The fluid's fields here, in the run: a coupled fluid's depend on the run's own state.
+        grid = self.scene.fluid_model.grid_fields(self.scene, pos, vel, sim)
+        self._grids.append(None if grid is None else grid[1])
         if len(self._times) >= BATCH:
             self._send()
 
@@ -96,8 +102,8 @@ class Dump(Reporter):
 
     def _send(self) -> None:
         if self._times:
-            self._writer().add(np.array(self._times), np.stack(self._data))
-            self._times, self._data = [], []
+            self._writer().add(np.array(self._times), np.stack(self._data), self._grids)
+            self._times, self._data, self._grids = [], [], []
 
     def _writer(self):
         if self._files is None:
@@ -133,8 +139,8 @@ class _Remote:
     def __init__(self, conn, proc, folder):
         self.conn, self.proc, self.folder = conn, proc, folder
 
-    def add(self, times, data) -> None:
-        self._send(("add", times, data))
+    def add(self, times, data, grids=None) -> None:
+        self._send(("add", times, data, grids))
 
     def sync(self) -> dict:
         return self._ask(("sync",))
@@ -221,7 +227,7 @@ class _Files:
         self.scene, self.folder = scene, Path(folder)
         self.times: list[float] = []
         self._xyz = None
-        self._pending: list[tuple] = []  # frames not yet in the HDF5 file: (index, positions, velocities)
+        self._pending: list[tuple] = []  # frames not yet in the HDF5 file: (index, positions, velocities, grid)
         self._written = 0  # frames in the HDF5 file
         self._xml_frames = 0  # frames in the XML at its last write
         self._xml: dict[str, list[str]] = {"fluid": [], "particles": []}  # each frame's <Grid>, made once
@@ -231,17 +237,18 @@ class _Files:
         # One %-format for a whole frame: a Python call per number (ASE's writer)
         # costs about four times as much, measured.
         self._rows = "".join(f"X %.17g %.17g 0 %.17g %.17g 0 {float(r)!r}\n" for r in scene.radius)
-        grid = getattr(scene.drag, "grid_fields", None)
-        self._grid = grid if grid is not None and grid(scene.positions) is not None else None
+        # The fluid grid's spacing and fields, for the XML's layout (None: no grid).
+        self._layout = scene.fluid_model.grid_fields(scene, scene.positions)
 
-    def add(self, times: np.ndarray, data: np.ndarray) -> None:
-        """Frames at ``times`` (s); ``data`` (frames, N, 4) holds x, y (m), vx, vy (m/s)."""
+    def add(self, times: np.ndarray, data: np.ndarray, grids=None) -> None:
+        """Frames at ``times`` (s); ``data`` (frames, N, 4) holds x, y (m), vx, vy (m/s);
+        ``grids`` each frame's fluid fields ({name: array}, or None)."""
         if self._xyz is None:
             self._xyz = _locked(open(self.folder / EXTXYZ, "wb"))
         text = "".join(self._head % t + self._rows % tuple(d.ravel().tolist()) for t, d in zip(times, data))
         self._xyz.write(text.encode())
-        for t, d in zip(times, data):
-            self._pending.append((len(self.times), _xyz(d[:, :2]), _xyz(d[:, 2:])))
+        for t, d, g in zip(times, data, grids if grids is not None else [None] * len(times)):
+            self._pending.append((len(self.times), _xyz(d[:, :2]), _xyz(d[:, 2:]), g))
             self.times.append(float(t))
         if len(self._pending) >= H5_FRAMES:
             self._flush()
@@ -299,11 +306,11 @@ class _Files:
                     self._constants(f)
                 pos, vel = f["particles/position"], f["particles/velocity"]
                 fluid = {}
-                for frame, p, v in self._pending:
+                for frame, p, v, grid in self._pending:
                     _put(pos, frame, p)
                     _put(vel, frame, v)
-                    if self._grid is not None:
-                        for name, value in self._grid(p[:, :2], v[:, :2])[1].items():
+                    if self._layout is not None and grid is not None:
+                        for name, value in grid.items():
                             if name not in fluid:
                                 fluid[name] = f.require_group(f"fluid/{name}")
                             _put(fluid[name], frame, value[None])  # one layer in z: see _write_xml
@@ -331,8 +338,8 @@ class _Files:
         def attribute(name: str, kind: str, body: str) -> str:
             return f'<Attribute Name="{name}" AttributeType="{kind}" Center="Node">{body}</Attribute>'
 
-        if self._grid is not None:
-            (dx, dy), fields = self._grid(self.scene.positions)
+        if self._layout is not None:
+            (dx, dy), fields = self._layout
             ny, nx = next(iter(fields.values())).shape[:2]
             dz = float(self.scene.thickness)
         constant = (attribute("radius", "Scalar", item(str(n), "/particles/radius"))
@@ -347,7 +354,7 @@ class _Files:
                 f'<Geometry GeometryType="XYZ">{pos}</Geometry>'
                 + attribute("velocity", "Vector", item(f"{n} 3", f"/particles/velocity/{k}"))
                 + attribute("position", "Vector", pos) + constant + "</Grid>\n")
-            if self._grid is not None:
+            if self._layout is not None:
                 attrs = "".join(attribute(name, "Vector" if v.ndim == 3 else "Scalar",
                                           item(" ".join(map(str, (1,) + v.shape)), f"/fluid/{name}/{k}"))
                                 for name, v in fields.items())
@@ -362,7 +369,7 @@ class _Files:
                     f'</DataItem></Geometry>{attrs}</Grid>\n')
         parts = ['<?xml version="1.0"?>\n<Xdmf Version="3.0">\n<Domain>\n']
         # The fluid first: meshio's reader takes the last collection, the particles.
-        for name in ("fluid", "particles") if self._grid is not None else ("particles",):
+        for name in ("fluid", "particles") if self._layout is not None else ("particles",):
             parts += [f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">\n',
                       *grids[name][:self._written], "</Grid>\n"]
         parts.append("</Domain>\n</Xdmf>\n")

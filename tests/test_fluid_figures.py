@@ -33,10 +33,11 @@ def coupled(tmp_path_factory):
 def test_snapshot_of_a_coupled_run_shows_voidage_and_arrows(coupled, tmp_path):
     res, out = coupled
     assert is_png(out / "snapshot.png")  # the runner's, through snapshot_figure
-    fluid = res.scene.coupled_fluid
-    assert fluid is not None
+    model = res.scene.fluid_model
+    assert model.columns  # a fluid of its own
     fig, ax = plt.subplots()
-    draw_fluid(fig, ax, fluid, res.positions, res.velocities)
+    _, f = model.state_fields(None, res.positions, res.velocities)
+    draw_fluid(fig, ax, model.fluid, f)
     kinds = {type(c).__name__ for c in ax.collections}
     assert {"QuadMesh", "Quiver"} <= kinds
     mesh = next(c for c in ax.collections if type(c).__name__ == "QuadMesh")
@@ -49,7 +50,7 @@ def test_snapshot_of_a_coupled_run_shows_voidage_and_arrows(coupled, tmp_path):
 
 def test_snapshot_without_a_coupled_fluid_draws_as_before(tmp_path):
     scene = prepare(load_scenario(), "liquid", 60.0, t_end=0.1).scene
-    assert scene.coupled_fluid is None
+    assert not scene.fluid_model.columns and scene.fluid_model.figure_width == 0.0  # the flow imposed
     summary = {"fluid": "liquid", "fluid_velocity": 60.0, "t_reached": 0.1, "engine": "pymunk"}
     snapshot_figure(summary, scene, scene.positions, tmp_path / "new.png")
     # The drawing as it was before the coupled fluid, pixel for pixel.

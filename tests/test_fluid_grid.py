@@ -228,7 +228,7 @@ def test_the_same_file_runs_with_the_imposed_flow_and_says_what_it_ignores():
     said = [str(w.message) for w in caught]
     for table in ("[flow.inlet]", "[fluid_grid]"):
         assert any(f'{table}: only read with [flow] coupling = "darcy"; ignored' in m for m in said), said
-    assert sc.coupling == "none" and sc.inlet is None
+    assert sc.coupling == "none" and sc.coupling_options == {}
     from pymunkbed.scene import build_scene
 
     assert type(build_scene(sc).drag) is BedDrag  # the imposed flow's bed law, nothing of the grid

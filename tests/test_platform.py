@@ -16,6 +16,7 @@ from click.testing import CliRunner
 
 from pymunkbed import build_scene, engines, load_scenario, run
 from pymunkbed.cli import main
+from pymunkbed.drag import BedDrag
 from pymunkbed.engines.base import Engine, Option
 from pymunkbed.engines.spring_dashpot import SpringDashpotEngine, step_matrix
 from pymunkbed.operations import DragRefresh, Operation
@@ -46,7 +47,7 @@ class ToyDashpot(Engine):
         self.scene, self.dt = scene, dt
         self._inner = SpringDashpotEngine(scene, dt)
         drag = scene.drag
-        if getattr(drag, "varies_with_state", False) and not getattr(drag, "solved_on_grid", False):
+        if isinstance(drag, BedDrag):
             # Left alone, the inner engine re-linearises a bed law in its own kernel until the
             # first set_drag. This engine fuses nothing: it starts from the drag linearised at
             # the start (as LAMMPS does) and only the Simulation's DragRefresh moves it on.

@@ -87,10 +87,15 @@ def test_a_neutrally_buoyant_bed_takes_the_energy_of_moving_a_diameter_per_windo
 
 
 class _Sim:
-    """What SteadyState.apply reads: t (s), positions(), velocities()."""
+    """What SteadyState.apply reads: t (s), positions(), velocities(), the drag as the
+    run has it, and its operations (none: a coupled fluid converged at each state)."""
 
-    def __init__(self, pos, vel):
-        self.t, self._pos, self._vel = 0.0, pos, vel
+    def __init__(self, pos, vel, scene=None):
+        self.t, self._pos, self._vel, self.scene, self.operations = 0.0, pos, vel, scene, []
+
+    @property
+    def drag(self):
+        return self.scene.fluid_model.drag(self)
 
     def positions(self):
         return self._pos
@@ -115,7 +120,7 @@ def _drive(steady, sim, dt, shift=lambda k: 0.0, records=80, rate=0.0):
 def test_a_bed_at_rest_is_steady_after_one_full_window(dry):
     dt = 1e-4
     steady = ops.SteadyState(dry, dt, t_end=10.0)
-    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions))
+    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions), dry)
     k = _drive(steady, sim, dt)
     assert k == ops.STEADY_SAMPLES  # the first record that completes a window
     assert steady.since == pytest.approx(1 * steady.every * dt)  # that window's first record
@@ -131,10 +136,10 @@ def test_a_slow_creep_is_steady_in_its_window_but_not_to_t_end(dry):
     d = dry.diameter
     short = ops.SteadyState(dry, dt, t_end=0.2)  # window = t_end/2: a window left when it fills
     rate = 0.002 * d / ops.STEADY_SAMPLES  # per record: 0.1 % d between the halves' means
-    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions))
+    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions), dry)
     k_short = _drive(short, sim, dt, shift=lambda k: rate * k, records=40)
     long = ops.SteadyState(dry, dt, t_end=1000.0 * short.window)
-    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions))
+    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions), dry)
     assert _drive(long, sim, dt, shift=lambda k: rate * k, records=60) is None
     assert k_short == ops.STEADY_SAMPLES  # the same creep in a run about to end is steady
 
@@ -143,7 +148,7 @@ def test_a_fluctuating_bed_is_not_steady(dry):
     dt = 1e-4
     d = dry.diameter
     steady = ops.SteadyState(dry, dt, t_end=10.0)
-    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions))
+    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions), dry)
     # ±5 % d alternating: no drift between the halves, but the spread exceeds 1 % d.
     assert _drive(steady, sim, dt, shift=lambda k: 0.05 * d * (-1) ** k) is None
 
@@ -162,7 +167,7 @@ def test_a_creep_stops_the_run_once_what_is_left_of_it_is_under_the_tolerance(dr
     tol = ops.STEADY_TOLERANCE * d
     r = tol / (t_end - 34.5 * step)
     assert r * 10 * step < tol and r * step * math.sqrt((20**2 - 1) / 12) < tol  # drift and spread pass
-    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions))
+    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions), dry)
     k = _drive(steady, sim, dt, rate=r, records=int(t_end / step))
     assert k == 35
     t0 = (k - ops.STEADY_SAMPLES + 1) * step  # the window: the last 20 records
@@ -174,7 +179,7 @@ def test_a_creep_stops_the_run_once_what_is_left_of_it_is_under_the_tolerance(dr
 def test_nothing_is_reported_before_a_window_is_full(dry):
     steady = ops.SteadyState(dry, 1e-4, t_end=10.0)
     assert steady.since is None and steady.means is None
-    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions))
+    sim = _Sim(dry.positions.copy(), np.zeros_like(dry.positions), dry)
     assert _drive(steady, sim, 1e-4, records=ops.STEADY_SAMPLES) is None
     assert steady.since is None and steady.means is None
 
@@ -184,7 +189,7 @@ def test_the_pressure_drop_observed_is_the_total_stokes_drag_over_the_cross_sect
     s = build_scene(load_scenario(), "liquid", 30.0)
     steady = ops.SteadyState(s, 1e-4, t_end=1.0)
     mu = s.fluid.viscosity
-    obs = steady.observe(s.positions, np.zeros_like(s.positions))
+    obs = steady.observe(_Sim(s.positions, np.zeros_like(s.positions), s))
     assert len(obs) == 4
     expected = float((6 * math.pi * mu * s.radius).sum()) * 30.0 / (s.width * s.thickness)
     assert obs[3] == pytest.approx(expected, rel=1e-9)
@@ -196,11 +201,11 @@ def test_the_pressure_drop_observed_is_the_total_stokes_drag_over_the_cross_sect
 def test_a_coupled_fluid_adds_its_bubble_fraction_a_fraction_with_scale_one():
     """The bubbling bed at rest, packed: no bubbles yet."""
     s = build_scene(load_scenario("bubbling"))
-    assert s.coupled_fluid is not None
+    assert s.fluid_model.columns  # a fluid of its own, with observables of its own
     steady = ops.SteadyState(s, 1e-4, t_end=1.0)
     assert steady.NAMES == ("mean_height", "max_height", "kinetic_energy", "pressure_drop", "bubble_fraction")
     assert len(steady.scales) == 5 and steady.scales[4] == 1.0
-    obs = steady.observe(s.positions, np.zeros_like(s.positions))
+    obs = steady.observe(_Sim(s.positions, np.zeros_like(s.positions), s))
     assert len(obs) == 5
     assert obs[4] == 0.0
     assert obs[0] == pytest.approx(float(s.positions[:, 1].mean()))

@@ -9,7 +9,7 @@ import click
 
 from ..preparation import estimate, prepare
 from ..stability import binding, largest_safe_dt
-from .lines import cost_line, fluid_line
+from .lines import cost_line, fluid_lines
 from .options import (
     bad_input,
     dt_option,
@@ -71,7 +71,6 @@ def check_command(scenario, fluid, velocity, engine, engine_options, dt, t_end, 
     with bad_input():
         per_step, timed = estimate(prep)
         click.echo(cost_line(prep, per_step, timed))
-        line = fluid_line(prep, per_step)
-        if line:
+        for line in fluid_lines(prep, per_step):
             click.echo(line)
     click.echo("safe")

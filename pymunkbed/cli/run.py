@@ -8,7 +8,7 @@ import sys
 import click
 from click.core import ParameterSource
 
-from .. import trajectory
+from .. import fluids, trajectory
 from ..checkpoint import CHECKPOINT
 from ..preparation import estimate, prepare
 from ..runner import resume, run_prepared
@@ -131,7 +131,7 @@ def _report(result, out) -> None:
         sys.exit(0 if result.ok else 1)
     click.echo(one_line(result.summary))
     names = ["summary.json", "timeseries.csv"]
-    names += [n for n in ("snapshot.png", "fields.npz", "pressure.png", EXTXYZ, XDMF, HDF5, CHECKPOINT)
+    names += [n for n in ("snapshot.png", *fluids.files(), EXTXYZ, XDMF, HDF5, CHECKPOINT)
               if os.path.exists(os.path.join(out, n))]
     click.echo(f"wrote {shown(out, *names)}")
     if result.summary["status"] == "interrupted":

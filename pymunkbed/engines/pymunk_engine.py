@@ -33,6 +33,7 @@ import pymunk
 import pymunk.batch as batch
 
 from .. import contact
+from ..drag import BedDrag
 from ..errors import Bounds
 from ..forces import constant_force, exact_drag_velocity
 from ..operations import DragRefresh
@@ -152,8 +153,7 @@ class PymunkEngine(Engine):
         self._bed = None
         self._drag_terms = None
         # Per row: force = gain · (target − v). Without drag the force is constant.
-        if drag is not None and getattr(drag, "varies_with_state", False) \
-                and not getattr(drag, "solved_on_grid", False):
+        if isinstance(drag, BedDrag):
             # Re- and voidage-dependent: K and the target are recomputed every step.
             idx = self._order[self._live]
             self._bed = (drag.reordered(idx), mass[self._live], const[self._live].copy())

@@ -43,7 +43,7 @@ import numpy as np
 from numba import njit, prange
 
 from .. import contact
-from ..drag import _bed_coefficients_into
+from ..drag import BedDrag, _bed_coefficients_into
 from ..errors import Bounds
 from ..forces import constant_force
 from ..operations import DragRefresh
@@ -997,7 +997,7 @@ class SpringDashpotEngine(Engine):
         # A bed drag law (voidage- and Re-dependent) is re-linearised in the kernel as
         # F = K (u_t − v), K u_t joining the constant force; Stokes drag is linear once
         # and for all.
-        varies = drag is not None and getattr(drag, "varies_with_state", False) and not getattr(drag, "solved_on_grid", False)
+        varies = isinstance(drag, BedDrag)  # a bed law: its kernel runs here; any other drag is set from outside
         self._f0_body = self._f0.copy()
         if drag is None or varies:
             self.set_drag(np.zeros(n), np.zeros((n, 2)))

@@ -18,10 +18,9 @@ import numpy as np
 from matplotlib.animation import PillowWriter
 
 from . import metrics
-from .operations import SteadyState
 from .plotting import draw_bed, plt
 from .preparation import MAX_STEPS, prepare
-from .scenario import STOPS, Scenario, ScenarioError
+from .scenario import Scenario
 from .simulation import Reporter
 
 
@@ -83,15 +82,11 @@ def animate(
     engine stopped early (a particle non-finite or outside the box), else None.
     ``options`` are the engine's own, and ``until`` when to stop, as for
     :func:`pymunkbed.runner.run`; a run that stops steady ends the GIF there."""
-    until = scenario.stop if until is None else until
-    if until not in STOPS:
-        raise ScenarioError(f"--until: must be one of {', '.join(STOPS)}, got {until!r}")
     # The same input and stability checks as a run: an unstable scene is refused here too.
     prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps,
-                   unsafe=unsafe, on_warning=on_warning, max_steps=max_steps, **options)
-    scene, step = prep.scene, prep.dt
+                   unsafe=unsafe, on_warning=on_warning, max_steps=max_steps, until=until, **options)
+    scene, step, steps = prep.scene, prep.dt, prep.steps
     frames = max(2, int(frames))
-    steps = int(round(prep.t_end / step))
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
 
@@ -106,10 +101,10 @@ def animate(
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):
         grab = Frames(writer, discs, title, scene, step, steps, frames, progress, redraw)
-        steady = [SteadyState(scene, step / prep.substeps, prep.t_end)] if until == "steady" else []
-        sim = prep.simulation(operations=steady, reporters=[grab])
+        steady = prep.steady_stop()
+        sim = prep.simulation(operations=[steady] if steady else [], reporters=[grab])
         sim.run(steps)
         sim.finish()
     plt.close(fig)
     return {"path": str(out), "frames": grab.written, "t_reached": sim.done * step, "reason": sim.reason,
-            "steady": bool(steady) and sim.stopped_by is steady[0]}
+            "steady": steady is not None and sim.stopped_by is steady}

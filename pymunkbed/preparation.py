@@ -14,6 +14,7 @@ from typing import Callable
 
 from . import engines, stability
 from .errors import ScenarioError
+from .operations import SteadyState
 from .scenario import STOPS, Scenario
 from .scene import Scene, build_scene
 from .simulation import Simulation
@@ -111,6 +112,13 @@ class Prepared:
     def steps(self) -> int:
         """Steps of dt to t_end."""
         return int(round(self.t_end / self.dt))
+
+    def steady_stop(self) -> SteadyState | None:
+        """The operation that stops the run once the bed is steady, where it stops so
+        (``until = "steady"``); None where it runs to t_end."""
+        if self.inputs.get("until", "t_end") != "steady":
+            return None
+        return SteadyState(self.scene, self.dt / self.substeps, self.t_end)
 
     def simulation(self, operations=(), reporters=(), engine=None) -> Simulation:
         """A :class:`~pymunkbed.simulation.Simulation` of this scene on its engine

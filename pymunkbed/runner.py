@@ -17,7 +17,6 @@ from typing import Callable
 import numpy as np
 
 from . import __version__, checkpoint, engines, fluids, trajectory
-from .operations import SteadyState
 from .preparation import (
     MAX_STEPS,
     EngineChoice,
@@ -157,8 +156,7 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
     resumed = {"step": int(resume_state["done"]), "t": resume_state["taken"] * prep.dt / prep.substeps} \
         if resume_state is not None else None
     drawn = out_dir is not None and snapshot
-    until = prep.inputs.get("until", "t_end")
-    steady = SteadyState(prep.scene, prep.dt / prep.substeps, prep.t_end) if until == "steady" else None
+    steady = prep.steady_stop()
     summary = Summary(lambda sim: build_summary(prep, sim, series.arrays(), resumed, out_dir, drawn, steady),
                       out_dir / "summary.json" if out_dir else None)
     # Progress at every sample, as the series: neither adds a stop to the step loop.

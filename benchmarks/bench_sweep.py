@@ -4,7 +4,7 @@
 
 Times the whole sweep (fresh folder, every point computed, no figures) and, in
 the same run, sums the points' own single-run wall times (``wall_time_s``: the
-engine's stepping time of each run). Goals (issue 3, 2 workers on 2 cores):
+engine's stepping time of each run). Goals (2 workers on 2 cores):
 total / sum ≤ 0.6 and total ≤ 60 s. ``--serial`` also runs the same sweep with
 one worker, for the speed-up against a plain loop over the points.
 """

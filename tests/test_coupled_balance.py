@@ -1,4 +1,4 @@
-"""A coupled, fluidized bed carries its weight on the fluid (issue 11's momentum balance).
+"""A coupled, fluidized bed carries its weight on the fluid (the coupled fluid's momentum balance).
 
 Above minimum fluidization the fluid holds the bed up: averaged over a window once the
 bed is fluidized, the fluid's vertical force on the particles, the pressure drop times

@@ -1,4 +1,4 @@
-"""Stable at the extremes (issue 5): for each case, no NaN and no particle leaves
+"""Stable at the extremes: for each case, no NaN and no particle leaves
 the box, or else a clear refusal naming the parameter."""
 
 import json

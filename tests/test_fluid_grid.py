@@ -1,4 +1,4 @@
-"""The coupled fluid (issue 11, pymunkbed.fluid_grid), against physics: Ergun through
+"""The coupled fluid (pymunkbed.fluid_grid), against physics: Ergun through
 a fixed bed, conservation of the fluid's volume and of momentum, the uncoupled bed
 law's u_mf, and both engines running it; bad input refused in one line."""
 

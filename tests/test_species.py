@@ -1,4 +1,4 @@
-"""Beds of several species (issue 12): the scenario schema, size draws, packing,
+"""Beds of several species: the scenario schema, size draws, packing,
 the unequal-pair contact rule and the outputs. Physics on the engines is in
 test_species_physics.py."""
 

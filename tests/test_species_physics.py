@@ -1,4 +1,4 @@
-"""Issue 12's physics on both engines, against analytic results: the unequal-pair
+"""Beds of several species and friction on both engines, against analytic results: the unequal-pair
 rule, sliding to rolling, friction and packing, two densities and two sizes under
 Stokes drag, segregation. Each runs a case of pymunkbed.validate.species (the same
 records `pymunkbed validate` reports); the refined two-density sweep is slow."""

@@ -1,4 +1,4 @@
-"""Trajectories (issue 13): `--dump EVERY` writes trajectory.extxyz and trajectory.xdmf
+"""Trajectories: `--dump EVERY` writes trajectory.extxyz and trajectory.xdmf
 with trajectory.h5, read back with the field's readers (ASE, meshio), whose last
 frame is the run's own final state; without h5py, --dump fails at once in one line."""
 

@@ -65,7 +65,7 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
         ("euler", lambda: case_euler(quick, sweep)),
         ("bed drag", lambda: case_bed_drag(quick, beds)),
         ("expansion", lambda: case_expansion(quick, beds)),
-        # Issue 12: species and friction; the runs of whole beds only in the full suite.
+        # Species and friction; the runs of whole beds only in the full suite.
         ("unequal pair", lambda: species.case_unequal_pair(quick)),
         ("rolling", lambda: species.case_rolling(quick)),
         *(() if quick else (
@@ -73,7 +73,7 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
             ("two densities", lambda: species.case_two_densities(quick)),
             ("two sizes", lambda: species.case_two_sizes(quick)),
             ("segregation", lambda: species.case_segregation(quick)),
-            # Issue 11: the coupled fluid's whole beds.
+            # The coupled fluid's whole beds.
             *((label, lambda f=f: f(quick)) for label, f in fluid.cases()),
         )),
     )

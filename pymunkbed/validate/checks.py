@@ -43,7 +43,7 @@ TOLERANCES = {
     "bed_height": 0.03,  # vs the next engine
     "u_mf": 0.01,  # vs Stokes v_t
     "euler_energy_gain": 0.10,  # vs PHYSICS.md's table, where one exists
-    "bed_drag_u_mf": 0.25,  # vs Wen–Yu, bed drag laws (issue 6)
+    "bed_drag_u_mf": 0.25,  # vs Wen–Yu, bed drag laws
     "bed_drag_plateau": 0.10,  # vs bed weight / area
 }
 
@@ -314,7 +314,7 @@ PLATEAU_JITTER_M = 1e-12
 
 
 def case_bed_drag(quick: bool, curves: dict) -> list[dict]:
-    """Issue 6: u_mf from the pressure drop within 25 % of Wen–Yu, the plateau at the
+    """u_mf from the pressure drop within 25 % of Wen–Yu, the plateau at the
     bed weight, for the Gidaspow and Di Felice laws, liquid and gas."""
     factors = (0.5, 0.75, 1.0, 1.5, 2.0) if quick else (0.25, 0.5, 0.75, 1.0, 1.25, 1.5, 2.0)
     t_end = 1.5 if quick else 3.0
@@ -371,7 +371,7 @@ def _bed_drag_records(law: str, fluid: str, name: str, rows: list[dict], factors
 
 
 def case_expansion(quick: bool, curves: dict) -> list[dict]:
-    """Issue 6: above u_mf the liquid bed expands, ε rising with u, compared with
+    """Above u_mf the liquid bed expands, ε rising with u, compared with
     Richardson–Zaki u/u_t = εⁿ (u_t from Schiller–Naumann, n from Rowe 1987)."""
     from ..drag import bed_voidage, richardson_zaki_exponent, richardson_zaki_voidage, terminal_velocity
 

@@ -1,4 +1,4 @@
-"""The coupled fluid's validations (issue 11), on a small bubbling bed: gas bubbles and
+"""The coupled fluid's validations, on a small bubbling bed: gas bubbles and
 a liquid stays homogeneous at 2 u_mf, a central jet opens a spout, the two engines agree
 on the bed's statistics, and a finer grid moves them little. Whole runs of a bed, so
 they belong to the full suite only (``pymunkbed validate``, ``pytest -m slow``)."""

@@ -1,4 +1,4 @@
-"""Validation cases of beds of several species and of friction (issue 12), on every
+"""Validation cases of beds of several species and of friction, on every
 registered engine, against analytic results:
 
 - the unequal-pair rule: a head-on pair of mass ratio 8 rebounds with the pair's e,

@@ -1,5 +1,5 @@
-"""Issue 13: progress a log can see, the cost before running, and the defects a
-demanding new user found (one test each)."""
+"""The CLI at its limits: bad input and runs too large refused in one line, Ctrl-C
+at every stage, progress a log can see, and the cost stated before a run."""
 
 import importlib.abc
 import json

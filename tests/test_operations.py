@@ -1,4 +1,4 @@
-"""Re-linearising a state-dependent drag F = K (u − v) (pymunkbed.operations.DragRefresh):
+"""Operations (pymunkbed.operations): re-linearising a state-dependent drag F = K (u − v) (DragRefresh):
 every n steps with n·dt ≤ τ_p/100, τ_p = min m/K, and 1 ≤ n ≤ 10; none for Stokes drag,
 whose K and u are fixed, nor without drag. The bed's relaxation time is the shorter of
 τ_p and the wall contact's damping time 2m/γ.

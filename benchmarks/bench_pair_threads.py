@@ -31,7 +31,8 @@ import numpy as np
 from bench_spring_dashpot import engines
 from numba import njit, prange
 
-from pymunkbed.engines.spring_dashpot import _column_pairs, cell_work, contact_forces
+from pymunkbed.engines.spring_dashpot import cell_work, contact_forces
+from pymunkbed.engines.spring_dashpot.pairs import _column_pairs
 
 
 @njit(inline="always")

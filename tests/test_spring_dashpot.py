@@ -234,7 +234,7 @@ def test_each_cell_list_runs_in_the_particles_order(reordered):
     # The order of every force sum is the cell lists' order: from each cell's highest
     # particle number down, whatever rows hold the particles (``reordered``: here in a
     # random order), and again on a second build into the same arrays.
-    from pymunkbed.engines.spring_dashpot import _link
+    from pymunkbed.engines.spring_dashpot.cells import _link
 
     rng = np.random.default_rng(5)
     nx, ny, n = 7, 5, 400  # about 11 particles a cell
@@ -254,7 +254,8 @@ def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
     # columns; the rest are linked after, on one core. Here the shares' columns are
     # set for the rows as they were, and then a third of the rows move anywhere: the
     # lists, the walls' force and the rows of cells must be those of the serial build.
-    from pymunkbed.engines.spring_dashpot import _cell_of, _cells_in_shares, _link, _wall_force, share_work
+    from pymunkbed.engines.spring_dashpot.cells import _cell_of, _cells_in_shares, _link, share_work
+    from pymunkbed.engines.spring_dashpot.walls import _wall_force
 
     @numba.njit(parallel=parallel)
     def in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares):

@@ -119,6 +119,12 @@ def test_the_control_areas_tile_the_box_and_the_inlet_feeds_the_floor():
     assert fl.fluid_velocity == (0.0, pytest.approx(0.2))
 
 
+def test_a_wide_low_box_takes_the_inlet_over_its_whole_width():
+    fl = empty(u=0.2, box=(0.05, 0.012), cell=4e-3)
+    assert fl.inlet_nodes == pytest.approx(0.2 * fl.lx, rel=1e-12)
+    assert fl.inlet_nodes.sum() == pytest.approx(0.2 * 0.05, rel=1e-12)
+
+
 def test_mixed_sizes_flow_through_the_monolayers_slab():
     d = np.array([1e-3, 2e-3, 2e-3])
     fl = DarcyFluid("di-felice", *AIR, d, Inlet("uniform", 0.1), (0.02, 0.04), 8e-3)
@@ -164,6 +170,19 @@ def test_the_deposit_conserves_area_volume_momentum_and_position():
     assert np.all(dep.phi >= 0) and np.all(dep.solid >= 0)
 
 
+def test_centres_past_a_wall_deposit_on_that_walls_nodes():
+    """A centre pushed past the floor, a side wall or the roof counts on the wall's
+    nodes, whole: no node gets a negative share and nothing wraps round."""
+    fl = empty(box=(0.02, 0.05), cell=4e-3)
+    pos = np.array([[-1e-4, -2e-4], [0.0201, 0.0102], [0.0103, 0.0504]])
+    dep = fl.deposit(pos, np.ones_like(pos))
+    v = math.pi * D**3 / 6
+    assert np.all(dep.solid >= 0) and dep.solid.sum() == pytest.approx(3 * v, rel=1e-12)
+    assert dep.solid[0, 0] == pytest.approx(v)  # the corner
+    assert dep.solid[:, -1].sum() == pytest.approx(v) and dep.solid[-1].sum() == pytest.approx(v)
+    assert dep.solid[-1, -1] == 0.0 and dep.solid[0, -1] == 0.0
+
+
 def test_a_particle_on_a_node_deposits_there_alone():
     fl = empty(box=(0.02, 0.05), cell=4e-3)
     pos = np.array([[2 * fl.dx, 3 * fl.dy]])
@@ -172,6 +191,19 @@ def test_a_particle_on_a_node_deposits_there_alone():
     assert dep.solid[3, 2] == pytest.approx(v) and dep.solid.sum() == pytest.approx(v)
     assert dep.momentum[3, 2] == pytest.approx([0.0, v])
     assert dep.phi[3, 2] == pytest.approx(math.pi * D**2 / 4 / fl.control[3, 2])
+
+
+def test_a_lone_particle_on_a_node_is_coupled_to_that_node_alone():
+    """Its weight on the neighbouring nodes, which hold no solids, is zero: K is its
+    node's V_p κ, finite, and u that node's fluid velocity."""
+    fl = empty(u=0.2, box=(0.02, 0.05), cell=4e-3)
+    pos = np.array([[2 * fl.dx, 3 * fl.dy]])
+    dep = fl.deposit(pos, np.zeros_like(pos))
+    f = fl.solve(dep)
+    k, u = fl.exchange(dep, f)
+    kappa = f.beta[3, 2] * fl.node_volume[3, 2] / (f.eps[3, 2] * dep.solid[3, 2])
+    assert k == pytest.approx([math.pi * D**3 / 6 * kappa], rel=1e-12)
+    assert u == pytest.approx(f.u[3, 2][None, :], rel=1e-12)
 
 
 # --- β ------------------------------------------------------------------------------------------
@@ -222,10 +254,38 @@ def test_an_empty_box_has_the_caps_linear_pressure_drop_and_the_fluid_at_u(law):
     assert total == pytest.approx([0.0, dp * 0.02 * D], rel=1e-9, abs=1e-12 * dp * 0.02 * D)
 
 
-def test_no_inlet_no_pressure():
+def test_no_inlet_no_pressure_and_no_slip():
     fl = empty(u=0.0)
     f = fl.solve(fl.deposit(none(), none()))
     assert np.all(f.p == 0) and fl.pressure_drop(f) == 0.0
+    # The flow stopped after a coupling that left a slip: without a gradient the slip is zero.
+    was = np.full(fl.shape + (2,), 0.3)
+    g = fl.solve(fl.deposit(none(), none()), was, 1)
+    assert np.all(g.grad == 0) and np.all(g.slip == 0)
+
+
+def test_a_box_one_cell_high_still_has_the_caps_pressure_drop():
+    u, h = 0.2, 0.004
+    fl = empty(u=u, box=(0.02, h), cell=4e-3)
+    assert fl.ny == 1
+    f = fl.solve(fl.deposit(none(), none()))
+    assert fl.pressure_drop(f) == pytest.approx(h * u * float(fl.beta(np.array(EPS_CAP), np.array(u))), rel=1e-9)
+    assert f.outlet_flux == pytest.approx(u * 0.02, rel=1e-10)
+
+
+@pytest.mark.parametrize("fluid_props, u", [(AIR, 0.3), ((1000.0, 1e-3), 1e-3)])
+def test_newton_finds_the_slip_of_a_lagged_gradient(fluid_props, u):
+    """One lagged solve from a slip 20 % off: three Newton steps on β(|w|)|w| = ε|∇p|
+    already balance the new gradient to 10⁻⁷ (gas at 0.3 m/s, water at 1 mm/s)."""
+    pos = hex_bed(8, 40)
+    box = (8 * D * (1 + 1e-9), 3 * (40 * math.sqrt(3) / 2 * D + D))
+    fl = DarcyFluid("gidaspow", *fluid_props, np.full(len(pos), D), Inlet("uniform", u), box, 6 * D)
+    dep = fl.deposit(pos, np.zeros_like(pos))
+    f = fl.solve(dep)
+    g = fl.solve(dep, 1.2 * f.slip, 1)
+    grad = np.hypot(g.grad[..., 0], g.grad[..., 1])
+    w = np.hypot(g.slip[..., 0], g.slip[..., 1])
+    assert fl.beta(g.eps, w) * w == pytest.approx(g.eps * grad, rel=1e-7)
 
 
 @pytest.mark.parametrize("law", ["gidaspow", "di-felice"])
@@ -248,9 +308,43 @@ def test_the_converged_slip_balances_the_pressure_gradient_and_is_a_fixed_point(
     # The freeboard (no solids) carries the whole flux, ε u = U, at rest across it.
     top = f.eps[-4:]
     assert (top * f.u[-4:, :, 1]) == pytest.approx(np.full(top.shape, 0.3), rel=1e-6)
-    # One iteration from the imposed U/ε is not yet converged, and counts one solve.
+    # One iteration from the imposed U/ε is not yet converged, and counts one solve: its β
+    # is the law's at the interstitial U/ε.
     first = fluid.solve(dep, None, 1)
     assert first.solves == 1 and abs(fluid.pressure_drop(first) / fluid.pressure_drop(f) - 1) > 1e-4
+    assert first.beta == pytest.approx(fluid.beta(first.eps, 0.3 / first.eps), rel=1e-12)
+    # Converged from a converged slip: β moves less than the tolerance at once, and the
+    # pressure is solved once more with it: two solves.
+    assert fluid.solve(dep, f.slip).solves == 2
+
+
+def test_the_voidage_is_the_scenes_model():
+    fluid, pos = bed(voidage_model="hoomans")
+    dep = fluid.deposit(pos, np.zeros_like(pos))
+    f = fluid.solve(dep, None, 1)
+    assert f.eps == pytest.approx(voidage_3d(dep.phi, "hoomans"), rel=1e-12)
+    assert f.eps != pytest.approx(voidage_3d(dep.phi), rel=1e-3)
+
+
+@pytest.mark.parametrize("law", ["gidaspow", "di-felice"])
+def test_a_fluid_scaled_in_density_and_viscosity_together_flows_the_same(law):
+    """Dynamic similarity: ρ_f and μ times c keep every Reynolds number, so β, p and K
+    scale by c and the fluid's velocities stay as they are (here c = 10⁻⁹)."""
+    pos = hex_bed(8, 40)
+    box = (8 * D * (1 + 1e-9), 3 * (40 * math.sqrt(3) / 2 * D + D))
+    vel = np.random.default_rng(2).normal(0, 0.05, pos.shape)
+    out = []
+    for c in (1.0, 1e-9):
+        fl = DarcyFluid(law, AIR[0] * c, AIR[1] * c, np.full(len(pos), D), Inlet("uniform", 0.3), box, 6 * D)
+        dep = fl.deposit(pos, vel)
+        f = fl.solve(dep)
+        out.append((fl.pressure_drop(f), *fl.exchange(dep, f), f.u))
+    (dp, k, u, uf), (dp_c, k_c, u_c, uf_c) = out
+    assert dp_c == pytest.approx(1e-9 * dp, rel=1e-6)
+    assert k_c == pytest.approx(1e-9 * k, rel=1e-6)
+    assert np.max(k_c) < 1  # κ far below 1 kg/m³/s…
+    assert u_c == pytest.approx(u, rel=1e-6, abs=1e-9)  # … and still the same targets
+    assert uf_c == pytest.approx(uf, rel=1e-6, abs=1e-9)
 
 
 def test_a_bed_carried_with_the_fluid_feels_no_drag():
@@ -260,6 +354,8 @@ def test_a_bed_carried_with_the_fluid_feels_no_drag():
     at_rest = fluid.solve(fluid.deposit(pos, np.zeros_like(pos)))
     carried = fluid.solve(fluid.deposit(pos, np.tile([0.0, 0.3], (len(pos), 1))))
     assert fluid.pressure_drop(carried) < 1e-3 * fluid.pressure_drop(at_rest)
+    # Nothing drives the fluid sideways.
+    assert np.abs(carried.grad[..., 0]).max() <= 1e-12 * np.abs(at_rest.grad[..., 1]).max()
     assert carried.outlet_flux == pytest.approx(carried.inlet_flux, rel=1e-10)
     inner = carried.eps < 0.6
     assert carried.vs[inner, 1] == pytest.approx(np.full(inner.sum(), 0.3), rel=1e-9)
@@ -404,6 +500,10 @@ def test_observe_reports_the_solves_pressure_drop_surface_and_bubbles():
     assert fields["voidage"] is f.eps and fields["pressure"] is f.p
     assert fields["fluid_velocity"].shape == fluid.shape + (3,)
     assert np.array_equal(fields["fluid_velocity"][..., :2], f.u) and np.all(fields["fluid_velocity"][..., 2] == 0)
+    moving = np.tile([0.0, 0.1], (len(pos), 1))
+    _, g = fluid.state_fields(pos, moving)
+    _, fields = fluid.grid_fields(pos, moving)
+    assert np.array_equal(fields["fluid_velocity"][..., :2], g.u) and not np.array_equal(g.u, f.u)
 
 
 # --- the coupling ---------------------------------------------------------------------------
@@ -453,7 +553,7 @@ class _Sim:
 def test_a_coupling_converges_first_then_solves_lagged_and_counts_its_work():
     fluid, pos = bed(u=0.3, iterations=3)
     c = FluidCoupling(fluid, 0)
-    assert c.every == 1  # at least every step
+    assert c.every == 1 and c.last is None  # at least every step; no fields before the first
     first_state = c.state()
     assert "slip" not in first_state and int(first_state["couplings"]) == 0
     sim = _Sim(pos)
@@ -508,6 +608,7 @@ def test_the_first_state_solved_is_kept_for_tau_p_and_the_summary():
     fluid, pos = bed(u=0.3)
     vel = np.zeros_like(pos)
     dep, f = fields_at(fluid, pos, vel, None)
+    assert f.solves > 2 and f.p == pytest.approx(fluid.solve(dep).p, rel=1e-12)  # converged
     assert fields_at(fluid, pos, vel, None)[1] is f  # memoised
     later = f.slip * 1.5  # a later coupling's lagged slip
     moved = pos + 1e-5
@@ -517,3 +618,7 @@ def test_the_first_state_solved_is_kept_for_tau_p_and_the_summary():
     assert fields_at(fluid, pos, vel, later)[1] is f  # the start is still the converged one
     # The slip moved on: the memo of the other state is stale.
     assert fields_at(fluid, moved, vel, f.slip * 2.0)[1] is not g
+    # A lagged state solved first is not the start: with another slip it is solved again.
+    other, _ = bed(u=0.3)
+    _, h = fields_at(other, moved, vel, later)
+    assert fields_at(other, moved, vel, f.slip * 2.0)[1] is not h

@@ -54,3 +54,42 @@ from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, step_matrix
 __all__ = ["SpringDashpotEngine", "step_matrix", "INTEGRATORS", "DEFAULT_INTEGRATOR", "PARALLEL_FROM", "SORT_EVERY",
            "cell_work", "share_work", "contact_forces", "contact_forces_reference", "contact_forces_rule",
            "contact_forces_friction", "contact_forces_full", "overlapping_pairs"]
+
+
+def _drop_stale_kernels() -> None:
+    """numba keys a cached kernel on its own file's stamp alone, but these kernels
+    inline code from the package's other files (the walk, the walls, the cells): a
+    change there would leave them cached as they were. So every cached kernel of the
+    package is flushed whenever any of its sources changed since the caches were
+    written (their digest is kept beside them)."""
+    import hashlib
+    from pathlib import Path
+
+    from numba.core.dispatcher import Dispatcher
+
+    from . import bed_drag, cells, contacts, integrators, pairs, walls
+
+    here = Path(__file__).parent
+    digest = hashlib.sha256(b"".join(p.read_bytes() for p in sorted(here.glob("*.py")))).hexdigest()
+    kernels: dict[str, list] = {}
+    for module in (bed_drag, cells, contacts, integrators, pairs, walls):
+        for obj in vars(module).values():
+            path = getattr(getattr(obj, "_cache", None), "_cache_path", None)
+            if isinstance(obj, Dispatcher) and path:
+                kernels.setdefault(path, []).append(obj)
+    for path, found in kernels.items():
+        stamp = Path(path) / "spring_dashpot.sources"
+        try:
+            if stamp.read_text() == digest:
+                continue
+        except OSError:
+            pass
+        for kernel in found:
+            kernel._cache.flush()
+        try:
+            stamp.write_text(digest)
+        except OSError:
+            pass  # a read-only cache: numba then compiles afresh each time anyway
+
+
+_drop_stale_kernels()

@@ -12,8 +12,8 @@ from numba import njit
 
 from ... import contact
 from .cells import _build_cells, _cell_of, _cells_in_shares, _link
-from .pairs import _pair_forces
-from .walls import _wall_force
+from .pairs import _pair_forces, pair_walk
+from .walls import _wall_force, _wall_gap, _walls_into
 
 TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n
 
@@ -106,37 +106,30 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
                          True)
 
 
+@njit(inline="always")
+def _overlap(i, j, pos, radius, pairs, count):
+    """Pair (i, j) into ``pairs`` at row count[0] where the two overlap; 1 then, else 0."""
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    reach = radius[i] + radius[j]
+    if dx * dx + dy * dy < reach * reach:
+        if count[0] < pairs.shape[0]:
+            pairs[count[0], 0] = i
+            pairs[count[0], 1] = j
+        count[0] += 1
+        return 1
+    return 0
+
+
+_, _overlaps, _ = pair_walk(_overlap, "pos, radius, pairs, count")
+
+
 @njit(cache=True)
 def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, cells, place, number, pairs):
     """The overlapping pairs the cell search visits, each once: the first ``len(pairs)``
     go into ``pairs`` (M, 2); returns how many there are."""
     rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
-    count = 0
-    for cy in range(rows):  # the rows above are empty
-        for cx in range(nx):
-            i = head[cy * nx + cx]
-            while i >= 0:
-                for o in range(5):
-                    if o == 0:
-                        j = nxt[i]
-                    else:
-                        ex = cx + (1, -1, 0, 1)[o - 1]
-                        ey = cy + (0, 1, 1, 1)[o - 1]
-                        if ex < 0 or ex >= nx or ey >= ny:
-                            continue
-                        j = head[ey * nx + ex]
-                    while j >= 0:
-                        dx = pos[i, 0] - pos[j, 0]
-                        dy = pos[i, 1] - pos[j, 1]
-                        reach = radius[i] + radius[j]
-                        if dx * dx + dy * dy < reach * reach:
-                            if count < pairs.shape[0]:
-                                pairs[count, 0] = i
-                                pairs[count, 1] = j
-                            count += 1
-                        j = nxt[j]
-                i = nxt[i]
-    return count
+    return _overlaps(rows, nx, ny, head, nxt, pos, radius, pairs, np.zeros(1, np.int64))
 
 
 # --- unequal pairs and friction ------------------------------------------------
@@ -157,58 +150,101 @@ def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, cells, place, number
 
 
 
+@njit(inline="always")
+def _rule_pair(i, j, pos, vel, radius, mass, k, gcoef, f):
+    """Pair (i, j) under the unequal-pair rule, γ_ij = gcoef √m*_ij: its force into ``f``; 1 where they overlap."""
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    r2 = dx * dx + dy * dy
+    reach = radius[i] + radius[j]
+    if r2 < reach * reach and r2 > 0.0:
+        r = math.sqrt(r2)
+        nx_ = dx / r
+        ny_ = dy / r
+        gamma = gcoef * math.sqrt(mass[i] * mass[j] / (mass[i] + mass[j]))
+        fn = k * (reach - r) - gamma * ((vel[i, 0] - vel[j, 0]) * nx_ + (vel[i, 1] - vel[j, 1]) * ny_)
+        f[i, 0] += fn * nx_
+        f[i, 1] += fn * ny_
+        f[j, 0] -= fn * nx_
+        f[j, 1] -= fn * ny_
+        return 1
+    return 0
+
+
+_, _rule_pairs, _ = pair_walk(_rule_pair, "pos, vel, radius, mass, k, gcoef, f")
+
+
 @njit(cache=True, error_model="numpy")
 def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, place,
                         number, f):
     """Frictionless contact forces into ``f`` (N, 2), N, under the unequal-pair rule:
     γ_ij = gcoef √m*_ij, and ``gwall`` (N,) kg/s against the walls. Returns the
-    number of overlapping pairs. The pair force is written out in the loop, as in
-    :func:`contact_forces_friction`: a call per pair costs more than the force."""
+    number of overlapping pairs."""
     f[:, :] = 0.0
     rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
-    count = 0
-    for cy in range(rows):  # the rows above are empty
-        for cx in range(nx):
-            i = head[cy * nx + cx]
-            while i >= 0:
-                for o in range(5):  # as contact_forces: the same cell, then E, NW, N, NE
-                    if o == 0:
-                        j = nxt[i]
-                    else:
-                        ex = cx + (1, -1, 0, 1)[o - 1]
-                        ey = cy + (0, 1, 1, 1)[o - 1]
-                        if ex < 0 or ex >= nx or ey >= ny:
-                            continue
-                        j = head[ey * nx + ex]
-                    while j >= 0:
-                        dx = pos[i, 0] - pos[j, 0]
-                        dy = pos[i, 1] - pos[j, 1]
-                        r2 = dx * dx + dy * dy
-                        reach = radius[i] + radius[j]
-                        if r2 < reach * reach and r2 > 0.0:
-                            count += 1
-                            r = math.sqrt(r2)
-                            nx_ = dx / r
-                            ny_ = dy / r
-                            gamma = gcoef * math.sqrt(mass[i] * mass[j] / (mass[i] + mass[j]))
-                            fn = k * (reach - r) - gamma * ((vel[i, 0] - vel[j, 0]) * nx_ + (vel[i, 1] - vel[j, 1]) * ny_)
-                            f[i, 0] += fn * nx_
-                            f[i, 1] += fn * ny_
-                            f[j, 0] -= fn * nx_
-                            f[j, 1] -= fn * ny_
-                        j = nxt[j]
-                i = nxt[i]
+    count = _rule_pairs(rows, nx, ny, head, nxt, pos, vel, radius, mass, k, gcoef, f)
     for i in range(pos.shape[0]):
-        r = radius[i]
-        for a in range(2):
-            top = width if a == 0 else height
-            xi = r - pos[i, a]
-            if xi > 0.0:
-                f[i, a] += k * xi - gwall[i] * vel[i, a]
-            xi = pos[i, a] + r - top
-            if xi > 0.0:
-                f[i, a] -= k * xi + gwall[i] * vel[i, a]
+        _walls_into(i, pos, vel, radius, k, gwall[i], width, height, f)
     return count
+
+
+@njit(inline="always")
+def _friction_pair(i, j, pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j, slot_d, new_j, new_d, overflow, f,
+                   torque):
+    """Pair (i, j) with Cundall–Strack friction (see :func:`contact_forces_friction`):
+    its force into ``f``, its torques into ``torque``, its slip δ into the new
+    history; 1 where they overlap."""
+    a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair (lower, higher)
+    dx = pos[a, 0] - pos[b, 0]
+    dy = pos[a, 1] - pos[b, 1]
+    r2 = dx * dx + dy * dy
+    reach = radius[a] + radius[b]
+    if not (r2 < reach * reach and r2 > 0.0):
+        return 0
+    slots = slot_j.shape[1]
+    r = math.sqrt(r2)
+    nx_ = dx / r
+    ny_ = dy / r
+    gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
+    rvx = vel[a, 0] - vel[b, 0]
+    rvy = vel[a, 1] - vel[b, 1]
+    fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
+    # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
+    vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
+    delta = 0.0
+    for s in range(slots):
+        if slot_j[a, s] == b:
+            delta = slot_d[a, s]
+            break
+    delta += vt * dt
+    gt = TANGENTIAL * gamma
+    ft = -(kt * delta + gt * vt)
+    cap = mu * max(fn, 0.0)
+    if abs(ft) > cap:
+        ft = cap if ft > 0.0 else -cap
+        delta = -(ft + gt * vt) / kt
+    stored = False
+    for s in range(slots):
+        if new_j[a, s] < 0:
+            new_j[a, s] = b
+            new_d[a, s] = delta
+            stored = True
+            break
+    if not stored:
+        overflow[0] += 1  # more contacts than slots: this one's history is lost
+    fx = fn * nx_ - ft * ny_
+    fy = fn * ny_ + ft * nx_
+    f[a, 0] += fx
+    f[a, 1] += fy
+    f[b, 0] -= fx
+    f[b, 1] -= fy
+    torque[a] -= radius[a] * ft
+    torque[b] -= radius[b] * ft
+    return 1
+
+
+_, _friction_pairs, _ = pair_walk(_friction_pair, "pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j, slot_d, "
+                                                  "new_j, new_d, overflow, f, torque")
 
 
 @njit(cache=True, error_model="numpy")
@@ -225,79 +261,16 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
     torque[:] = 0.0
     new_j[:, :] = -1
     rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
-    count = 0
     kt = TANGENTIAL * k
-    slots = slot_j.shape[1]
-    for cy in range(rows):  # the rows above are empty
-        for cx in range(nx):
-            i = head[cy * nx + cx]
-            while i >= 0:
-                for o in range(5):
-                    if o == 0:
-                        j = nxt[i]
-                    else:
-                        ex = cx + (1, -1, 0, 1)[o - 1]
-                        ey = cy + (0, 1, 1, 1)[o - 1]
-                        if ex < 0 or ex >= nx or ey >= ny:
-                            continue
-                        j = head[ey * nx + ex]
-                    while j >= 0:
-                        a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair (lower, higher)
-                        dx = pos[a, 0] - pos[b, 0]
-                        dy = pos[a, 1] - pos[b, 1]
-                        r2 = dx * dx + dy * dy
-                        reach = radius[a] + radius[b]
-                        if r2 < reach * reach and r2 > 0.0:
-                            count += 1
-                            r = math.sqrt(r2)
-                            nx_ = dx / r
-                            ny_ = dy / r
-                            gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
-                            rvx = vel[a, 0] - vel[b, 0]
-                            rvy = vel[a, 1] - vel[b, 1]
-                            fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
-                            # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
-                            vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
-                            delta = 0.0
-                            for s in range(slots):
-                                if slot_j[a, s] == b:
-                                    delta = slot_d[a, s]
-                                    break
-                            delta += vt * dt
-                            gt = TANGENTIAL * gamma
-                            ft = -(kt * delta + gt * vt)
-                            cap = mu * max(fn, 0.0)
-                            if abs(ft) > cap:
-                                ft = cap if ft > 0.0 else -cap
-                                delta = -(ft + gt * vt) / kt
-                            stored = False
-                            for s in range(slots):
-                                if new_j[a, s] < 0:
-                                    new_j[a, s] = b
-                                    new_d[a, s] = delta
-                                    stored = True
-                                    break
-                            if not stored:
-                                overflow[0] += 1  # more contacts than slots: this one's history is lost
-                            fx = fn * nx_ - ft * ny_
-                            fy = fn * ny_ + ft * nx_
-                            f[a, 0] += fx
-                            f[a, 1] += fy
-                            f[b, 0] -= fx
-                            f[b, 1] -= fy
-                            torque[a] -= radius[a] * ft
-                            torque[b] -= radius[b] * ft
-                        j = nxt[j]
-                i = nxt[i]
+    count = _friction_pairs(rows, nx, ny, head, nxt, pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j,
+                            slot_d, new_j, new_d, overflow, f, torque)
     slot_j[:, :] = new_j
     slot_d[:, :] = new_d
     for i in range(n):
         r = radius[i]
         g = gwall[i]
         for w in range(4):  # walls x = 0, x = W, y = 0, y = H; n̂ points into the box
-            a = w // 2
-            sign = 1.0 if w % 2 == 0 else -1.0
-            xi = r - pos[i, a] if w % 2 == 0 else pos[i, a] + r - (width if a == 0 else height)
+            a, sign, xi = _wall_gap(i, w, pos, radius, width, height)
             if xi <= 0.0:
                 wall_d[i, w] = 0.0
                 continue

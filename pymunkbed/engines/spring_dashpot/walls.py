@@ -7,20 +7,32 @@ from numba import njit
 
 
 @njit(inline="always")
+def _wall_gap(i, w, pos, radius, width, height):
+    """Wall w of particle i (0: x = 0, 1: x = W, 2: y = 0, 3: y = H): (its axis a, the
+    sign of its normal along a, which points into the box, and the overlap ξ, m)."""
+    a = w // 2
+    if w % 2 == 0:
+        return a, 1.0, radius[i] - pos[i, a]
+    return a, -1.0, pos[i, a] + radius[i] - (width if a == 0 else height)
+
+
+@njit(inline="always")
+def _walls_into(i, pos, vel, radius, k, g, width, height, f):
+    """Add the walls' normal spring-dashpot force on particle i into f[i]: k ξ + γ ξ̇
+    along each wall's normal n̂ it overlaps, ξ̇ = −v·n̂, with γ = ``g`` (kg/s). The one
+    wall loop: the friction kernel adds its tangential force to the same normal."""
+    for w in range(4):
+        a, sign, xi = _wall_gap(i, w, pos, radius, width, height)
+        if xi > 0.0:
+            f[i, a] += sign * (k * xi - g * sign * vel[i, a])
+
+
+@njit(inline="always")
 def _wall_force(i, pos, vel, radius, k, gamma, width, height, f):
-    """f[i] = the walls' force on particle i, which its contact sum starts from. The
-    normal points into the box; ξ̇ = −v·n̂."""
-    r = radius[i]
-    for a in range(2):
-        top = width if a == 0 else height
-        w = 0.0
-        xi = r - pos[i, a]
-        if xi > 0.0:
-            w += k * xi - gamma * vel[i, a]
-        xi = pos[i, a] + r - top
-        if xi > 0.0:
-            w -= k * xi + gamma * vel[i, a]
-        f[i, a] = w
+    """f[i] = the walls' force on particle i, which its contact sum starts from."""
+    f[i, 0] = 0.0
+    f[i, 1] = 0.0
+    _walls_into(i, pos, vel, radius, k, gamma, width, height, f)
 
 
 @njit(inline="always")

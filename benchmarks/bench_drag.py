@@ -49,8 +49,10 @@ def main() -> None:
             stokes.append(per_step("stokes", engine, args.seconds))
             bed.append(per_step("gidaspow", engine, args.seconds))
         s, b = statistics.median(stokes), statistics.median(bed)
-        print(f"  {engine:15s} stokes {s * 1e6:7.2f} us/step   gidaspow {b * 1e6:7.2f} us/step   "
-              f"added {100 * (b / s - 1):5.1f} %")
+        print(
+            f"  {engine:15s} stokes {s * 1e6:7.2f} us/step   gidaspow {b * 1e6:7.2f} us/step   "
+            f"added {100 * (b / s - 1):5.1f} %"
+        )
 
 
 if __name__ == "__main__":

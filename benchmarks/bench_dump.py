@@ -30,6 +30,7 @@ def timed_run(sc, args, out, dump):
 
 def per_frame(res, frames: int = 2000) -> float:
     """CPU seconds per frame of the two writers, in this process, on the run's final state."""
+
     class Sim:  # what a reporter reads
         t = 0.0
 
@@ -62,8 +63,12 @@ def ase_per_frame(res, frames: int = 500) -> float | None:
     n, buf = res.scene.n, io.StringIO()
     t0 = time.process_time()
     for k in range(frames):
-        atoms = Atoms(symbols=["X"] * n, positions=trajectory._xyz(res.positions),
-                      cell=[res.scene.width, res.scene.height, res.scene.thickness], pbc=False)
+        atoms = Atoms(
+            symbols=["X"] * n,
+            positions=trajectory._xyz(res.positions),
+            cell=[res.scene.width, res.scene.height, res.scene.thickness],
+            pbc=False,
+        )
         atoms.arrays["velo"] = trajectory._xyz(res.velocities)
         atoms.arrays["radius"] = res.scene.radius.copy()
         atoms.info["Time"] = k * 0.01
@@ -90,14 +95,18 @@ def main() -> None:
             w, c, res = timed_run(sc, args, Path(d) / f"b{i}", args.every)
             dumped.append((w, c))
             size = sum(f.stat().st_size for f in (Path(d) / f"b{i}").glob("trajectory.*"))
-            print(f"  pair {i}: {plain[-1][0]:.2f} s plain, {w:.2f} s with --dump {args.every:g} "
-                  f"(run's own CPU {plain[-1][1]:.2f} s, {c:.2f} s; {size / 1e6:.0f} MB of trajectory)")
+            print(
+                f"  pair {i}: {plain[-1][0]:.2f} s plain, {w:.2f} s with --dump {args.every:g} "
+                f"(run's own CPU {plain[-1][1]:.2f} s, {c:.2f} s; {size / 1e6:.0f} MB of trajectory)"
+            )
     frames = round(args.t_end / args.every) + 1
     print(f"{args.engine}, paper's run to t_end = {args.t_end:g} s, a frame every {args.every:g} s ({frames} frames):")
     for k, what in ((0, "wall time"), (1, "the run's own CPU time")):
         a, b = statistics.median(p[k] for p in plain), statistics.median(p[k] for p in dumped)
-        print(f"  median {what}: {a:.2f} s plain, {b:.2f} s with --dump: {100 * (b - a) / a:+.1f} %"
-              f" ({1e6 * (b - a) / frames:.0f} us a frame)")
+        print(
+            f"  median {what}: {a:.2f} s plain, {b:.2f} s with --dump: {100 * (b - a) / a:+.1f} %"
+            f" ({1e6 * (b - a) / frames:.0f} us a frame)"
+        )
     print(f"  the writers' own CPU time: {1e6 * per_frame(res):.0f} us a frame (in the writer process)")
     ase = ase_per_frame(res)
     if ase is not None:

@@ -94,9 +94,19 @@ def cost(engine: str, t_end: float, repeat: int, opts: dict) -> tuple[dict, dict
         failed += [name for name, x in (("coupled", s), ("uncoupled", s_u)) if x["status"] != "ok"]
     c, u = statistics.median(c_cpu), statistics.median(u_cpu)
     fg = s["fluid_grid"]
-    row = {"engine": engine, "dt": s["dt"], "steps": s["steps"], "couplings": fg["couplings"],
-           "every_steps": fg["every_steps"], "cpu_coupled_s": c, "cpu_uncoupled_s": u, "ratio": c / u,
-           "coupling_share": statistics.median(shares), "runs": repeat, "failed": sorted(set(failed))}
+    row = {
+        "engine": engine,
+        "dt": s["dt"],
+        "steps": s["steps"],
+        "couplings": fg["couplings"],
+        "every_steps": fg["every_steps"],
+        "cpu_coupled_s": c,
+        "cpu_uncoupled_s": u,
+        "ratio": c / u,
+        "coupling_share": statistics.median(shares),
+        "runs": repeat,
+        "failed": sorted(set(failed)),
+    }
     return row, {"summary": s, "timeseries": ts, "cpu": c}
 
 
@@ -110,10 +120,16 @@ def picard(engine: str, t_end: float, opts: dict, lagged: dict) -> list[dict]:
     rows = []
     for n, r in runs.items():
         fg = r["summary"]["fluid_grid"]
-        row = {"engine": engine, "iterations": n, "status": r["summary"]["status"], "cpu_s": r["cpu"],
-               "couplings": fg["couplings"],
-               "solves_per_coupling": fg["solves"] / fg["couplings"], "ms_per_coupling": 1e3 * fg["seconds_per_coupling"],
-               "coupling_share": fg["seconds"] / r["cpu"]}
+        row = {
+            "engine": engine,
+            "iterations": n,
+            "status": r["summary"]["status"],
+            "cpu_s": r["cpu"],
+            "couplings": fg["couplings"],
+            "solves_per_coupling": fg["solves"] / fg["couplings"],
+            "ms_per_coupling": 1e3 * fg["seconds_per_coupling"],
+            "coupling_share": fg["seconds"] / r["cpu"],
+        }
         for k, v in ref.items():
             row[k] = late_mean(r["timeseries"], k)
             row[f"{k}_vs_4_pct"] = 100 * (row[k] / v - 1)
@@ -125,11 +141,18 @@ def full(engine: str, opts: dict) -> dict:
     """Item 3: 5 s of bed time, wall and CPU s, and the bed surface (m)."""
     cpu, wall, s, ts = timed(coupled(1), engine, 5.0, None, opts)
     fg = s["fluid_grid"]
-    return {"engine": engine, "status": s["status"], "steps": s["steps"], "wall_s": wall, "cpu_s": cpu,
-            "coupling_share": fg["seconds"] / cpu, "bed_surface_last_fifth": fg["bed_surface"],
-            "bed_surface_second_half": late_mean(ts, "bed_surface"),
-            "pressure_drop_grid_second_half": late_mean(ts, "pressure_drop_grid"),
-            "bubble_count_last_fifth": fg["bubble_count"]}
+    return {
+        "engine": engine,
+        "status": s["status"],
+        "steps": s["steps"],
+        "wall_s": wall,
+        "cpu_s": cpu,
+        "coupling_share": fg["seconds"] / cpu,
+        "bed_surface_last_fifth": fg["bed_surface"],
+        "bed_surface_second_half": late_mean(ts, "bed_surface"),
+        "pressure_drop_grid_second_half": late_mean(ts, "pressure_drop_grid"),
+        "bubble_count_last_fifth": fg["bubble_count"],
+    }
 
 
 def main() -> None:
@@ -150,38 +173,56 @@ def main() -> None:
     out = {"scenario": str(SCENE), "options": {e: options(e, args.spatial_hash) for e in names}}
 
     if args.full:
-        print(f"{'engine':15s} {'steps':>8} {'wall s':>8} {'CPU s':>8} {'coupling':>8} {'surface m':>9} "
-              f"{'(2nd half)':>10} {'dP_grid Pa':>10}", flush=True)
+        print(
+            f"{'engine':15s} {'steps':>8} {'wall s':>8} {'CPU s':>8} {'coupling':>8} {'surface m':>9} "
+            f"{'(2nd half)':>10} {'dP_grid Pa':>10}",
+            flush=True,
+        )
         out["full"] = []
         for engine in names:
             r = full(engine, options(engine, args.spatial_hash))
             out["full"].append(r)
-            print(f"{engine:15s} {r['steps']:>8} {r['wall_s']:8.1f} {r['cpu_s']:8.1f} {100 * r['coupling_share']:7.1f}% "
-                  f"{r['bed_surface_last_fifth']:9.4f} {r['bed_surface_second_half']:10.4f} "
-                  f"{r['pressure_drop_grid_second_half']:10.1f}  {r['status']}", flush=True)
+            print(
+                f"{engine:15s} {r['steps']:>8} {r['wall_s']:8.1f} {r['cpu_s']:8.1f} {100 * r['coupling_share']:7.1f}% "
+                f"{r['bed_surface_last_fifth']:9.4f} {r['bed_surface_second_half']:10.4f} "
+                f"{r['pressure_drop_grid_second_half']:10.1f}  {r['status']}",
+                flush=True,
+            )
         print("goal: wall < 600 s on spring-dashpot")
     else:
         out["t_end"], out["cost"], out["picard"] = args.t_end, [], []
         print(f"bubbling bed, {args.t_end:g} s of bed time; CPU s, median of {args.repeat}")
-        print(f"{'engine':15s} {'dt s':>9} {'steps':>7} {'couplings':>9} {'coupled':>8} {'uncoupled':>9} "
-              f"{'ratio':>6} {'coupling':>8}", flush=True)
+        print(
+            f"{'engine':15s} {'dt s':>9} {'steps':>7} {'couplings':>9} {'coupled':>8} {'uncoupled':>9} "
+            f"{'ratio':>6} {'coupling':>8}",
+            flush=True,
+        )
         lagged = {}
         for engine in names:
             row, lagged[engine] = cost(engine, args.t_end, args.repeat, options(engine, args.spatial_hash))
             out["cost"].append(row)
-            print(f"{engine:15s} {row['dt']:9.3g} {row['steps']:>7} {row['couplings']:>9} {row['cpu_coupled_s']:8.2f} "
-                  f"{row['cpu_uncoupled_s']:9.2f} {row['ratio']:6.3f} {100 * row['coupling_share']:7.1f}%"
-                  + (f"  FAILED: {', '.join(row['failed'])}" if row["failed"] else ""), flush=True)
+            print(
+                f"{engine:15s} {row['dt']:9.3g} {row['steps']:>7} {row['couplings']:>9} {row['cpu_coupled_s']:8.2f} "
+                f"{row['cpu_uncoupled_s']:9.2f} {row['ratio']:6.3f} {100 * row['coupling_share']:7.1f}%"
+                + (f"  FAILED: {', '.join(row['failed'])}" if row["failed"] else ""),
+                flush=True,
+            )
         print("goals: ratio <= 1.3, coupling <= 30 %")
-        print(f"\n{'engine':15s} {'iter':>4} {'CPU s':>7} {'solves/c':>8} {'ms/coupling':>11} {'share':>6} "
-              f"{'surface m':>9} {'vs 4':>7} {'dP_grid Pa':>10} {'vs 4':>7}   (means over the second half)", flush=True)
+        print(
+            f"\n{'engine':15s} {'iter':>4} {'CPU s':>7} {'solves/c':>8} {'ms/coupling':>11} {'share':>6} "
+            f"{'surface m':>9} {'vs 4':>7} {'dP_grid Pa':>10} {'vs 4':>7}   (means over the second half)",
+            flush=True,
+        )
         for engine in names:
             for r in picard(engine, args.t_end, options(engine, args.spatial_hash), lagged[engine]):
                 out["picard"].append(r)
-                print(f"{engine:15s} {r['iterations']:>4} {r['cpu_s']:7.2f} {r['solves_per_coupling']:8.2f} "
-                      f"{r['ms_per_coupling']:11.2f} {100 * r['coupling_share']:5.1f}% {r['bed_surface']:9.4f} "
-                      f"{r['bed_surface_vs_4_pct']:+6.2f}% {r['pressure_drop_grid']:10.1f} "
-                      f"{r['pressure_drop_grid_vs_4_pct']:+6.2f}%" + ("" if r["status"] == "ok" else "  FAILED"), flush=True)
+                print(
+                    f"{engine:15s} {r['iterations']:>4} {r['cpu_s']:7.2f} {r['solves_per_coupling']:8.2f} "
+                    f"{r['ms_per_coupling']:11.2f} {100 * r['coupling_share']:5.1f}% {r['bed_surface']:9.4f} "
+                    f"{r['bed_surface_vs_4_pct']:+6.2f}% {r['pressure_drop_grid']:10.1f} "
+                    f"{r['pressure_drop_grid_vs_4_pct']:+6.2f}%" + ("" if r["status"] == "ok" else "  FAILED"),
+                    flush=True,
+                )
     if args.json:
         Path(args.json).write_text(json.dumps(out, indent=2) + "\n")
 

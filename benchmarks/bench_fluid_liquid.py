@@ -19,8 +19,14 @@ SMALL = ["particles.count=1200", "box.width=0.045", "box.height=0.3", "run.sampl
 
 def main() -> None:
     warnings.simplefilter("ignore")  # coupling = none: the grid's tables are ignored, as it says
-    run(load_scenario("bubbling", overrides=SMALL), fluid="liquid", velocity=4.06e-3, t_end=0.002,
-        snapshot=False, threads=1)  # numba compiles here, not in the timings
+    run(
+        load_scenario("bubbling", overrides=SMALL),
+        fluid="liquid",
+        velocity=4.06e-3,
+        t_end=0.002,
+        snapshot=False,
+        threads=1,
+    )  # numba compiles here, not in the timings
     cost = {}
     for coupling in ("darcy", "none"):
         sc = load_scenario("bubbling", overrides=SMALL + [f"flow.coupling={coupling}"])
@@ -29,9 +35,11 @@ def main() -> None:
         cost[coupling] = time.process_time() - t0
         ts = res.timeseries
         late = ts["t"] >= 0.75
-        print(f"{coupling:6s} CPU {cost[coupling]:6.2f} s  mean height {ts['mean_height'][late].mean():.5f} m "
-              f"(std {ts['mean_height'][late].std():.2e})  dP {ts['pressure_drop'][late].mean():.4g} Pa, "
-              f"weight/(w t) {res.summary['bed_weight_pressure']:.4g} Pa")
+        print(
+            f"{coupling:6s} CPU {cost[coupling]:6.2f} s  mean height {ts['mean_height'][late].mean():.5f} m "
+            f"(std {ts['mean_height'][late].std():.2e})  dP {ts['pressure_drop'][late].mean():.4g} Pa, "
+            f"weight/(w t) {res.summary['bed_weight_pressure']:.4g} Pa"
+        )
     print(f"coupled / imposed CPU: {cost['darcy'] / cost['none']:.2f}")
 
 

@@ -78,17 +78,21 @@ def main() -> None:
     ap.add_argument("--seconds", type=float, default=1.0, help="wall time per timed run")
     ap.add_argument("--log", help="write LAMMPS's timing breakdown to LOG.N")
     args = ap.parse_args()
-    header = (f"{'N':>7} {'steps':>6} {'bare ms':>9} {'ours ms':>9} {'overhead':>9} {'callback ms':>12} "
-              f"{'overhead':>9} {'in Python':>10}")
+    header = (
+        f"{'N':>7} {'steps':>6} {'bare ms':>9} {'ours ms':>9} {'overhead':>9} {'callback ms':>12} "
+        f"{'overhead':>9} {'in Python':>10}"
+    )
     for i, n in enumerate(args.n):
         r = measure(n, args.seconds, args.log)
         if not r["writer"]:
             continue
         if i == 0:
             print(header)
-        print(f"{n:7d} {r['steps']:6d} {r['bare']:9.4f} {r['ours']:9.4f} {100 * (r['ours'] / r['bare'] - 1):+8.1f}% "
-              f"{r['callback']:12.4f} {100 * (r['callback'] / r['bare'] - 1):+8.1f}% {r['in_callback']:10.4f}",
-              flush=True)
+        print(
+            f"{n:7d} {r['steps']:6d} {r['bare']:9.4f} {r['ours']:9.4f} {100 * (r['ours'] / r['bare'] - 1):+8.1f}% "
+            f"{r['callback']:12.4f} {100 * (r['callback'] / r['bare'] - 1):+8.1f}% {r['in_callback']:10.4f}",
+            flush=True,
+        )
 
 
 if __name__ == "__main__":

@@ -105,9 +105,12 @@ def main() -> None:
     numba.set_num_threads(2)
     numba.set_parallel_chunksize(0)
     repeats = max(10, 3_000_000 // args.n)
-    cases = {"one core": (one_core, shared), "own copies, one region": (own_copies, copies),
-             "shared, one region": (shared_one_region, shared),
-             "shared, even then odd": (shared_even_then_odd, shared)}
+    cases = {
+        "one core": (one_core, shared),
+        "own copies, one region": (own_copies, copies),
+        "shared, one region": (shared_one_region, shared),
+        "shared, even then odd": (shared_even_then_odd, shared),
+    }
     for kernel, a in cases.values():
         kernel(*a, 2)  # compile
     times = {name: [] for name in cases}
@@ -116,8 +119,10 @@ def main() -> None:
             t0 = time.perf_counter()
             kernel(*a, repeats)
             times[name].append((time.perf_counter() - t0) / repeats * 1e6)
-    print(f"N = {args.n}, v_f = {args.velocity:g} m/s, {'sorted by column' if args.sorted else 'row by row'}: "
-          "both pair passes, us per repeat")
+    print(
+        f"N = {args.n}, v_f = {args.velocity:g} m/s, {'sorted by column' if args.sorted else 'row by row'}: "
+        "both pair passes, us per repeat"
+    )
     for name, t in times.items():
         print(f"  {name:24s} best {min(t):8.1f}   median {statistics.median(t):8.1f}")
 

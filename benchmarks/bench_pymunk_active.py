@@ -65,8 +65,11 @@ def main() -> None:
             wall = statistics.median(r[0] for r in rs)
             inside = statistics.median(r[1] for r in rs)
             height = statistics.median(r[2] for r in rs)
-            print(f"  {name:45s} {wall:7.2f} ms/step ({wall / base:5.2f}x), inside Chipmunk {inside:6.2f} ms "
-                  f"({100 * inside / wall:4.1f} %), mean height {height * 1e3:.2f} mm", flush=True)
+            print(
+                f"  {name:45s} {wall:7.2f} ms/step ({wall / base:5.2f}x), inside Chipmunk {inside:6.2f} ms "
+                f"({100 * inside / wall:4.1f} %), mean height {height * 1e3:.2f} mm",
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -49,7 +49,9 @@ def main() -> None:
     d = float(whole.scene.diameter)
     t0 = again.summary["resumed_from"]["t"]
     dx = float(np.abs(again.positions - whole.positions).max())
-    print(f"{Path(sc.source).stem}: {args.engine} {args.fluid} v_f={args.velocity:g} m/s, t_end {args.t_end:g} s, resumed at t = {t0:.6g} s:")
+    print(
+        f"{Path(sc.source).stem}: {args.engine} {args.fluid} v_f={args.velocity:g} m/s, t_end {args.t_end:g} s, resumed at t = {t0:.6g} s:"
+    )
     print(f"  max |position difference| at t_end: {dx:.3g} m ({dx / d:.3g} d)")
     for key in ("mean_height", "max_height", "pressure_drop"):
         a, b = whole.summary[key], again.summary[key]
@@ -66,8 +68,10 @@ def main() -> None:
         b.advance(prep.steps - steps)
         dx = float(np.abs(a.positions() - b.positions()).max())
         dh = abs(a.positions()[:, 1].mean() - b.positions()[:, 1].mean())
-        print(f"  without the cached contact impulses (positions and velocities only): max |difference| {dx:.3g} m "
-              f"({dx / d:.3g} d), mean height {dh:.3g} m apart at t_end")
+        print(
+            f"  without the cached contact impulses (positions and velocities only): max |difference| {dx:.3g} m "
+            f"({dx / d:.3g} d), mean height {dh:.3g} m apart at t_end"
+        )
 
 
 if __name__ == "__main__":

@@ -36,7 +36,12 @@ def bare_loop(scene, dt: float, steps: int) -> float:
         c.elasticity, c.friction = e_p, 0.0
         space.add(b, c)
     t, w, h = scene.diameter, scene.width, scene.height
-    for a, b in (((-t, -t), (w + t, -t)), ((-t, h + t), (w + t, h + t)), ((-t, -t), (-t, h + t)), ((w + t, -t), (w + t, h + t))):
+    for a, b in (
+        ((-t, -t), (w + t, -t)),
+        ((-t, h + t), (w + t, h + t)),
+        ((-t, -t), (-t, h + t)),
+        ((w + t, -t), (w + t, h + t)),
+    ):
         s = pymunk.Segment(space.static_body, a, b, t)
         s.elasticity, s.friction = e_w, 0.0
         space.add(s)
@@ -79,7 +84,9 @@ def main() -> None:
         total.append(time.perf_counter() - t0)
         ours.append(res.summary["wall_time_s"])
     b, o, tot = statistics.median(bare), statistics.median(ours), statistics.median(total)
-    print(f"paper bed, 90 particles, liquid v_f={args.velocity:g} m/s, {args.steps} steps of {dt:g} s, median of {args.repeat}")
+    print(
+        f"paper bed, 90 particles, liquid v_f={args.velocity:g} m/s, {args.steps} steps of {dt:g} s, median of {args.repeat}"
+    )
     print(f"  bare pymunk batch loop      {b:8.2f} s  ({b / args.steps * 1e6:.1f} us/step)")
     print(f"  pymunkbed stepping loop     {o:8.2f} s  ({o / args.steps * 1e6:.1f} us/step)  ratio {o / b:.3f}")
     print(f"  pymunkbed whole run()       {tot:8.2f} s  (with sampling and setup)   ratio {tot / b:.3f}")

@@ -66,15 +66,20 @@ def main() -> None:
     ap.add_argument("--n", default="90,10000", help="comma-separated bed sizes")
     args = ap.parse_args()
     threads = [int(x) for x in args.threads.split(",")]
-    print(f"{'N':>7} {'v_f m/s':>8} {'integrator':<20} {'threads':>7} {'first call s':>12} "
-          f"{'best per s':>11} {'median per s':>12} {'speed-up':>8}")
+    print(
+        f"{'N':>7} {'v_f m/s':>8} {'integrator':<20} {'threads':>7} {'first call s':>12} "
+        f"{'best per s':>11} {'median per s':>12} {'speed-up':>8}"
+    )
     for n in (int(x) for x in args.n.split(",")):
         for velocity in (0.0, 60.0):
             for integrator in args.integrators.split(","):
                 first, rates = bench(n, velocity, integrator, threads, args.rounds)
                 for t, (best, median) in rates.items():
-                    print(f"{n:>7} {velocity:>8g} {integrator:<20} {t:>7} {first:>12.3f} {best:11.3e} "
-                          f"{median:12.3e} {best / rates[threads[0]][0]:8.2f}", flush=True)
+                    print(
+                        f"{n:>7} {velocity:>8g} {integrator:<20} {t:>7} {first:>12.3f} {best:11.3e} "
+                        f"{median:12.3e} {best / rates[threads[0]][0]:8.2f}",
+                        flush=True,
+                    )
 
 
 if __name__ == "__main__":

@@ -30,8 +30,11 @@ from pymunkbed.sweep import sweep
 def cases(refine: bool) -> list[tuple[str, object, list[str], dict]]:
     paper = load_scenario()
     law = paper.with_overrides("flow.drag=gidaspow")
-    out = [("liquid", paper, ["liquid"], {}), ("gas", paper, ["gas"], {}),
-           ("gas 5000-7000", paper, ["gas"], {"velocities": [5000.0 + 200 * i for i in range(11)]})]
+    out = [
+        ("liquid", paper, ["liquid"], {}),
+        ("gas", paper, ["gas"], {}),
+        ("gas 5000-7000", paper, ["gas"], {"velocities": [5000.0 + 200 * i for i in range(11)]}),
+    ]
     p = paper.particles
     for fluid in ("liquid", "gas"):
         f = paper.fluids[fluid]
@@ -61,21 +64,33 @@ def main() -> None:
             folder = root / engine / name.replace(" ", "_")
             t_full, full = timed(sc, fluids, folder / "full", engine=engine, **kw)
             t_fast, fast = timed(sc, fluids, folder / "steady", engine=engine, until="steady", **kw)
-            same = {p["fluid_velocity"]: p["fluidized"] for p in full.points} == \
-                   {p["fluid_velocity"]: p["fluidized"] for p in fast.points}
-            row = {"engine": engine, "sweep": name, "same_verdicts": same,
-                   "bracket_full": full.report["u_mf_bracket"], "bracket_steady": fast.report["u_mf_bracket"],
-                   "u_mf_full": full.u_mf, "u_mf_steady": fast.u_mf,
-                   "u_mf_pressure_full": full.report["u_mf_pressure"],
-                   "u_mf_pressure_steady": fast.report["u_mf_pressure"],
-                   "steady_points": sum(p.get("stopped") == "steady" for p in fast.points),
-                   "points": len(fast.points), "wall_full_s": t_full, "wall_steady_s": t_fast,
-                   "ratio": t_fast / t_full}
+            same = {p["fluid_velocity"]: p["fluidized"] for p in full.points} == {
+                p["fluid_velocity"]: p["fluidized"] for p in fast.points
+            }
+            row = {
+                "engine": engine,
+                "sweep": name,
+                "same_verdicts": same,
+                "bracket_full": full.report["u_mf_bracket"],
+                "bracket_steady": fast.report["u_mf_bracket"],
+                "u_mf_full": full.u_mf,
+                "u_mf_steady": fast.u_mf,
+                "u_mf_pressure_full": full.report["u_mf_pressure"],
+                "u_mf_pressure_steady": fast.report["u_mf_pressure"],
+                "steady_points": sum(p.get("stopped") == "steady" for p in fast.points),
+                "points": len(fast.points),
+                "wall_full_s": t_full,
+                "wall_steady_s": t_fast,
+                "ratio": t_fast / t_full,
+            }
             rows.append(row)
-            print(f"{engine:15s} {name:17s} verdicts {'same' if same else 'DIFFER'}, bracket "
-                  f"{row['bracket_full']} / {row['bracket_steady']}, u_mf {full.u_mf} / {fast.u_mf}, "
-                  f"{row['steady_points']}/{row['points']} steady, {t_full:7.1f} s / {t_fast:6.1f} s "
-                  f"= {row['ratio']:.3f}", flush=True)
+            print(
+                f"{engine:15s} {name:17s} verdicts {'same' if same else 'DIFFER'}, bracket "
+                f"{row['bracket_full']} / {row['bracket_steady']}, u_mf {full.u_mf} / {fast.u_mf}, "
+                f"{row['steady_points']}/{row['points']} steady, {t_full:7.1f} s / {t_fast:6.1f} s "
+                f"= {row['ratio']:.3f}",
+                flush=True,
+            )
     root.mkdir(parents=True, exist_ok=True)
     (root / "bench_steady.json").write_text(json.dumps(rows, indent=2) + "\n")
 

@@ -29,8 +29,12 @@ def timed_sweep(workers: int, t_end: float) -> dict:
     pts = res["liquid"].points
     single = sum(p["wall_time_s"] for p in pts)
     return {
-        "workers": workers, "points": len(pts), "steps_per_point": round(t_end / sc.dt),
-        "total_s": round(total, 2), "sum_point_wall_s": round(single, 2), "ratio": round(total / single, 3),
+        "workers": workers,
+        "points": len(pts),
+        "steps_per_point": round(t_end / sc.dt),
+        "total_s": round(total, 2),
+        "sum_point_wall_s": round(single, 2),
+        "ratio": round(total / single, 3),
         "u_mf": res["liquid"].u_mf,
     }
 
@@ -47,10 +51,12 @@ def main() -> None:
     for r in rows:
         print(json.dumps(r))
     r = rows[0]
-    print(f"{r['workers']} workers: {r['points']} points x {r['steps_per_point']} steps in {r['total_s']:.1f} s; "
-          f"sum of single-run wall times {r['sum_point_wall_s']:.1f} s; ratio {r['ratio']:.2f} "
-          f"(goal <= 0.6: {'met' if r['ratio'] <= 0.6 else 'NOT met'}; total goal <= 60 s: "
-          f"{'met' if r['total_s'] <= 60 else 'NOT met'})")
+    print(
+        f"{r['workers']} workers: {r['points']} points x {r['steps_per_point']} steps in {r['total_s']:.1f} s; "
+        f"sum of single-run wall times {r['sum_point_wall_s']:.1f} s; ratio {r['ratio']:.2f} "
+        f"(goal <= 0.6: {'met' if r['ratio'] <= 0.6 else 'NOT met'}; total goal <= 60 s: "
+        f"{'met' if r['total_s'] <= 60 else 'NOT met'})"
+    )
     if args.serial:
         print(f"speed-up over 1 worker: {rows[1]['total_s'] / r['total_s']:.2f}x")
 

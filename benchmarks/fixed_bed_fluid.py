@@ -32,8 +32,10 @@ def main() -> None:
         height = len(rows) * (rows[1] - rows[0]) + d * (1 - math.sqrt(3) / 2)
         eps = 1 - 2 / 3 * len(pos) * math.pi * d * d / 4 / (fl.box[0] * height)
         ref = ergun(eps, u, height, fl.density, fl.viscosity, d)
-        print(f"bubbling box, packed lattice, U = {u:g} m/s: dP_grid {dp:.4g} Pa, Ergun at eps = {eps:.4f} "
-              f"{ref:.4g} Pa: {dp / ref:.3f}")
+        print(
+            f"bubbling box, packed lattice, U = {u:g} m/s: dP_grid {dp:.4g} Pa, Ergun at eps = {eps:.4f} "
+            f"{ref:.4g} Pa: {dp / ref:.3f}"
+        )
 
 
 if __name__ == "__main__":

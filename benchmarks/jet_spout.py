@@ -23,10 +23,18 @@ U_MF = 0.5096  # m/s, Wen–Yu for the bubbling bed's particles in air
 
 def share(count: int, factor: float) -> tuple[float, float]:
     """(spout share, time-averaged bed surface m) of one bed."""
-    sc = load_scenario("bubbling", overrides=[
-        "run.sample_interval=0.02", f"particles.count={count}", "contact.stiffness=1000.0",
-        "flow.inlet.profile=jet", f"flow.inlet.jet_width={WIDTH / 6!r}", f"flow.inlet.jet_velocity={factor * U_MF!r}",
-        f"flow.inlet.background_velocity={0.8 * U_MF!r}"])
+    sc = load_scenario(
+        "bubbling",
+        overrides=[
+            "run.sample_interval=0.02",
+            f"particles.count={count}",
+            "contact.stiffness=1000.0",
+            "flow.inlet.profile=jet",
+            f"flow.inlet.jet_width={WIDTH / 6!r}",
+            f"flow.inlet.jet_velocity={factor * U_MF!r}",
+            f"flow.inlet.background_velocity={0.8 * U_MF!r}",
+        ],
+    )
     with tempfile.TemporaryDirectory() as folder:
         res = run(sc, t_end=1.5, out=folder, snapshot=False, threads=1)
         return spout_share(folder, WIDTH / 12), float(res.timeseries["bed_surface"][-38:].mean())
@@ -34,8 +42,11 @@ def share(count: int, factor: float) -> tuple[float, float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--beds", default="3400:3,3400:6,3400:10,1200:3,1200:6,1200:10",
-                    help="COUNT:FACTOR pairs: discs, and the jet's velocity over u_mf")
+    ap.add_argument(
+        "--beds",
+        default="3400:3,3400:6,3400:10,1200:3,1200:6,1200:10",
+        help="COUNT:FACTOR pairs: discs, and the jet's velocity over u_mf",
+    )
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     print(" discs  jet/u_mf  bed surface m  spout share")

@@ -25,7 +25,7 @@ STATS = ("mean_height", "max_height")
 
 
 def scene(seed: int):
-    return load_scenario(overrides=["particles.packing=\"random\"", f"particles.seed={seed}"])
+    return load_scenario(overrides=['particles.packing="random"', f"particles.seed={seed}"])
 
 
 def main() -> None:
@@ -57,8 +57,10 @@ def main() -> None:
             run(scene(0), out=out, checkpoint_every=args.t_end / 20, progress=stop, **kw)
             s = resume(out).summary
             diff = [(s[k] - w) / sd_k for k, w, sd_k in zip(STATS, whole, sd)]
-            print(f"resumed at {frac:.0%}: " + ", ".join(f"{k} off by {x:+.2f} sd" for k, x in zip(STATS, diff)),
-                  flush=True)
+            print(
+                f"resumed at {frac:.0%}: " + ", ".join(f"{k} off by {x:+.2f} sd" for k, x in zip(STATS, diff)),
+                flush=True,
+            )
 
 
 if __name__ == "__main__":

@@ -34,34 +34,93 @@ CASES = {
     "pymunk-stokes-liquid": ["run", "paper", "--t-end", "0.3", "--velocity", "60"],
     "pymunk-gas-hash": ["run", "paper", "--t-end", "0.2", "--fluid", "gas", "--spatial-hash", "2"],
     "sd-stokes-verlet": ["run", "paper", "--engine", "spring-dashpot", "--t-end", "0.3", "--velocity", "60"],
-    "sd-euler": ["run", "paper", "--engine", "spring-dashpot", "--t-end", "0.1", "--integrator", "euler",
-                 "--substeps", "auto"],
-    "sd-di-felice": ["run", "paper", "--engine", "spring-dashpot", "--t-end", "0.3", "--set", "flow.drag=di-felice",
-                     "--velocity", "0.02"],
+    "sd-euler": [
+        "run",
+        "paper",
+        "--engine",
+        "spring-dashpot",
+        "--t-end",
+        "0.1",
+        "--integrator",
+        "euler",
+        "--substeps",
+        "auto",
+    ],
+    "sd-di-felice": [
+        "run",
+        "paper",
+        "--engine",
+        "spring-dashpot",
+        "--t-end",
+        "0.3",
+        "--set",
+        "flow.drag=di-felice",
+        "--velocity",
+        "0.02",
+    ],
     "sd-friction": ["run", "paper", "--engine", "spring-dashpot", "--t-end", "0.3", "--set", "contact.friction=0.5"],
     "sd-species": ["run", "mixture", "--engine", "spring-dashpot", "--t-end", "0.2"],
     "pymunk-species": ["run", "mixture", "--engine", "pymunk", "--t-end", "0.2"],
     "sd-darcy": ["run", "bubbling", "--t-end", "0.05", "--set", "particles.count=600"],
-    "sd-darcy-jet": ["run", "bubbling", "--t-end", "0.05", "--set", "particles.count=600",
-                     "--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.01",
-                     "--set", "flow.inlet.jet_velocity=3.0", "--set", "flow.inlet.background_velocity=0.3"],
+    "sd-darcy-jet": [
+        "run",
+        "bubbling",
+        "--t-end",
+        "0.05",
+        "--set",
+        "particles.count=600",
+        "--set",
+        "flow.inlet.profile=jet",
+        "--set",
+        "flow.inlet.jet_width=0.01",
+        "--set",
+        "flow.inlet.jet_velocity=3.0",
+        "--set",
+        "flow.inlet.background_velocity=0.3",
+    ],
     "sd-dump": ["run", "paper", "--engine", "spring-dashpot", "--t-end", "0.2", "--dump", "0.05"],
     "pymunk-dump": ["run", "paper", "--t-end", "0.2", "--dump", "0.05"],
-    "sd-kill": ["kill", "time", "0.25", "--", "run", "paper", "--engine", "spring-dashpot", "--t-end", "0.4",
-                "--checkpoint-every", "0.1"],
+    "sd-kill": [
+        "kill",
+        "time",
+        "0.25",
+        "--",
+        "run",
+        "paper",
+        "--engine",
+        "spring-dashpot",
+        "--t-end",
+        "0.4",
+        "--checkpoint-every",
+        "0.1",
+    ],
     "sd-resume": ["resume", "sd-kill"],
-    "darcy-kill": ["kill", "time", "0.03", "--", "run", "bubbling", "--t-end", "0.05", "--set",
-                   "particles.count=600", "--checkpoint-every", "0.01"],
+    "darcy-kill": [
+        "kill",
+        "time",
+        "0.03",
+        "--",
+        "run",
+        "bubbling",
+        "--t-end",
+        "0.05",
+        "--set",
+        "particles.count=600",
+        "--checkpoint-every",
+        "0.01",
+    ],
     "darcy-resume": ["resume", "darcy-kill"],
     "check-paper": ["check", "paper"],
     "check-bubbling": ["check", "bubbling"],
     "check-sd": ["check", "paper", "--engine", "spring-dashpot", "--integrator", "euler"],
 }
 # Wall-clock numbers in printed lines (masked), and the keys that hold them (dropped).
-CLOCK = [(re.compile(r"about \S+ \S+ of wall time \([^)]*\)"), "about ? of wall time"),
-         (re.compile(r"steps in \S+ s"), "steps in ? s"),
-         (re.compile(r"coupled every (\d+) steps \(\S+ s\)"), r"coupled every \1 steps (? s)"),
-         (re.compile(r"\S+ ms a coupling, \S+ of the run"), "? ms a coupling, ? of the run")]
+CLOCK = [
+    (re.compile(r"about \S+ \S+ of wall time \([^)]*\)"), "about ? of wall time"),
+    (re.compile(r"steps in \S+ s"), "steps in ? s"),
+    (re.compile(r"coupled every (\d+) steps \(\S+ s\)"), r"coupled every \1 steps (? s)"),
+    (re.compile(r"\S+ ms a coupling, \S+ of the run"), "? ms a coupling, ? of the run"),
+]
 CLOCK_KEYS = re.compile(r"wall|seconds|elapsed|per_step|timing|speed|version|fraction_of_run", re.IGNORECASE)
 
 
@@ -109,8 +168,11 @@ def run_case(name: str, args: list[str], root: Path) -> dict:
     else:
         cmd = [sys.executable, "-m", "pymunkbed", *args, "--out", str(out)]
     p = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=root)
-    rec = {"rc": p.returncode, "printed": _sha("\n".join(_lines(p.stdout + p.stderr, out)).encode()),
-           "lines": _lines(p.stdout + p.stderr, out)}
+    rec = {
+        "rc": p.returncode,
+        "printed": _sha("\n".join(_lines(p.stdout + p.stderr, out)).encode()),
+        "lines": _lines(p.stdout + p.stderr, out),
+    }
     if out.is_dir() and args[0] != "check":
         for f in sorted(out.rglob("*")):
             if not f.is_file() or f.suffix == ".png":

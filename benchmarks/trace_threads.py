@@ -59,16 +59,43 @@ def _update(pos, vel, fc, f0, drag, uf, kick, dt, width, height):
 
 
 @njit(parallel=True)
-def _traced_steps(pos, vel, fc, dt, radius, f0, drag, uf, kick, k, gamma, width, height, cell, nx, ny,
-                  head, nxt, cells, number, shares, halves, rows, T, M, bufs):
+def _traced_steps(
+    pos,
+    vel,
+    fc,
+    dt,
+    radius,
+    f0,
+    drag,
+    uf,
+    kick,
+    k,
+    gamma,
+    width,
+    height,
+    cell,
+    nx,
+    ny,
+    head,
+    nxt,
+    cells,
+    number,
+    shares,
+    halves,
+    rows,
+    T,
+    M,
+    bufs,
+):
     """T[step, region, thread, start/end] (regions 1-3) and M[step, mark] in ns.
     Returns the steps traced: it stops, as the engine does, once a particle is outside
     the box."""
     for r in range(T.shape[0]):
         out = 0
         M[r, 0] = _now(bufs[2])
-        sd._cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, fc,
-                            shares)
+        sd._cells_in_shares(
+            pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, fc, shares
+        )
         M[r, 2] = _now(bufs[2])
         for parity in range(2):  # regions 1 and 2: the even and the odd pass
             for t in prange(2):
@@ -108,26 +135,60 @@ def main() -> None:
     blocks = (e._nx + 1) // 2
     halves = np.array([(0, (b + 1) // 2, b) for b in ((blocks + 1) // 2, blocks // 2)], np.int64)
     rows = np.array([0, n // 2, n], np.int64)  # numba's static split of a prange over the rows
-    T, M, bufs = np.zeros((args.steps, 4, 2, 2), np.int64), np.zeros((args.steps, 6), np.int64), np.zeros((3, 2),
-                                                                                                         np.int64)
-    call = lambda: _traced_steps(e._pos, e._vel, e._fc, e.dt, e._radius, e._f0, e._drag, e._uf, e._kick,  # noqa: E731
-                                 e._k, e._gamma, s.width, s.height, e._cell, e._nx, e._ny, e._cells[0], e._cells[1],
-                                 e._cells[2], e._cells[4], e._shares, halves, rows, T, M, bufs)
+    T, M, bufs = (
+        np.zeros((args.steps, 4, 2, 2), np.int64),
+        np.zeros((args.steps, 6), np.int64),
+        np.zeros((3, 2), np.int64),
+    )
+
+    def call():
+        return _traced_steps(
+            e._pos,
+            e._vel,
+            e._fc,
+            e.dt,
+            e._radius,
+            e._f0,
+            e._drag,
+            e._uf,
+            e._kick,
+            e._k,
+            e._gamma,
+            s.width,
+            s.height,
+            e._cell,
+            e._nx,
+            e._ny,
+            e._cells[0],
+            e._cells[1],
+            e._cells[2],
+            e._cells[4],
+            e._shares,
+            halves,
+            rows,
+            T,
+            M,
+            bufs,
+        )
+
     call()  # compile
     steps = call()
     T, M = T[:steps], M[:steps]
     us = lambda a: np.median(a) / 1e3  # noqa: E731
-    print(f"N = {n}, v_f = {args.velocity:g} m/s, 2 threads, {steps} steps: {us(np.diff(M[:, 0])):.1f} us a step"
-          " (median)")
+    print(
+        f"N = {n}, v_f = {args.velocity:g} m/s, 2 threads, {steps} steps: {us(np.diff(M[:, 0])):.1f} us a step (median)"
+    )
     print(f"{'walls, cells, link':20} wall {us(M[:, 2] - M[:, 0]):5.1f} us (with the crossed rows)")
     names = ("", "even pass", "odd pass", "update")
     for k, (m0, m1) in ((1, (2, 3)), (2, (3, 4)), (3, (4, 5))):
         busy = T[:, k, :, 1] - T[:, k, :, 0]
         lag = T[:, k, :, 0] - M[:, m0, None]
         wait = M[:, m1, None] - T[:, k, :, 1]
-        print(f"{names[k]:20} wall {us(M[:, m1] - M[:, m0]):5.1f} | busy {us(busy[:, 0]):5.1f} {us(busy[:, 1]):5.1f}"
-              f" | start after {us(lag[:, 0]):4.1f} {us(lag[:, 1]):4.1f} | end to return {us(wait[:, 0]):4.1f}"
-              f" {us(wait[:, 1]):4.1f} us")
+        print(
+            f"{names[k]:20} wall {us(M[:, m1] - M[:, m0]):5.1f} | busy {us(busy[:, 0]):5.1f} {us(busy[:, 1]):5.1f}"
+            f" | start after {us(lag[:, 0]):4.1f} {us(lag[:, 1]):4.1f} | end to return {us(wait[:, 0]):4.1f}"
+            f" {us(wait[:, 1]):4.1f} us"
+        )
 
 
 if __name__ == "__main__":

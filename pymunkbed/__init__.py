@@ -12,8 +12,15 @@ from importlib import import_module
 
 __version__ = "0.1.0"
 
-_WHERE = {"Scenario": "scenario", "ScenarioError": "scenario", "load_scenario": "scenario",
-          "Scene": "scene", "build_scene": "scene", "RunResult": "runner", "run": "runner"}
+_WHERE = {
+    "Scenario": "scenario",
+    "ScenarioError": "scenario",
+    "load_scenario": "scenario",
+    "Scene": "scene",
+    "build_scene": "scene",
+    "RunResult": "runner",
+    "run": "runner",
+}
 
 
 def __getattr__(name):

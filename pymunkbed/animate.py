@@ -28,8 +28,7 @@ class Frames(Reporter):
     """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer; ``redraw``
     (the scene's fluid model's, where it draws itself) redraws the fluid each frame."""
 
-    def __init__(self, writer, discs, title, scene, step: float, steps: int, frames: int, progress=None,
-                 redraw=None):
+    def __init__(self, writer, discs, title, scene, step: float, steps: int, frames: int, progress=None, redraw=None):
         self.writer, self.discs, self.title, self.scene, self.step = writer, discs, title, scene, step
         self.steps, self.frames, self.progress, self.redraw = steps, frames, progress, redraw
         self.targets = [round(i * steps / (frames - 1)) for i in range(frames)]
@@ -41,7 +40,7 @@ class Frames(Reporter):
     def report(self, sim) -> None:
         # Every frame due by now (several when there are more frames than steps),
         # or one last frame where the run stopped early.
-        due = sum(1 for t in self.targets[self.written:] if t <= sim.done) or (1 if sim.reason else 0)
+        due = sum(1 for t in self.targets[self.written :] if t <= sim.done) or (1 if sim.reason else 0)
         name = self.scene.fluid.name if self.scene.fluid else "no fluid"
         for _ in range(due):
             pos = sim.positions()
@@ -49,8 +48,10 @@ class Frames(Reporter):
             if self.redraw is not None:
                 self.redraw(sim)
             h = metrics.mean_height(pos)
-            self.title.set_text(f"{name}, v_f = {self.scene.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
-                                f"mean height {h:.3f} m")
+            self.title.set_text(
+                f"{name}, v_f = {self.scene.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
+                f"mean height {h:.3f} m"
+            )
             self.writer.grab_frame()
             self.written += 1
             if self.progress:
@@ -83,8 +84,20 @@ def animate(
     ``options`` are the engine's own, and ``until`` when to stop, as for
     :func:`pymunkbed.runner.run`; a run that stops steady ends the GIF there."""
     # The same input and stability checks as a run: an unstable scene is refused here too.
-    prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps,
-                   unsafe=unsafe, on_warning=on_warning, max_steps=max_steps, until=until, **options)
+    prep = prepare(
+        scenario,
+        fluid,
+        velocity,
+        t_end=t_end,
+        dt=dt,
+        engine=engine,
+        substeps=substeps,
+        unsafe=unsafe,
+        on_warning=on_warning,
+        max_steps=max_steps,
+        until=until,
+        **options,
+    )
     scene, step, steps = prep.scene, prep.dt, prep.steps
     frames = max(2, int(frames))
     out = Path(out)
@@ -92,8 +105,15 @@ def animate(
 
     model = scene.fluid_model
     fig, ax = plt.subplots(figsize=(2.4 + model.figure_width, 5.0))
-    draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height, species=scene.species,
-             names=scene.species_names if scene.species is not None else None)
+    draw_bed(
+        ax,
+        scene.positions,
+        scene.radius,
+        scene.width,
+        scene.height,
+        species=scene.species,
+        names=scene.species_names if scene.species is not None else None,
+    )
     discs = ax.collections[0]
     # The fluid behind the particles, as in the snapshot (no arrows); redrawn at every frame.
     redraw = model.draw(fig, ax, scene.positions, np.zeros_like(scene.positions), arrows=False)
@@ -106,5 +126,10 @@ def animate(
         sim.run(steps)
         sim.finish()
     plt.close(fig)
-    return {"path": str(out), "frames": grab.written, "t_reached": sim.done * step, "reason": sim.reason,
-            "steady": steady is not None and sim.stopped_by is steady}
+    return {
+        "path": str(out),
+        "frames": grab.written,
+        "t_reached": sim.done * step,
+        "reason": sim.reason,
+        "steady": steady is not None and sim.stopped_by is steady,
+    }

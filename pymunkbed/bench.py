@@ -28,8 +28,15 @@ from .simulation import Simulation
 DEFAULT_NS = (90, 1_000, 10_000, 100_000)
 BEDS = ("resting", "active")
 ACTIVE_D, ACTIVE_N, ACTIVE_U = 1.2e-3, 1040, 0.9  # m, particles, m/s
-ACTIVE = ("particles.density=1000.0", f"particles.diameter={ACTIVE_D}", f"box.thickness={ACTIVE_D}",
-          "box.height=0.12", "contact.stiffness=200.0", "run.dt=1e-4", "flow.drag=gidaspow")
+ACTIVE = (
+    "particles.density=1000.0",
+    f"particles.diameter={ACTIVE_D}",
+    f"box.thickness={ACTIVE_D}",
+    "box.height=0.12",
+    "contact.stiffness=200.0",
+    "run.dt=1e-4",
+    "flow.drag=gidaspow",
+)
 
 
 def bed_scenario(n: int, base=None):
@@ -76,9 +83,16 @@ def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", opt
     reason = sim.run(steps)
     wall = time.perf_counter() - t0
     record = {
-        "engine": engine, "bed": bed, "options": dict(options or {}), "n": n, "steps": steps, "dt": dt,
+        "engine": engine,
+        "bed": bed,
+        "options": dict(options or {}),
+        "n": n,
+        "steps": steps,
+        "dt": dt,
         "wall_time_s": wall,
-        "particle_steps_per_s": n * steps / wall, "status": reason or "ok", "ranks": sim.engine.ranks,
+        "particle_steps_per_s": n * steps / wall,
+        "status": reason or "ok",
+        "ranks": sim.engine.ranks,
     }
     if inside0 is not None:
         inside = sim.engine.library_seconds - inside0
@@ -90,16 +104,26 @@ def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", opt
 
 def scaling_exponent(records: list[dict], engine: str, n_min: int = 1000, bed: str = "resting") -> float | None:
     """Slope of log(time per step) against log N, for N ≥ n_min."""
-    pts = [(r["n"], r["wall_time_s"] / r["steps"]) for r in records
-           if r["engine"] == engine and r["n"] >= n_min and r.get("bed", "resting") == bed and not r.get("options")]
+    pts = [
+        (r["n"], r["wall_time_s"] / r["steps"])
+        for r in records
+        if r["engine"] == engine and r["n"] >= n_min and r.get("bed", "resting") == bed and not r.get("options")
+    ]
     if len(pts) < 2:
         return None
     x, y = np.log([p[0] for p in pts]), np.log([p[1] for p in pts])
     return float(np.polyfit(x, y, 1)[0])
 
 
-def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | None = None, progress=None,
-          beds=BEDS, options: dict | None = None) -> dict:
+def bench(
+    engines=None,
+    ns=DEFAULT_NS,
+    seconds: float = 2.0,
+    out: str | Path | None = None,
+    progress=None,
+    beds=BEDS,
+    options: dict | None = None,
+) -> dict:
     """Measure every engine (default: every one available) at every N on every bed;
     ``options`` (an engine's own, e.g. ``{"threads": 2}``) go to the engines that
     have them. Writes ``bench.json`` into ``out``. Under MPI every rank measures;
@@ -126,14 +150,18 @@ def bench(engines=None, ns=DEFAULT_NS, seconds: float = 2.0, out: str | Path | N
 
 
 def table(result: dict) -> str:
-    lines = [f"{'engine':16s} {'bed':8s} {'options':16s} {'N':>8s} {'ranks':>5s} {'steps':>7s} {'dt (s)':>9s} "
-             f"{'wall (s)':>9s} {'particle-steps/s':>17s} {'outside library':>16s}"]
+    lines = [
+        f"{'engine':16s} {'bed':8s} {'options':16s} {'N':>8s} {'ranks':>5s} {'steps':>7s} {'dt (s)':>9s} "
+        f"{'wall (s)':>9s} {'particle-steps/s':>17s} {'outside library':>16s}"
+    ]
     for r in result["records"]:
         frac = f"{100 * r['outside_library_fraction']:.1f} %" if "outside_library_fraction" in r else "-"
         opts = ",".join(f"{k}={v}" for k, v in r.get("options", {}).items()) or "-"
-        lines.append(f"{r['engine']:16s} {r.get('bed', 'resting'):8s} {opts:16s} {r['n']:8d} {r['ranks']:5d} "
-                     f"{r['steps']:7d} {r['dt']:9.2e} {r['wall_time_s']:9.2f} {r['particle_steps_per_s']:17.3e} "
-                     f"{frac:>16s}")
+        lines.append(
+            f"{r['engine']:16s} {r.get('bed', 'resting'):8s} {opts:16s} {r['n']:8d} {r['ranks']:5d} "
+            f"{r['steps']:7d} {r['dt']:9.2e} {r['wall_time_s']:9.2f} {r['particle_steps_per_s']:17.3e} "
+            f"{frac:>16s}"
+        )
     for key, bed in (("scaling_exponent", "resting"), ("scaling_exponent_active", "active")):
         for e, k in result.get(key, {}).items():
             if k is not None:

@@ -71,13 +71,18 @@ def few(scenario: Scenario, count: int, *overrides: str) -> Scenario:
     """The scenario with ``count`` particles, placed explicitly (the caller moves them)."""
     w, h = scenario.box.width, scenario.box.height
     pos = [[w * (i + 1) / (count + 1), h / 2] for i in range(count)]
-    return scenario.with_overrides(f"particles.count={count}", 'particles.packing="explicit"',
-                                   f"particles.positions={pos!r}", f"particles.velocities={[[0.0, 0.0]] * count!r}",
-                                   *overrides)
+    return scenario.with_overrides(
+        f"particles.count={count}",
+        'particles.packing="explicit"',
+        f"particles.positions={pos!r}",
+        f"particles.velocities={[[0.0, 0.0]] * count!r}",
+        *overrides,
+    )
 
 
-def one_particle(fluid: str = "none", velocity: float = 0.0, gravity: bool = True,
-                 scenario: Scenario | None = None) -> Scene:
+def one_particle(
+    fluid: str = "none", velocity: float = 0.0, gravity: bool = True, scenario: Scenario | None = None
+) -> Scene:
     """The scenario's particle, alone, in its box (placed by the caller); ``velocity``
     is the upward fluid velocity, m/s."""
     sets = () if gravity else ("gravity.acceleration=0",)
@@ -86,8 +91,9 @@ def one_particle(fluid: str = "none", velocity: float = 0.0, gravity: bool = Tru
 
 def place(scene: Scene, positions, velocities, **changes) -> Scene:
     """The same scene with particles at ``positions`` (m) moving at ``velocities`` (m/s)."""
-    return dataclasses.replace(scene, positions=np.array(positions, float),
-                               velocities=np.array(velocities, float), **changes)
+    return dataclasses.replace(
+        scene, positions=np.array(positions, float), velocities=np.array(velocities, float), **changes
+    )
 
 
 def floor_scene(scenario: Scenario | None = None, gap: float = BOUNCE_GAP, **changes) -> Scene:
@@ -197,8 +203,9 @@ def _settle(sim: Simulation, t_end: float, clock: Clock | None) -> str | None:
     return reason
 
 
-def bed_height(scenario: Scenario | None, fluid: str | None, t_end: float, method: Method = Method(),
-               clock: Clock | None = None) -> tuple[float, str | None]:
+def bed_height(
+    scenario: Scenario | None, fluid: str | None, t_end: float, method: Method = Method(), clock: Clock | None = None
+) -> tuple[float, str | None]:
     """(mean centre height in m after ``t_end`` s at v_f = 0, failure; nan when it failed)."""
     scenario = _paper(scenario)
     scene = bed_scene(scenario, fluid, 0.0)
@@ -207,8 +214,14 @@ def bed_height(scenario: Scenario | None, fluid: str | None, t_end: float, metho
     return (math.nan if reason else float(sim.positions()[:, 1].mean())), reason
 
 
-def bed_rise(scenario: Scenario | None, fluid: str, velocity: float, t_end: float, method: Method = Method(),
-             clock: Clock | None = None) -> tuple[float, str | None]:
+def bed_rise(
+    scenario: Scenario | None,
+    fluid: str,
+    velocity: float,
+    t_end: float,
+    method: Method = Method(),
+    clock: Clock | None = None,
+) -> tuple[float, str | None]:
     """(centroid rise in diameters after ``t_end`` s at ``velocity`` m/s, failure; inf when it failed)."""
     scenario = _paper(scenario)
     scene = bed_scene(scenario, fluid, velocity)
@@ -240,9 +253,16 @@ def bisect_fluidization(rise, v_t: float, iterations: int, trace: list | None = 
     return 0.5 * (lo + hi)
 
 
-def minimum_fluidization(scenario: Scenario | None, fluid: str, v_t: float, t_end: float, iterations: int,
-                         method: Method = Method(), trace: list | None = None,
-                         clock: Clock | None = None) -> tuple[float, list[str]]:
+def minimum_fluidization(
+    scenario: Scenario | None,
+    fluid: str,
+    v_t: float,
+    t_end: float,
+    iterations: int,
+    method: Method = Method(),
+    trace: list | None = None,
+    clock: Clock | None = None,
+) -> tuple[float, list[str]]:
     """(u_mf in m/s, failures) of the scenario's bed on ``method``: :func:`bisect_fluidization`
     of :func:`bed_rise` over runs of ``t_end`` s. A run that fails counts as fluidized
     and is listed in the failures."""
@@ -260,8 +280,13 @@ def minimum_fluidization(scenario: Scenario | None, fluid: str, v_t: float, t_en
 # --- species and friction ------------------------------------------------------------
 
 
-def two_species(scenario: Scenario | None, a: tuple[int, float, float], b: tuple[int, float, float],
-                *overrides: str, names: tuple[str, str] = ("A", "B")) -> Scenario:
+def two_species(
+    scenario: Scenario | None,
+    a: tuple[int, float, float],
+    b: tuple[int, float, float],
+    *overrides: str,
+    names: tuple[str, str] = ("A", "B"),
+) -> Scenario:
     """The scenario's box, contact and fluids with a bed of two species, ``a`` then
     ``b``, each (count, diameter m, density kg/m³); ``overrides`` as ``--set``."""
     tables = [{"name": name, "count": n, "diameter": d, "density": rho} for name, (n, d, rho) in zip(names, (a, b))]
@@ -275,8 +300,14 @@ def unequal_pair_scene(scenario: Scenario | None = None, size_ratio: float = 2.0
     sc = _paper(scenario)
     d, rho = sc.particles.diameter, sc.particles.density
     w, h = sc.box.width, sc.box.height
-    two = two_species(sc, (1, d, rho), (1, size_ratio * d, rho), 'particles.packing="explicit"',
-                      f"particles.positions={[[w / 4, h / 2], [3 * w / 4, h / 2]]!r}", "gravity.acceleration=0")
+    two = two_species(
+        sc,
+        (1, d, rho),
+        (1, size_ratio * d, rho),
+        'particles.packing="explicit"',
+        f"particles.positions={[[w / 4, h / 2], [3 * w / 4, h / 2]]!r}",
+        "gravity.acceleration=0",
+    )
     base = build_scene(two, "none")
     r0, r1 = base.radius
     c = w / 2
@@ -344,7 +375,8 @@ def poured_voidage(scenario: Scenario | None, friction: float, engine: str | Non
     poured (packing = "poured") at Coulomb ``friction`` on ``engine``."""
     from .drag import bed_voidage
 
-    sc = _paper(scenario).with_overrides('particles.packing="poured"', f"contact.friction={friction!r}",
-                                         *((f'run.engine="{engine}"',) if engine else ()))
+    sc = _paper(scenario).with_overrides(
+        'particles.packing="poured"', f"contact.friction={friction!r}", *((f'run.engine="{engine}"',) if engine else ())
+    )
     scene = build_scene(sc, "none")
     return bed_voidage(scene.positions, scene.radius, scene.width)

@@ -85,8 +85,10 @@ def read(folder: str | Path) -> tuple[dict, dict]:
     path = folder / CHECKPOINT
     if not path.exists():
         done = _finished(folder)
-        raise ScenarioError(f"--resume {folder}: no {CHECKPOINT} to resume from"
-                            + (f" ({done})" if done else " (a run writes one with --checkpoint-every)"))
+        raise ScenarioError(
+            f"--resume {folder}: no {CHECKPOINT} to resume from"
+            + (f" ({done})" if done else " (a run writes one with --checkpoint-every)")
+        )
     try:
         with np.load(path, allow_pickle=False) as z:
             meta = json.loads(str(z["meta"]))
@@ -94,16 +96,19 @@ def read(folder: str | Path) -> tuple[dict, dict]:
     except (OSError, ValueError, KeyError) as err:
         raise ScenarioError(f"--resume {folder}: {CHECKPOINT} cannot be read ({err})") from None
     if meta.get("format") != FORMAT:
-        raise ScenarioError(f"--resume {folder}: {CHECKPOINT} has format {meta.get('format')}, this pymunkbed "
-                            f"reads {FORMAT}")
+        raise ScenarioError(
+            f"--resume {folder}: {CHECKPOINT} has format {meta.get('format')}, this pymunkbed reads {FORMAT}"
+        )
     state = {key: meta[key] for key in ("taken", "done", "wall", "due")}
     state["engine"] = {k.split("/", 1)[1]: v for k, v in arrays.items() if k.startswith("engine/")}
-    state["operations"] = [{k[len(f"operation{i}/"):]: v for k, v in arrays.items() if k.startswith(f"operation{i}/")}
-                           for i in range(len(state["due"]))]
+    state["operations"] = [
+        {k[len(f"operation{i}/") :]: v for k, v in arrays.items() if k.startswith(f"operation{i}/")}
+        for i in range(len(state["due"]))
+    ]
     state["reporters"] = []
     for i, plain in enumerate(meta["reporters"]):
         prefix = f"reporter{i}/"
-        state["reporters"].append({**plain, **{k[len(prefix):]: v for k, v in arrays.items() if k.startswith(prefix)}})
+        state["reporters"].append({**plain, **{k[len(prefix) :]: v for k, v in arrays.items() if k.startswith(prefix)}})
     return meta["inputs"], state
 
 

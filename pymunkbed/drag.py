@@ -86,8 +86,12 @@ def particle_voidage(positions, radius, width, height, cell, model: str = "monol
     i0 = np.minimum(fx.astype(int), nx - 1)
     j0 = np.minimum(fy.astype(int), ny - 1)
     tx, ty = fx - i0, fy - j0
-    phi = ((1 - tx) * (1 - ty) * frac[j0, i0] + tx * (1 - ty) * frac[j0, i0 + 1]
-           + (1 - tx) * ty * frac[j0 + 1, i0] + tx * ty * frac[j0 + 1, i0 + 1])
+    phi = (
+        (1 - tx) * (1 - ty) * frac[j0, i0]
+        + tx * (1 - ty) * frac[j0, i0 + 1]
+        + (1 - tx) * ty * frac[j0 + 1, i0]
+        + tx * ty * frac[j0 + 1, i0 + 1]
+    )
     return voidage_3d(phi, model)
 
 
@@ -183,8 +187,16 @@ class BedDrag:
 
     def reordered(self, index) -> "BedDrag":
         """The same law for the particles taken in the order ``index``."""
-        return BedDrag(self.law, self.density, self.viscosity, self.diameter[index], self.fluid_velocity,
-                       self.box, self.cell, self.voidage_model)
+        return BedDrag(
+            self.law,
+            self.density,
+            self.viscosity,
+            self.diameter[index],
+            self.fluid_velocity,
+            self.box,
+            self.cell,
+            self.voidage_model,
+        )
 
     def grid_shape(self) -> tuple[int, int]:
         """(nx, ny): the voidage grid's cells across and up."""
@@ -194,8 +206,16 @@ class BedDrag:
         """The law as plain numbers for the compiled kernels (:func:`_bed_coefficients_into`):
         (law index, ρ_f, μ, U_x, U_y, nx, ny, voidage model index)."""
         nx, ny = self.grid_shape()
-        return (DRAG_LAWS.index(self.law), self.density, self.viscosity, float(self.fluid_velocity[0]),
-                float(self.fluid_velocity[1]), nx, ny, VOIDAGE_MODELS.index(self.voidage_model))
+        return (
+            DRAG_LAWS.index(self.law),
+            self.density,
+            self.viscosity,
+            float(self.fluid_velocity[0]),
+            float(self.fluid_velocity[1]),
+            nx,
+            ny,
+            VOIDAGE_MODELS.index(self.voidage_model),
+        )
 
     def voidage(self, positions):
         if self.law == "schiller-naumann":
@@ -220,11 +240,21 @@ class BedDrag:
         """(K (n,), u_t (n, 2)) such that F = K (u_t − v). Compiled; equal to
         :meth:`coefficients_reference` to rounding."""
         nx, ny = self.grid_shape()
-        return _bed_coefficients(np.ascontiguousarray(positions, dtype=float), np.ascontiguousarray(velocities, dtype=float),
-                                 self.diameter, DRAG_LAWS.index(self.law), self.density, self.viscosity,
-                                 float(self.fluid_velocity[0]), float(self.fluid_velocity[1]),
-                                 float(self.box[0]), float(self.box[1]), nx, ny,
-                                 VOIDAGE_MODELS.index(self.voidage_model))
+        return _bed_coefficients(
+            np.ascontiguousarray(positions, dtype=float),
+            np.ascontiguousarray(velocities, dtype=float),
+            self.diameter,
+            DRAG_LAWS.index(self.law),
+            self.density,
+            self.viscosity,
+            float(self.fluid_velocity[0]),
+            float(self.fluid_velocity[1]),
+            float(self.box[0]),
+            float(self.box[1]),
+            nx,
+            ny,
+            VOIDAGE_MODELS.index(self.voidage_model),
+        )
 
     def coefficients_reference(self, positions, velocities):
         """The same as :meth:`coefficients`, in plain numpy."""
@@ -261,15 +291,36 @@ def _cd_schiller_naumann(re):
 def _bed_coefficients(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model):
     n = pos.shape[0]
     k, target = np.empty(n), np.empty((n, 2))
-    _bed_coefficients_into(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model,
-                           np.zeros((ny + 1, nx + 1)), np.empty(n, np.int64), np.empty(n, np.int64),
-                           np.empty(n), np.empty(n), k, target, np.arange(n))
+    _bed_coefficients_into(
+        pos,
+        vel,
+        d,
+        law,
+        rho,
+        mu,
+        ux,
+        uy,
+        width,
+        height,
+        nx,
+        ny,
+        model,
+        np.zeros((ny + 1, nx + 1)),
+        np.empty(n, np.int64),
+        np.empty(n, np.int64),
+        np.empty(n),
+        np.empty(n),
+        k,
+        target,
+        np.arange(n),
+    )
     return k, target
 
 
 @njit(cache=True)
-def _bed_coefficients_into(pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model,
-                           grid, i0, j0, tx, ty, k, target, place):
+def _bed_coefficients_into(
+    pos, vel, d, law, rho, mu, ux, uy, width, height, nx, ny, model, grid, i0, j0, tx, ty, k, target, place
+):
     # Cloud-in-cell, as node_area_fraction: deposit, normalise, interpolate back.
     # The work arrays are the caller's, so a step loop allocates nothing. The rows
     # are deposited in the particles' own order (particle q is row place[q]), so the
@@ -304,8 +355,12 @@ def _bed_coefficients_into(pos, vel, d, law, rho, mu, ux, uy, width, height, nx,
             eps = 1.0
         else:
             wx, wy, jj, ii = tx[i], ty[i], j0[i], i0[i]
-            phi = ((1 - wx) * (1 - wy) * grid[jj, ii] + wx * (1 - wy) * grid[jj, ii + 1]
-                   + (1 - wx) * wy * grid[jj + 1, ii] + wx * wy * grid[jj + 1, ii + 1])
+            phi = (
+                (1 - wx) * (1 - wy) * grid[jj, ii]
+                + wx * (1 - wy) * grid[jj, ii + 1]
+                + (1 - wx) * wy * grid[jj + 1, ii]
+                + wx * wy * grid[jj + 1, ii + 1]
+            )
             phi = min(max(phi, 0.0), phi_max)
             eps = 1.0 - HOOMANS * phi**1.5 if model == 1 else 1.0 - 2.0 * phi / 3.0
             eps = min(max(eps, MIN_VOIDAGE), 1.0)

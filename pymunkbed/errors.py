@@ -40,8 +40,11 @@ class Bounds:
             return
         unit = f" {self.unit}" if self.unit else ""
         if not self.refuse_lo <= value <= self.refuse_hi:
-            edge = (f"at least {self.refuse_lo:g}" if value < self.refuse_lo else f"at most {self.refuse_hi:g}")
+            edge = f"at least {self.refuse_lo:g}" if value < self.refuse_lo else f"at most {self.refuse_hi:g}"
             raise ScenarioError(f"{source}: {where}: must be {edge}{unit} ({self.why}), got {value!r}")
         if not self.lo <= value <= self.hi:
-            warnings.warn(f"{source}: {where}: {value:g}{unit} is outside its physical range "
-                          f"{self.lo:g} to {self.hi:g}{unit}", ScenarioWarning, stacklevel=2)
+            warnings.warn(
+                f"{source}: {where}: {value:g}{unit} is outside its physical range {self.lo:g} to {self.hi:g}{unit}",
+                ScenarioWarning,
+                stacklevel=2,
+            )

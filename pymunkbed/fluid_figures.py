@@ -28,8 +28,10 @@ def read_timeseries(folder: str | Path) -> dict[str, np.ndarray]:
     """``timeseries.csv`` of a run folder as {column: values}; an empty cell is NaN."""
     with open(Path(folder) / "timeseries.csv", newline="") as fh:
         head, *rows = list(csv.reader(fh))
-    return {name: np.array([float(r[i]) if i < len(r) and r[i] != "" else math.nan for r in rows])
-            for i, name in enumerate(head)}
+    return {
+        name: np.array([float(r[i]) if i < len(r) and r[i] != "" else math.nan for r in rows])
+        for i, name in enumerate(head)
+    }
 
 
 def pressure_spectrum(t: np.ndarray, dp: np.ndarray, skip: float = 0.5):
@@ -68,9 +70,11 @@ def pressure_figure(runs: dict[str, str | Path], path, skip: float = 0.5) -> dic
         color = f"C{k}"
         window = dp[(t >= skip) & np.isfinite(dp)]
         f, psd, peak = pressure_spectrum(t, dp, skip)
-        stats[label] = {"mean_pressure_drop": float(window.mean()) if window.size else math.nan,
-                        "std": float(window.std()) if window.size else math.nan,
-                        "dominant_frequency_hz": peak}
+        stats[label] = {
+            "mean_pressure_drop": float(window.mean()) if window.size else math.nan,
+            "std": float(window.std()) if window.size else math.nan,
+            "dominant_frequency_hz": peak,
+        }
         mean, std = stats[label]["mean_pressure_drop"], stats[label]["std"]
         top.plot(t, dp, color=color, lw=0.8, label=f"{label}: {mean:.4g} ± {std:.2g} Pa")
         if len(f):
@@ -112,8 +116,9 @@ def fields_figure(folder: str | Path, path, times: list[float] | None = None) ->
     width, height = float(x[-1]), float(y[-1])
     # Each panel as tall as the box is at its width, plus room for titles and ticks.
     panel = 1.3
-    fig, axes = plt.subplots(1, len(picks), figsize=(panel * len(picks) + 1.0, panel * height / width + 1.0),
-                             sharey=True, squeeze=False)
+    fig, axes = plt.subplots(
+        1, len(picks), figsize=(panel * len(picks) + 1.0, panel * height / width + 1.0), sharey=True, squeeze=False
+    )
     axes = axes[0]
     for ax, i in zip(axes, picks):
         mesh = draw_voidage(ax, x, y, eps[i])

@@ -96,8 +96,7 @@ class Inlet:
     def describe(self) -> str:
         if self.profile == "uniform":
             return f"uniform {self.velocity:g} m/s"
-        return (f"jet {self.jet_velocity:g} m/s over {self.jet_width:g} m, "
-                f"background {self.background_velocity:g} m/s")
+        return f"jet {self.jet_velocity:g} m/s over {self.jet_width:g} m, background {self.background_velocity:g} m/s"
 
 
 @dataclass
@@ -117,8 +116,12 @@ class Deposit:
     def corners(self):
         """(node j, node i, weight) for each of the four corners, each (N,)."""
         i0, j0, tx, ty = self.i0, self.j0, self.tx, self.ty
-        return ((j0, i0, (1 - tx) * (1 - ty)), (j0, i0 + 1, tx * (1 - ty)),
-                (j0 + 1, i0, (1 - tx) * ty), (j0 + 1, i0 + 1, tx * ty))
+        return (
+            (j0, i0, (1 - tx) * (1 - ty)),
+            (j0, i0 + 1, tx * (1 - ty)),
+            (j0 + 1, i0, (1 - tx) * ty),
+            (j0 + 1, i0 + 1, tx * ty),
+        )
 
 
 @dataclass
@@ -159,8 +162,19 @@ class DarcyFluid:
 
     varies_with_state = True
 
-    def __init__(self, law, density, viscosity, diameter, inlet: Inlet, box, cell,
-                 voidage_model="monolayer", every: int | None = None, iterations: int = 1):
+    def __init__(
+        self,
+        law,
+        density,
+        viscosity,
+        diameter,
+        inlet: Inlet,
+        box,
+        cell,
+        voidage_model="monolayer",
+        every: int | None = None,
+        iterations: int = 1,
+    ):
         if law not in ("gidaspow", "di-felice"):
             raise ValueError(f"a coupled fluid needs a bed drag law (gidaspow or di-felice), not {law!r}")
         self.law, self.density, self.viscosity = law, float(density), float(viscosity)
@@ -301,8 +315,9 @@ class DarcyFluid:
             s_f = s[sl_a] + s[sl_b]
             with np.errstate(invalid="ignore", divide="ignore"):
                 v_f = np.where(s_f > 0, (q[sl_a][..., comp] + q[sl_b][..., comp]) / s_f, 0.0)
-            out.append((flat[sl_a].ravel(), flat[sl_b].ravel(), (lam_f * length / dist).ravel(),
-                        (v_f * length).ravel()))
+            out.append(
+                (flat[sl_a].ravel(), flat[sl_b].ravel(), (lam_f * length / dist).ravel(), (v_f * length).ravel())
+            )
         return out
 
     def _pressure(self, eps, beta, dep):
@@ -393,8 +408,12 @@ class DarcyFluid:
         # The first state solved (the scene's start, converged) is kept: τ_p and the stability
         # check read it there before the run and the summary after, and must read the same.
         for memo in (self._first, self._memo):
-            if memo is not None and (memo is self._first or memo[4] is slip) \
-                    and np.array_equal(memo[0], pos) and np.array_equal(memo[1], vel):
+            if (
+                memo is not None
+                and (memo is self._first or memo[4] is slip)
+                and np.array_equal(memo[0], pos)
+                and np.array_equal(memo[1], vel)
+            ):
                 return memo[2], memo[3]
         dep = self.deposit(pos, vel)
         f = self.solve(dep) if slip is None else self.solve(dep, slip, self.iterations)
@@ -468,15 +487,26 @@ class DarcyFluid:
         _, f = self.state_fields(positions, velocities, slip)
         surface = self.bed_surface(f.eps)
         count, fraction, _ = self.bubbles(f.eps, surface)
-        return {"pressure_drop_grid": self.pressure_drop(f), "bed_surface": surface,
-                "bubble_count": count, "bubble_fraction": fraction}
+        return {
+            "pressure_drop_grid": self.pressure_drop(f),
+            "bed_surface": surface,
+            "bubble_count": count,
+            "bubble_fraction": fraction,
+        }
 
     def describe(self) -> dict:
         """The grid and the coupling, for summaries and ``pymunkbed check``."""
-        return {"model": "darcy", "law": self.law, "cells": [self.nx, self.ny], "cell_m": [self.dx, self.dy],
-                "cell_diameters": self.cell / float(self.diameter.max()), "slab_m": self.slab,
-                "inlet": self.inlet.describe(), "mean_inlet_velocity": self.fluid_velocity[1],
-                "iterations_per_coupling": self.iterations}
+        return {
+            "model": "darcy",
+            "law": self.law,
+            "cells": [self.nx, self.ny],
+            "cell_m": [self.dx, self.dy],
+            "cell_diameters": self.cell / float(self.diameter.max()),
+            "slab_m": self.slab,
+            "inlet": self.inlet.describe(),
+            "mean_inlet_velocity": self.fluid_velocity[1],
+            "iterations_per_coupling": self.iterations,
+        }
 
 
 #: The observables a coupled fluid adds to ``timeseries.csv``.

@@ -66,7 +66,9 @@ class StokesDrag:
 
     def coefficients(self, positions, velocities):
         """(K, u_t) with F = K (u_t − v): every drag law has this form."""
-        return self.coefficient, np.broadcast_to(np.asarray(self.fluid_velocity, dtype=float), (len(self.coefficient), 2))
+        return self.coefficient, np.broadcast_to(
+            np.asarray(self.fluid_velocity, dtype=float), (len(self.coefficient), 2)
+        )
 
 
 def constant_force(forces: list, n: int) -> np.ndarray:

@@ -69,14 +69,16 @@ def vertical_drag(drag, velocities: np.ndarray, positions: np.ndarray | None = N
     return float((k * (target[:, 1] - velocities[:, 1])).sum())
 
 
-def pressure_drop(drag, velocities: np.ndarray, width: float, thickness: float,
-                  positions: np.ndarray | None = None) -> float:
+def pressure_drop(
+    drag, velocities: np.ndarray, width: float, thickness: float, positions: np.ndarray | None = None
+) -> float:
     """ΔP = total vertical drag / (w·t), Pa: what a manometer across the bed reads."""
     return vertical_drag(drag, velocities, positions) / (width * thickness)
 
 
-def species_heights(positions: np.ndarray, species: np.ndarray, count: int, width: float,
-                    height: float) -> list[tuple[float, float, int]]:
+def species_heights(
+    positions: np.ndarray, species: np.ndarray, count: int, width: float, height: float
+) -> list[tuple[float, float, int]]:
     """Per species 0 … count−1: (mean centre height m, highest centre m, number in the box)."""
     inside = in_box(positions, width, height)
     out = []
@@ -84,8 +86,13 @@ def species_heights(positions: np.ndarray, species: np.ndarray, count: int, widt
         mine = species == s
         y = positions[mine, 1]
         y = y[np.isfinite(y)]
-        out.append((float(y.mean()) if len(y) else float("nan"), float(y.max()) if len(y) else float("nan"),
-                    int(inside[mine].sum())))
+        out.append(
+            (
+                float(y.mean()) if len(y) else float("nan"),
+                float(y.max()) if len(y) else float("nan"),
+                int(inside[mine].sum()),
+            )
+        )
     return out
 
 

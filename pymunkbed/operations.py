@@ -154,8 +154,12 @@ class SteadyState(Operation):
         from . import metrics  # observables are the metrics' own
 
         s, pos, vel = self.scene, sim.positions(), sim.velocities()
-        out = (metrics.mean_height(pos), metrics.max_height(pos), metrics.kinetic_energy(s.mass, vel),
-               metrics.pressure_drop(sim.drag, vel, s.width, s.thickness, pos))
+        out = (
+            metrics.mean_height(pos),
+            metrics.max_height(pos),
+            metrics.kinetic_energy(s.mass, vel),
+            metrics.pressure_drop(sim.drag, vel, s.width, s.thickness, pos),
+        )
         seen = dict(zip(self._model.columns, self._model.observe(sim)))
         return out + tuple(seen[name] for name, _ in self._model.steady)
 

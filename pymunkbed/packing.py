@@ -55,12 +55,19 @@ def random_positions(
 ) -> np.ndarray:
     """Random sequential addition: seeded, non-overlapping, uniform in the box.
     Raises ValueError when the box jams before ``count`` discs are placed."""
-    return random_positions_mixed(np.full(count, diameter / 2), width, height, seed, attempts,
-                                  hint='use packing = "lattice"')
+    return random_positions_mixed(
+        np.full(count, diameter / 2), width, height, seed, attempts, hint='use packing = "lattice"'
+    )
 
 
-def random_positions_mixed(radius: np.ndarray, width: float, height: float, seed: int,
-                           attempts: int = 20000, hint: str = 'use fewer, or packing = "poured"') -> np.ndarray:
+def random_positions_mixed(
+    radius: np.ndarray,
+    width: float,
+    height: float,
+    seed: int,
+    attempts: int = 20000,
+    hint: str = 'use fewer, or packing = "poured"',
+) -> np.ndarray:
     """Random sequential addition of discs of several sizes (``radius`` (N,), m),
     largest first, since small discs fill the gaps that large ones cannot; returned
     in the particles' own order. Raises ValueError when the box jams."""

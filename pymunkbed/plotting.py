@@ -10,8 +10,13 @@ import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
 
 #: Face and edge colours of species 0, 1, …: the first is the one-species bed's.
-SPECIES_COLORS = (("#c9742c", "#5a2e0c"), ("#3b7dd8", "#163a6b"), ("#4caf50", "#1b5e20"), ("#9c27b0", "#4a148c"),
-                  ("#9e9e9e", "#424242"))
+SPECIES_COLORS = (
+    ("#c9742c", "#5a2e0c"),
+    ("#3b7dd8", "#163a6b"),
+    ("#4caf50", "#1b5e20"),
+    ("#9c27b0", "#4a148c"),
+    ("#9e9e9e", "#424242"),
+)
 
 
 def species_colors(species) -> tuple:
@@ -26,14 +31,23 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
     face, edge = ("#c9742c", "#5a2e0c") if species is None else species_colors(species)
     ax.add_collection(
         EllipseCollection(
-            2 * radius, 2 * radius, 0, units="xy", offsets=positions, offset_transform=ax.transData,
-            facecolors=face, edgecolors=edge, linewidths=0.3,
+            2 * radius,
+            2 * radius,
+            0,
+            units="xy",
+            offsets=positions,
+            offset_transform=ax.transData,
+            facecolors=face,
+            edgecolors=edge,
+            linewidths=0.3,
         )
     )
     if species is not None and names:
         from matplotlib.patches import Patch
 
-        handles = [Patch(facecolor=SPECIES_COLORS[i % len(SPECIES_COLORS)][0], label=name) for i, name in enumerate(names)]
+        handles = [
+            Patch(facecolor=SPECIES_COLORS[i % len(SPECIES_COLORS)][0], label=name) for i, name in enumerate(names)
+        ]
         ax.legend(handles=handles, fontsize=5, loc="upper right", frameon=False)
     ax.plot([0, 0, width, width, 0], [height, 0, 0, height, height], color="k", lw=1)
     ax.set_xlim(-0.05 * width, 1.05 * width)
@@ -55,8 +69,9 @@ def draw_voidage(ax, x, y, eps):
     """The voidage ``eps`` on the nodes (ny+1, nx+1) at ``x`` (nx+1,) and ``y``
     (ny+1,) in m, behind the particles; returns the mesh (``set_array`` updates it)."""
     # Gouraud: interpolated between the nodes, as the deposit is, and exactly over the box.
-    return ax.pcolormesh(x, y, eps, shading="gouraud", cmap=VOIDAGE_CMAP, vmin=VOIDAGE_RANGE[0],
-                         vmax=VOIDAGE_RANGE[1], zorder=0.5)
+    return ax.pcolormesh(
+        x, y, eps, shading="gouraud", cmap=VOIDAGE_CMAP, vmin=VOIDAGE_RANGE[0], vmax=VOIDAGE_RANGE[1], zorder=0.5
+    )
 
 
 def voidage_colorbar(fig, mesh, ax):
@@ -82,8 +97,18 @@ def draw_fluid(fig, ax, fluid, f, every: int = 2) -> None:
     if not typical > 0:
         return
     spacing = every * min(fluid.dx, fluid.dy)  # a typical arrow spans about one spacing
-    q = ax.quiver(fluid.x[::every], fluid.y[::every], ux, uy, angles="xy", scale_units="xy",
-                  scale=typical / spacing, color="#0b3d91", width=0.005, zorder=3)
+    q = ax.quiver(
+        fluid.x[::every],
+        fluid.y[::every],
+        ux,
+        uy,
+        angles="xy",
+        scale_units="xy",
+        scale=typical / spacing,
+        color="#0b3d91",
+        width=0.005,
+        zorder=3,
+    )
     key = float(f"{typical:.1g}")
     ax.quiverkey(q, 1.25, 0.1, key, f"u_f\n{key:g} m/s", labelpos="S", fontproperties={"size": 6})
 
@@ -97,9 +122,16 @@ def snapshot_figure(summary: dict, scene, positions, path, velocities=None, sim=
     s, sc = summary, scene
     model = sc.fluid_model
     fig, ax = plt.subplots(figsize=(2.4 + model.figure_width, 5.2))
-    draw_bed(ax, positions, sc.radius, sc.width, sc.height,
-             f"{s['fluid']}, v_f = {s['fluid_velocity']:g} m/s\nt = {s['t_reached']:g} s ({s['engine']})",
-             sc.species, sc.species_names)
+    draw_bed(
+        ax,
+        positions,
+        sc.radius,
+        sc.width,
+        sc.height,
+        f"{s['fluid']}, v_f = {s['fluid_velocity']:g} m/s\nt = {s['t_reached']:g} s ({s['engine']})",
+        sc.species,
+        sc.species_names,
+    )
     model.draw(fig, ax, positions, velocities, sim)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

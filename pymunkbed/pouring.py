@@ -40,7 +40,8 @@ MAX_TIME = 30.0  # s
 def cache_dir() -> Path:
     """Where poured beds are kept: ``$PYMUNKBED_CACHE``, else ``~/.cache/pymunkbed``."""
     root = os.environ.get("PYMUNKBED_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "pymunkbed")
+        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "pymunkbed"
+    )
     return Path(root) / "poured"
 
 
@@ -90,12 +91,23 @@ def _pour(scenario: Scenario, radius, mass, species, seed: int) -> np.ndarray:
     height = max(box.height, area / (START_FRACTION * box.width))
     start = random_positions_mixed(radius, box.width, height, seed)
     c = scenario.contact
-    scene = Scene(width=box.width, height=height, thickness=box.thickness, radius=radius, mass=mass,
-                  positions=start, velocities=np.zeros_like(start), forces=[Gravity(mass, g)],
-                  stiffness=c.stiffness, damping=contact_damping(scenario, mass), gravity=g,
-                  particle_density=scenario.particles.density,
-                  species=species if scenario.particles.mixed else None,
-                  species_names=tuple(s.name for s in scenario.particles.species), friction=c.friction)
+    scene = Scene(
+        width=box.width,
+        height=height,
+        thickness=box.thickness,
+        radius=radius,
+        mass=mass,
+        positions=start,
+        velocities=np.zeros_like(start),
+        forces=[Gravity(mass, g)],
+        stiffness=c.stiffness,
+        damping=contact_damping(scenario, mass),
+        gravity=g,
+        particle_density=scenario.particles.density,
+        species=species if scenario.particles.mixed else None,
+        species_names=tuple(s.name for s in scenario.particles.species),
+        friction=c.friction,
+    )
     choice = choose_engine(scenario, scene)
     substeps, _, refused = stability_check(scenario, scene, choice, "auto")
     if refused:
@@ -108,8 +120,10 @@ def _pour(scenario: Scenario, radius, mass, species, seed: int) -> np.ndarray:
     if reason:
         raise ScenarioError(f"{where}: the bed failed while settling: {reason}")
     if sim.stopped_by is not stop:
-        raise ScenarioError(f"{where}: the bed did not settle in {MAX_TIME:g} s (fastest particle "
-                            f"{stop.speed:.3g} m/s, settled below {stop.limit:.3g} m/s)")
+        raise ScenarioError(
+            f"{where}: the bed did not settle in {MAX_TIME:g} s (fastest particle "
+            f"{stop.speed:.3g} m/s, settled below {stop.limit:.3g} m/s)"
+        )
     pos = sim.positions()
     top = float((pos[:, 1] + radius).max())
     if top > box.height:

@@ -48,8 +48,14 @@ class EngineChoice:
         return self.cls.label(self.options)
 
 
-def choose_engine(scenario: Scenario, scene: Scene, engine: str | None = None, dt: float | None = None,
-                  t_end: float | None = None, options: dict | None = None) -> EngineChoice:
+def choose_engine(
+    scenario: Scenario,
+    scene: Scene,
+    engine: str | None = None,
+    dt: float | None = None,
+    t_end: float | None = None,
+    options: dict | None = None,
+) -> EngineChoice:
     """Pick the engine (default ``[run] engine``), its options (its scenario section
     with ``options`` on top) and dt: ``dt`` if given, else the engine's default for
     the scene (landing on ``t_end`` where the engine's dt is automatic)."""
@@ -62,8 +68,9 @@ def choose_engine(scenario: Scenario, scene: Scene, engine: str | None = None, d
     return EngineChoice(name, cls, opts, own, source)
 
 
-def stability_check(scenario: Scenario, scene: Scene, choice: EngineChoice,
-                    substeps: int | str | None = None) -> tuple[int, list, str | None]:
+def stability_check(
+    scenario: Scenario, scene: Scene, choice: EngineChoice, substeps: int | str | None = None
+) -> tuple[int, list, str | None]:
     """Check ``scene`` at ``choice``'s step split into ``substeps`` (an int, ``"auto"``
     or None for 1). Returns ``(substeps, findings, refusal)``: the substeps used, the
     :mod:`pymunkbed.stability` findings at the engine's step, and the one-line refusal
@@ -145,11 +152,22 @@ def _check_inputs(velocity, t_end, dt, seed, max_steps) -> None:
         raise ScenarioError(f"--seed: must be a non-negative integer, got {seed!r}")
 
 
-def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None = None, *,
-            t_end: float | None = None, dt: float | None = None, seed: int | None = None,
-            engine: str | None = None, substeps: int | str | None = None, unsafe: bool = False,
-            on_warning: Callable[[str], None] | None = None, max_steps: float = MAX_STEPS,
-            until: str | None = None, **options) -> Prepared:
+def prepare(
+    scenario: Scenario,
+    fluid: str | None = None,
+    velocity: float | None = None,
+    *,
+    t_end: float | None = None,
+    dt: float | None = None,
+    seed: int | None = None,
+    engine: str | None = None,
+    substeps: int | str | None = None,
+    unsafe: bool = False,
+    on_warning: Callable[[str], None] | None = None,
+    max_steps: float = MAX_STEPS,
+    until: str | None = None,
+    **options,
+) -> Prepared:
     """Check the run's own inputs, build the scene, choose the engine and its dt,
     and make the stability check: what :func:`run` and
     :func:`pymunkbed.animate.animate` do before they step. ``options`` are the
@@ -160,8 +178,19 @@ def prepare(scenario: Scenario, fluid: str | None = None, velocity: float | None
     until = scenario.stop if until is None else until
     if until not in STOPS:
         raise ScenarioError(f"--until: must be one of {', '.join(STOPS)}, got {until!r}")
-    inputs = dict(fluid=fluid, velocity=velocity, t_end=t_end, dt=dt, seed=seed, engine=engine,
-                  substeps=substeps, unsafe=bool(unsafe), max_steps=max_steps, options=options, until=until)
+    inputs = dict(
+        fluid=fluid,
+        velocity=velocity,
+        t_end=t_end,
+        dt=dt,
+        seed=seed,
+        engine=engine,
+        substeps=substeps,
+        unsafe=bool(unsafe),
+        max_steps=max_steps,
+        options=options,
+        until=until,
+    )
     t_src = "--t-end" if t_end is not None and float(t_end) != scenario.t_end else "[run] t_end"
     t_end = scenario.t_end if t_end is None else float(t_end)
     scene = build_scene(scenario, fluid, velocity, seed)
@@ -198,8 +227,10 @@ def _check_steps(where: str, step: float, substeps: int, t_end: float, max_steps
     count = t_end / step * substeps
     if count > max_steps:
         sub = f" in {substeps} substeps" if substeps > 1 else ""
-        raise ScenarioError(f"{where}: {step:.3g} s{sub} gives {count:.3g} engine steps to t_end = {t_end:g} s, "
-                            f"more than --max-steps {max_steps:.3g}")
+        raise ScenarioError(
+            f"{where}: {step:.3g} s{sub} gives {count:.3g} engine steps to t_end = {t_end:g} s, "
+            f"more than --max-steps {max_steps:.3g}"
+        )
 
 
 def estimate(prep: Prepared, seconds: float = 0.2) -> tuple[float, int]:

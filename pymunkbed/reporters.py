@@ -29,7 +29,8 @@ def species_columns(names) -> tuple[str, ...]:
     """The columns a bed of several species adds: per species its mean and max centre
     height (m) and its count in the box, then the segregation index."""
     return tuple(f"{what}_{name}" for name in names for what in ("mean_height", "max_height", "n_in_box")) + (
-        "segregation_index",)
+        "segregation_index",
+    )
 
 
 class Timeseries(Reporter):

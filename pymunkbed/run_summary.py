@@ -21,8 +21,15 @@ def stopped_by(sim: Simulation, steady: SteadyState | None) -> str:
     return "steady" if steady is not None and sim.stopped_by is steady else "t_end"
 
 
-def build_summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | None, out_dir: Path | None,
-             snapshot: bool = False, steady: SteadyState | None = None) -> dict:
+def build_summary(
+    prep: Prepared,
+    sim: Simulation,
+    ts: dict,
+    resumed: dict | None,
+    out_dir: Path | None,
+    snapshot: bool = False,
+    steady: SteadyState | None = None,
+) -> dict:
     """What ``summary.json`` holds: the run's settings, its status and the averages
     of the last fifth of the run, or of the steady window where it stopped steady
     (SI). A value that is not finite is written as null, and ``nulls`` says why."""
@@ -59,8 +66,9 @@ def build_summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | Non
         "stopped": stopped,
         "until": "steady" if steady is not None else "t_end",
         "steady": None if steady is None else stopped == "steady",
-        "averaged_over": ([steady.since, sim.t] if stopped == "steady"
-                          else [float(ts["t"][late][0]) if late.any() else sim.t, sim.t]),
+        "averaged_over": (
+            [steady.since, sim.t] if stopped == "steady" else [float(ts["t"][late][0]) if late.any() else sim.t, sim.t]
+        ),
         "steps": sim.done,
         "seed": scenario.particles.seed if seed is None else seed,
         "n_particles": scene.n,
@@ -91,8 +99,11 @@ def build_summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | Non
         "pymunkbed_version": __version__,
         # A bed of several species, or with friction, says so; a paper scene's summary is as it was.
         **_species_summary(scene, ts, late, sim),
-        **({"friction": scene.friction, "max_spin": float(np.abs(sim.engine.angular_velocities()).max())}
-           if scene.friction > 0 else {}),
+        **(
+            {"friction": scene.friction, "max_spin": float(np.abs(sim.engine.angular_velocities()).max())}
+            if scene.friction > 0
+            else {}
+        ),
         # The fluid model's block (a coupled fluid's grid and cost): over the same window.
         **scene.fluid_model.summary(sim, ts, late if stopped != "steady" else ts["t"] >= steady.since - 1e-12),
     }
@@ -107,8 +118,10 @@ def build_summary(prep: Prepared, sim: Simulation, ts: dict, resumed: dict | Non
 def _nulls(summary: dict, scene: Scene) -> dict:
     """Why each value that JSON will hold as null (not finite) is so, by its path."""
     zeta = contact.damping_ratio(scene.stiffness, scene.damping, float(scene.mass.min()) / 2)
-    over = (f"the pair contact is over-damped (damping ratio {zeta:.3g} >= 1): it never rebounds, "
-            "so its duration is infinite")
+    over = (
+        f"the pair contact is over-damped (damping ratio {zeta:.3g} >= 1): it never rebounds, "
+        "so its duration is infinite"
+    )
     why = {"contact_duration": over, "steps_per_contact": over, "contact_duration_wall": over}
     out = {}
 

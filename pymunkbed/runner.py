@@ -34,8 +34,21 @@ from .scenario import Scenario, ScenarioError, scenario_from_raw
 from .scene import Scene
 
 #: Also importable from here, as before: what a notebook calls before :func:`run_prepared`.
-__all__ = ["RunResult", "run", "run_prepared", "resume", "run_files", "MAX_STEPS", "EngineChoice", "Prepared",
-           "StabilityWarning", "choose_engine", "estimate", "prepare", "stability_check"]
+__all__ = [
+    "RunResult",
+    "run",
+    "run_prepared",
+    "resume",
+    "run_files",
+    "MAX_STEPS",
+    "EngineChoice",
+    "Prepared",
+    "StabilityWarning",
+    "choose_engine",
+    "estimate",
+    "prepare",
+    "stability_check",
+]
 
 
 @dataclass
@@ -110,23 +123,51 @@ def run(
     last fifth, and ``stopped`` says which it was. Files are written only from the
     process whose engine ``writes_output`` (rank 0 under MPI).
     """
-    prep = prepare(scenario, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, substeps=substeps,
-                   unsafe=unsafe, on_warning=on_warning, max_steps=max_steps, until=until, **options)
-    return run_prepared(prep, out=out, snapshot=snapshot, progress=progress, dump=dump,
-                        checkpoint_every=checkpoint_every)
+    prep = prepare(
+        scenario,
+        fluid,
+        velocity,
+        t_end=t_end,
+        dt=dt,
+        seed=seed,
+        engine=engine,
+        substeps=substeps,
+        unsafe=unsafe,
+        on_warning=on_warning,
+        max_steps=max_steps,
+        until=until,
+        **options,
+    )
+    return run_prepared(
+        prep, out=out, snapshot=snapshot, progress=progress, dump=dump, checkpoint_every=checkpoint_every
+    )
 
 
 def run_files() -> tuple[str, ...]:
     """What a fresh run into a folder replaces, every fluid model's files included:
     none of it may outlive the run it came from."""
-    return ("summary.json", "snapshot.png", *fluids.files(), checkpoint.CHECKPOINT, trajectory.EXTXYZ,
-            trajectory.XDMF, trajectory.HDF5)
+    return (
+        "summary.json",
+        "snapshot.png",
+        *fluids.files(),
+        checkpoint.CHECKPOINT,
+        trajectory.EXTXYZ,
+        trajectory.XDMF,
+        trajectory.HDF5,
+    )
 
 
-def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: bool = True,
-                 progress: Callable[[int, int], None] | None = None, dump: float | None = None,
-                 checkpoint_every: float | None = None, resume_state: dict | None = None,
-                 tag: str | None = None) -> RunResult:
+def run_prepared(
+    prep: Prepared,
+    *,
+    out: str | Path | None = None,
+    snapshot: bool = True,
+    progress: Callable[[int, int], None] | None = None,
+    dump: float | None = None,
+    checkpoint_every: float | None = None,
+    resume_state: dict | None = None,
+    tag: str | None = None,
+) -> RunResult:
     """Step a :class:`Prepared` scene to t_end with its reporters (see :func:`run`).
     ``resume_state`` continues from a checkpoint's state (see :func:`resume`);
     ``tag`` is kept in the checkpoint for whoever resumes it (a sweep's point key)."""
@@ -141,8 +182,10 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
     if dump is not None:
         trajectory.require()
     if checkpoint_every is not None and not prep.choice.cls.can(engines.CHECKPOINT):
-        raise ScenarioError(f"--checkpoint-every: engine {prep.choice.name!r} cannot save its state (it does not "
-                            f"declare the {engines.CHECKPOINT!r} capability: state() and restore())")
+        raise ScenarioError(
+            f"--checkpoint-every: engine {prep.choice.name!r} cannot save its state (it does not "
+            f"declare the {engines.CHECKPOINT!r} capability: state() and restore())"
+        )
 
     engine = prep.choice.build(prep.scene, prep.substeps)
     # Under MPI every rank steps the same loop; one of them writes.
@@ -153,12 +196,17 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
             if resume_state is None or name in ("summary.json", "snapshot.png"):
                 (out_dir / name).unlink(missing_ok=True)
     series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
-    resumed = {"step": int(resume_state["done"]), "t": resume_state["taken"] * prep.dt / prep.substeps} \
-        if resume_state is not None else None
+    resumed = (
+        {"step": int(resume_state["done"]), "t": resume_state["taken"] * prep.dt / prep.substeps}
+        if resume_state is not None
+        else None
+    )
     drawn = out_dir is not None and snapshot
     steady = prep.steady_stop()
-    summary = Summary(lambda sim: build_summary(prep, sim, series.arrays(), resumed, out_dir, drawn, steady),
-                      out_dir / "summary.json" if out_dir else None)
+    summary = Summary(
+        lambda sim: build_summary(prep, sim, series.arrays(), resumed, out_dir, drawn, steady),
+        out_dir / "summary.json" if out_dir else None,
+    )
     # Progress at every sample, as the series: neither adds a stop to the step loop.
     reporters = [series, Progress(progress or (lambda done, total: None), per_sample, steps)]
     model = prep.scene.fluid_model
@@ -169,11 +217,22 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
     if out_dir is not None and snapshot:
         reporters.append(Snapshot(out_dir / "snapshot.png", summary))
     if checkpoint_every is not None:
-        inputs = {"scenario": scenario.raw, "source": scenario.source, "digest": scenario.digest(),
-                  "pymunkbed_version": __version__, **prep.inputs,
-                  "snapshot": snapshot, "dump": dump, "checkpoint_every": checkpoint_every, "tag": tag}
-        reporters.append(checkpoint.Checkpoint(out_dir / checkpoint.CHECKPOINT,
-                                               checkpoint.interval(checkpoint_every, prep.dt, per_sample), inputs))
+        inputs = {
+            "scenario": scenario.raw,
+            "source": scenario.source,
+            "digest": scenario.digest(),
+            "pymunkbed_version": __version__,
+            **prep.inputs,
+            "snapshot": snapshot,
+            "dump": dump,
+            "checkpoint_every": checkpoint_every,
+            "tag": tag,
+        }
+        reporters.append(
+            checkpoint.Checkpoint(
+                out_dir / checkpoint.CHECKPOINT, checkpoint.interval(checkpoint_every, prep.dt, per_sample), inputs
+            )
+        )
     sim = prep.simulation(operations=[steady] if steady else [], reporters=reporters, engine=engine)
     if resume_state is not None:
         try:
@@ -189,8 +248,9 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
         sim.finish()  # trajectories closed, the summary made, the snapshot drawn
     except KeyboardInterrupt:
         if summary.summary is not None:  # say what is there, then stop
-            summary.summary.update(status="interrupted",
-                                   reason="interrupted while drawing snapshot.png, which was not written")
+            summary.summary.update(
+                status="interrupted", reason="interrupted while drawing snapshot.png, which was not written"
+            )
             summary.write()
         raise
     if drawn and sim.reason != "interrupted":
@@ -198,28 +258,51 @@ def run_prepared(prep: Prepared, *, out: str | Path | None = None, snapshot: boo
     summary.write()  # last: a summary on disk is of a run whose files are all there
     if out_dir is not None and sim.reason != "interrupted":
         (out_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)  # finished: nothing left to resume
-    return RunResult(summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene,
-                     engine.writes_output)
+    return RunResult(
+        summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene, engine.writes_output
+    )
 
 
-def resume(folder: str | Path, *, progress: Callable[[int, int], None] | None = None,
-           on_warning: Callable[[str], None] | None = None) -> RunResult:
+def resume(
+    folder: str | Path,
+    *,
+    progress: Callable[[int, int], None] | None = None,
+    on_warning: Callable[[str], None] | None = None,
+) -> RunResult:
     """Continue the run in ``folder`` from its last checkpoint (``checkpoint.npz``,
     written with ``checkpoint_every``) to its end, with the same outputs as an
     uninterrupted run. Everything the run needs comes from the checkpoint."""
     inputs, state = checkpoint.read(folder)
     if inputs.get("pymunkbed_version", __version__) != __version__:
-        raise ScenarioError(f"--resume {folder}: written by pymunkbed {inputs['pymunkbed_version']}, "
-                            f"this is {__version__}")
+        raise ScenarioError(
+            f"--resume {folder}: written by pymunkbed {inputs['pymunkbed_version']}, this is {__version__}"
+        )
     sc = scenario_from_raw(inputs["scenario"], inputs["source"])
     if sc.digest() != inputs["digest"]:
         raise ScenarioError(f"--resume {folder}: the checkpoint's scenario reads differently in this pymunkbed")
     opts = dict(inputs["options"])
-    prep = prepare(sc, inputs["fluid"], inputs["velocity"], t_end=inputs["t_end"], dt=inputs["dt"],
-                   seed=inputs["seed"], engine=inputs["engine"], substeps=inputs["substeps"],
-                   unsafe=inputs["unsafe"], on_warning=on_warning or (lambda m: None),
-                   max_steps=inputs["max_steps"], until=inputs.get("until"), **opts)
-    return run_prepared(prep, out=folder, snapshot=inputs["snapshot"], progress=progress, dump=inputs["dump"],
-                        checkpoint_every=inputs["checkpoint_every"], resume_state=state, tag=inputs.get("tag"))
-
-
+    prep = prepare(
+        sc,
+        inputs["fluid"],
+        inputs["velocity"],
+        t_end=inputs["t_end"],
+        dt=inputs["dt"],
+        seed=inputs["seed"],
+        engine=inputs["engine"],
+        substeps=inputs["substeps"],
+        unsafe=inputs["unsafe"],
+        on_warning=on_warning or (lambda m: None),
+        max_steps=inputs["max_steps"],
+        until=inputs.get("until"),
+        **opts,
+    )
+    return run_prepared(
+        prep,
+        out=folder,
+        snapshot=inputs["snapshot"],
+        progress=progress,
+        dump=inputs["dump"],
+        checkpoint_every=inputs["checkpoint_every"],
+        resume_state=state,
+        tag=inputs.get("tag"),
+    )

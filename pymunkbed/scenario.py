@@ -35,16 +35,24 @@ _LATER_DEFAULTS = {("run", "stop"): "t_end", ("contact", "friction"): 0.0, ("flo
 NO_FLUID = "none"
 
 
-
-
 #: The physical range of each key (SI). Engines declare their own options' ranges
 #: (``Option.bounds``); a few limits between keys are checked in :func:`_check_derived`.
 RANGES: dict[str, dict[str, Bounds]] = {
-    "box": {"height": Bounds(1e-3, 100.0, "m"), "width": Bounds(1e-3, 100.0, "m"),
-            "thickness": Bounds(1e-3, 100.0, "m")},
-    "particles": {"diameter": Bounds(1e-6, 1.0, "m", refuse_lo=1e-9, why="below a nanometre a grain is no longer "
-                                     "a solid sphere, and its mass and moment underflow"),
-                  "density": Bounds(10.0, 3e4, "kg/m^3")},
+    "box": {
+        "height": Bounds(1e-3, 100.0, "m"),
+        "width": Bounds(1e-3, 100.0, "m"),
+        "thickness": Bounds(1e-3, 100.0, "m"),
+    },
+    "particles": {
+        "diameter": Bounds(
+            1e-6,
+            1.0,
+            "m",
+            refuse_lo=1e-9,
+            why="below a nanometre a grain is no longer a solid sphere, and its mass and moment underflow",
+        ),
+        "density": Bounds(10.0, 3e4, "kg/m^3"),
+    },
     "contact": {"stiffness": Bounds(1e-3, 1e9, "N/m")},
     "gravity": {"acceleration": Bounds(0.1, 1e3, "m/s^2", zero=True)},
     "flow": {"voidage_cell": Bounds(1e-6, 1.0, "m")},
@@ -139,8 +147,12 @@ def _ranges() -> dict[str, dict[str, Bounds]]:
 
 _FLUID_SCHEMA = {"density": ("nonneg", True, None), "viscosity": ("pos", True, None)}
 # [[species]]: an array of tables, each one kind of particle.
-_SPECIES_SCHEMA = {"name": ("str", True, None), "count": ("posint", True, None),
-                   "diameter": ("diameter", True, None), "density": ("pos", True, None)}
+_SPECIES_SCHEMA = {
+    "name": ("str", True, None),
+    "count": ("posint", True, None),
+    "diameter": ("diameter", True, None),
+    "density": ("pos", True, None),
+}
 _SPECIES_KEYS = ("count", "diameter", "density")  # [particles] holds them only without [[species]]
 _REQUIRED_SECTIONS = ("box", "particles", "contact", "run")
 #: The largest area fraction a bed of mixed sizes may have, by packing: random
@@ -278,8 +290,10 @@ class Scenario:
     def _rebuilt(self, species: list[dict] | None, assignments) -> Scenario:
         raw = json.loads(json.dumps(self.raw))
         # Resolved defaults of None mean "absent": drop them before re-checking.
-        raw = {sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
-               for sec, t in raw.items()}
+        raw = {
+            sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
+            for sec, t in raw.items()
+        }
         if species is not None:
             raw["species"] = [dict(t) for t in species]
             raw["particles"] = {k: v for k, v in raw["particles"].items() if k not in _SPECIES_KEYS}
@@ -293,8 +307,10 @@ def scenario_from_raw(raw: dict, source: str, assignments=()) -> Scenario:
     checkpoint keeps it), with ``section.key=value`` assignments applied."""
     raw = json.loads(json.dumps(raw))
     # Resolved defaults of None mean "absent": drop them before re-checking.
-    raw = {sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
-           for sec, t in raw.items()}
+    raw = {
+        sec: ({k: v for k, v in t.items() if v is not None} if isinstance(t, dict) and sec != "fluids" else t)
+        for sec, t in raw.items()
+    }
     for text in assignments:
         apply_assignment(raw, text)
     return _build(raw, source)
@@ -311,9 +327,7 @@ def default_scenario_path() -> Path:
 def bundled_scenarios() -> dict[str, Path]:
     """Scenario files shipped with the package, by stem."""
     folder = resources.files("pymunkbed.scenarios")
-    return {
-        Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")
-    }
+    return {Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")}
 
 
 def load_scenario(path: str | Path | None = None, overrides: tuple[str, ...] | list[str] = ()) -> Scenario:
@@ -329,7 +343,9 @@ def load_scenario(path: str | Path | None = None, overrides: tuple[str, ...] | l
     if path.is_dir():
         raise ScenarioError(f"{source}: is a folder, not a scenario file")
     if not path.exists() and path.suffix == "":
-        raise ScenarioError(f"{source}: no such file, nor a bundled scenario ({', '.join(sorted(bundled_scenarios()))})")
+        raise ScenarioError(
+            f"{source}: no such file, nor a bundled scenario ({', '.join(sorted(bundled_scenarios()))})"
+        )
     try:
         text = path.read_text(encoding="utf-8-sig")  # a byte-order mark is not an error
     except OSError as err:
@@ -359,7 +375,7 @@ def parse_value(text: str) -> Any:
     except tomllib.TOMLDecodeError:
         if _BARE_WORD.match(text.strip()):
             return text.strip()
-        raise ScenarioError(f"--set: cannot read value {text!r} (use TOML: 1.5, [1, 2], \"text\")") from None
+        raise ScenarioError(f'--set: cannot read value {text!r} (use TOML: 1.5, [1, 2], "text")') from None
 
 
 def apply_assignment(raw: dict, text: str) -> None:
@@ -481,8 +497,10 @@ def _build(raw: dict, source: str) -> Scenario:
         table = raw["particles"] if isinstance(raw["particles"], dict) else {}
         for key in _SPECIES_KEYS:
             if key in table:
-                raise ScenarioError(f"{source}: [particles] {key}: give it in each [[species]] table, "
-                                    "not in [particles], when the scenario has [[species]]")
+                raise ScenarioError(
+                    f"{source}: [particles] {key}: give it in each [[species]] table, "
+                    "not in [particles], when the scenario has [[species]]"
+                )
         schema = dict(schema)
         schema["particles"] = {k: v for k, v in schema["particles"].items() if k not in _SPECIES_KEYS}
 
@@ -555,14 +573,18 @@ def _build(raw: dict, source: str) -> Scenario:
         stop=run["stop"],
         coupling=flow["coupling"],
         coupling_options=coupling_options,
-        engine_sections={section: values[section] for section in schema
-                         if section not in _SCHEMA and section not in fluid_models.sections()},
+        engine_sections={
+            section: values[section]
+            for section in schema
+            if section not in _SCHEMA and section not in fluid_models.sections()
+        },
         raw=resolved,
     )
 
 
-def _read_coupling(source: str, flow: dict, tables_raw: dict, values: dict, raw: dict, box: dict,
-                   diameter: float, resolved: dict) -> dict:
+def _read_coupling(
+    source: str, flow: dict, tables_raw: dict, values: dict, raw: dict, box: dict, diameter: float, resolved: dict
+) -> dict:
     """[flow] coupling's fluid model reads what it needs (its section, its tables),
     checked; its tables join ``resolved`` as it records them. Another model's
     section or tables are ignored, with a warning: the same file runs with another
@@ -572,8 +594,9 @@ def _read_coupling(source: str, flow: dict, tables_raw: dict, values: dict, raw:
     for other, cls in ((n, fluid_models.get(n)) for n in fluid_models.available() if n != name):
         given = [f"[{t}]" for t in cls.tables if t in tables_raw] + ([f"[{cls.section}]"] if cls.section in raw else [])
         for label in given:
-            warnings.warn(f'{source}: {label}: only read with [flow] coupling = "{other}"; ignored',
-                          ScenarioWarning, stacklevel=2)
+            warnings.warn(
+                f'{source}: {label}: only read with [flow] coupling = "{other}"; ignored', ScenarioWarning, stacklevel=2
+            )
     tables = {}
     for table, keys in model.tables.items():
         if table not in tables_raw:
@@ -706,20 +729,26 @@ def _check_fits(source: str, p: dict, box: dict, species: tuple[Species, ...], g
             total += s.count
             if total > capacity:
                 with_others = "" if total == s.count else f" (with the other species, {total})"
-                raise ScenarioError(f"{source}: {key(s)}: {s.count} particles{with_others} do not fit in the box "
-                                    f"(at most {capacity} on the densest lattice)")
+                raise ScenarioError(
+                    f"{source}: {key(s)}: {s.count} particles{with_others} do not fit in the box "
+                    f"(at most {capacity} on the densest lattice)"
+                )
         return
     if packing == "lattice":
-        raise ScenarioError(f'{source}: [particles] packing: "lattice" needs particles of one size, and this bed '
-                            'has several; use "random" or "poured"')
+        raise ScenarioError(
+            f'{source}: [particles] packing: "lattice" needs particles of one size, and this bed '
+            'has several; use "random" or "poured"'
+        )
     # Mixed sizes: the drawn particles' area against what the packing can place.
     diameters, index = draw_all(species, p["seed"], box["width"], box["height"])
     limit, area = MIXED_AREA_FRACTION[packing], box["width"] * box["height"]
     filled = np.cumsum([float((math.pi / 4 * diameters[index == i] ** 2).sum()) for i in range(len(species))])
     for s, f in zip(species, filled):
         if f > limit * area:
-            raise ScenarioError(f"{source}: {key(s)}: {s.count} particles do not fit in the box: the bed's area "
-                                f"fraction would be {f / area:.3g}, above {limit:g} for packing = \"{packing}\"")
+            raise ScenarioError(
+                f"{source}: {key(s)}: {s.count} particles do not fit in the box: the bed's area "
+                f'fraction would be {f / area:.3g}, above {limit:g} for packing = "{packing}"'
+            )
 
 
 def _check_explicit(source: str, p: dict, box: dict, species: tuple[Species, ...]) -> None:
@@ -728,11 +757,11 @@ def _check_explicit(source: str, p: dict, box: dict, species: tuple[Species, ...
     where = f"{source}: [particles]"
     if p["packing"] != "explicit":
         if p["positions"] is not None:
-            raise ScenarioError(f"{where} positions: only used with packing = \"explicit\"")
+            raise ScenarioError(f'{where} positions: only used with packing = "explicit"')
     else:
         pos = p["positions"]
         if pos is None:
-            raise ScenarioError(f"{where} positions: missing (packing = \"explicit\" needs one [x, y] per particle)")
+            raise ScenarioError(f'{where} positions: missing (packing = "explicit" needs one [x, y] per particle)')
         if len(pos) != p["count"]:
             raise ScenarioError(f"{where} positions: {len(pos)} given for count = {p['count']}")
         from .species import draw_all
@@ -756,15 +785,20 @@ def _check_derived(source: str, p: dict, box: dict, contact: dict) -> None:
     d, rho = p["diameter"], p["density"]
     mass = rho * math.pi * d**3 / 6
     if not (math.isfinite(mass) and mass * d * d / 8 > 1e-290):  # the moment m r²/2 too, for pymunk
-        raise ScenarioError(f"{source}: [particles] diameter, density: a particle of {d:g} m at {rho:g} kg/m^3 "
-                            f"has a mass of {mass:g} kg, which underflows in the contact and drag laws")
+        raise ScenarioError(
+            f"{source}: [particles] diameter, density: a particle of {d:g} m at {rho:g} kg/m^3 "
+            f"has a mass of {mass:g} kg, which underflows in the contact and drag laws"
+        )
     if box["thickness"] < d:
-        raise ScenarioError(f"{source}: [box] thickness: {box['thickness']:g} m is thinner than a particle "
-                            f"(diameter {d:g} m)")
+        raise ScenarioError(
+            f"{source}: [box] thickness: {box['thickness']:g} m is thinner than a particle (diameter {d:g} m)"
+        )
     k, gamma = contact["stiffness"], contact["damping"]
     critical = 2 * math.sqrt(k * mass / 2)  # of a pair, m* = m/2
     if gamma is not None and gamma >= critical:
-        warnings.warn(f"{source}: [contact] damping: {gamma:g} kg/s over-damps a pair contact (critical damping "
-                      f"{critical:.3g} kg/s): it never rebounds (e = 0) and its duration is infinite",
-                      ScenarioWarning, stacklevel=2)
-
+        warnings.warn(
+            f"{source}: [contact] damping: {gamma:g} kg/s over-damps a pair contact (critical damping "
+            f"{critical:.3g} kg/s): it never rebounds (e = 0) and its duration is infinite",
+            ScenarioWarning,
+            stacklevel=2,
+        )

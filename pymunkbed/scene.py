@@ -164,7 +164,9 @@ class Scene:
         return weight / (self.width * self.thickness)
 
 
-def build_scene(scenario: Scenario, fluid: str | None = None, velocity: float | None = None, seed: int | None = None) -> Scene:
+def build_scene(
+    scenario: Scenario, fluid: str | None = None, velocity: float | None = None, seed: int | None = None
+) -> Scene:
     """The scene for one run: ``fluid`` by name (``"none"`` for no fluid) and the
     upward fluid ``velocity`` in m/s (defaults from ``[flow]``). ``seed`` (default
     ``[particles] seed``) places the particles; their sizes are always drawn with
@@ -226,8 +228,10 @@ def contact_damping(scenario: Scenario, mass: np.ndarray) -> float:
         return contact.damping_for_restitution(c.stiffness, c.restitution, float(mass.min()) / 2)
     if np.any(mass != mass[0]):
         # One γ for every pair would give each pair kind its own e; the rule is e fixed.
-        raise ScenarioError(f"{scenario.source}: [contact] damping: particles of unequal mass need "
-                            "restitution instead (e is fixed for every pair, and γ follows each pair's m*)")
+        raise ScenarioError(
+            f"{scenario.source}: [contact] damping: particles of unequal mass need "
+            "restitution instead (e is fixed for every pair, and γ follows each pair's m*)"
+        )
     return c.damping
 
 

@@ -98,8 +98,9 @@ class Simulation:
                 if self._apply():
                     self._report(self.reporters)
                     break
-                self._report([r for r in self.reporters
-                              if self.done == total or r.next_step(self.done - 1, total) == self.done])
+                self._report(
+                    [r for r in self.reporters if self.done == total or r.next_step(self.done - 1, total) == self.done]
+                )
         except KeyboardInterrupt:
             self.reason = "interrupted"
         return self.reason
@@ -107,10 +108,15 @@ class Simulation:
     def state(self) -> dict:
         """Where the run is (steps, wall time, when each operation is next due), the
         engine's state and each reporter's: all a checkpoint needs to continue it."""
-        return {"taken": self.taken, "done": self.done, "wall": self.wall,
-                "due": [self._due[id(op)] for op in self.operations],
-                "operations": [op.state() if hasattr(op, "state") else {} for op in self.operations],
-                "engine": self.engine.state(), "reporters": [r.state() for r in self.reporters]}
+        return {
+            "taken": self.taken,
+            "done": self.done,
+            "wall": self.wall,
+            "due": [self._due[id(op)] for op in self.operations],
+            "operations": [op.state() if hasattr(op, "state") else {} for op in self.operations],
+            "engine": self.engine.state(),
+            "reporters": [r.state() for r in self.reporters],
+        }
 
     def restore(self, state: dict) -> None:
         """Continue from ``state`` (of a simulation built the same way): the next

@@ -93,8 +93,11 @@ def check_diameter(value, where: str, width: float, height: float) -> Any:
     else:
         kind = value.get("distribution")
         if kind not in DISTRIBUTIONS:
-            raise ValueError(f"{where}.distribution: must be one of "
-                             + ", ".join(repr(k) for k in DISTRIBUTIONS) + f" (or sizes and fractions), got {kind!r}")
+            raise ValueError(
+                f"{where}.distribution: must be one of "
+                + ", ".join(repr(k) for k in DISTRIBUTIONS)
+                + f" (or sizes and fractions), got {kind!r}"
+            )
         keys = ("median", "sigma") if kind == "lognormal" else ("min", "max")
         extra = set(value) - {"distribution", *keys}
         if extra:
@@ -134,8 +137,9 @@ def draw_all(species, seed: int, width: float, height: float) -> tuple[np.ndarra
     """Every particle's diameter (m) and species index, species after species.
     Each species draws from its own stream of ``seed``, so adding one leaves the
     others' sizes as they were."""
-    diameters = [draw(s.diameter, s.count, np.random.default_rng([seed, i]), width, height)
-                 for i, s in enumerate(species)]
+    diameters = [
+        draw(s.diameter, s.count, np.random.default_rng([seed, i]), width, height) for i, s in enumerate(species)
+    ]
     index = np.repeat(np.arange(len(species)), [s.count for s in species])
     return np.concatenate(diameters) if diameters else np.empty(0), index
 

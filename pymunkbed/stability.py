@@ -256,8 +256,13 @@ def check(scene, engine, dt: float, options: dict | None = None) -> list[Finding
     setting unsafe."""
     lim = limits_of(scene, engine, options)
     ts = time_scales(scene, lim, dt)
-    return (_contact_duration(ts, lim) + _drag(scene, ts, lim, dt) + _displacement(ts, lim)
-            + _restitution(scene, ts, lim, dt) + _stiffness(scene, ts, lim))
+    return (
+        _contact_duration(ts, lim)
+        + _drag(scene, ts, lim, dt)
+        + _displacement(ts, lim)
+        + _restitution(scene, ts, lim, dt)
+        + _stiffness(scene, ts, lim)
+    )
 
 
 def _contact_duration(ts: dict, lim: Limits) -> list[Finding]:
@@ -266,8 +271,19 @@ def _contact_duration(ts: dict, lim: Limits) -> list[Finding]:
     binds = lim.resolves_contacts
     note = f"t_c {t_c:.3g} s pair (m*=m/2), {t_w:.3g} s wall (m*=m): {n:.3g} steps per contact"
     note += f", at least {MIN_STEPS_PER_CONTACT:g} needed" if binds else lim.note("steps_per_contact")
-    return [Finding("steps_per_contact", "contact duration", n, MIN_STEPS_PER_CONTACT, "steps", binds,
-                    n >= MIN_STEPS_PER_CONTACT * (1 - 1e-12), t_c / MIN_STEPS_PER_CONTACT if binds else None, note)]
+    return [
+        Finding(
+            "steps_per_contact",
+            "contact duration",
+            n,
+            MIN_STEPS_PER_CONTACT,
+            "steps",
+            binds,
+            n >= MIN_STEPS_PER_CONTACT * (1 - 1e-12),
+            t_c / MIN_STEPS_PER_CONTACT if binds else None,
+            note,
+        )
+    ]
 
 
 def _drag(scene, ts: dict, lim: Limits, dt: float) -> list[Finding]:
@@ -282,29 +298,58 @@ def _drag(scene, ts: dict, lim: Limits, dt: float) -> list[Finding]:
         note += " (explicit drag: overshoots above 1, diverges above 2)"
     else:
         note += " (drag integrated exactly: any dt)"
-    return [Finding("drag", "drag relaxation time", dt / tau, 1.0 if explicit else None, "", explicit,
-                    (dt <= tau * (1 + 1e-12)) or not explicit, tau if explicit else None, note)]
+    return [
+        Finding(
+            "drag",
+            "drag relaxation time",
+            dt / tau,
+            1.0 if explicit else None,
+            "",
+            explicit,
+            (dt <= tau * (1 + 1e-12)) or not explicit,
+            tau if explicit else None,
+            note,
+        )
+    ]
 
 
 def _displacement(ts: dict, lim: Limits) -> list[Finding]:
     v, disp, r = ts["max_speed"], ts["max_displacement"], ts["radius"]
     wall = lim.wall_reach
     return [
-        Finding("displacement_radius", "displacement per step", disp, r, "m", True, disp <= r * (1 + 1e-12),
-                r / v if v > 0 else math.inf,
-                f"v_max {v:.3g} m/s x dt = {_length(disp)} per step, radius {_length(r)}"),
-        Finding("displacement_wall", "displacement vs wall", disp, wall, "m", True,
-                disp <= wall * (1 + 1e-12), wall / v if v > 0 else math.inf,
-                f"{_length(disp)} per step, {lim.wall_label} {_length(wall)}"),
+        Finding(
+            "displacement_radius",
+            "displacement per step",
+            disp,
+            r,
+            "m",
+            True,
+            disp <= r * (1 + 1e-12),
+            r / v if v > 0 else math.inf,
+            f"v_max {v:.3g} m/s x dt = {_length(disp)} per step, radius {_length(r)}",
+        ),
+        Finding(
+            "displacement_wall",
+            "displacement vs wall",
+            disp,
+            wall,
+            "m",
+            True,
+            disp <= wall * (1 + 1e-12),
+            wall / v if v > 0 else math.inf,
+            f"{_length(disp)} per step, {lim.wall_label} {_length(wall)}",
+        ),
     ]
 
 
 def _restitution(scene, ts: dict, lim: Limits, dt: float) -> list[Finding]:
     if lim.contact_step is None:
-        note = lim.note("restitution").format(pair=f"{ts['restitution_pair']:.4g}",
-                                              wall=f"{ts['restitution_wall']:.4g}")
-        return [Finding("restitution", "contact restitution", ts["restitution_pair"], None, "", False, True, None,
-                        note)]
+        note = lim.note("restitution").format(
+            pair=f"{ts['restitution_pair']:.4g}", wall=f"{ts['restitution_wall']:.4g}"
+        )
+        return [
+            Finding("restitution", "contact restitution", ts["restitution_pair"], None, "", False, True, None, note)
+        ]
     out = []
     m = float(scene.mass.min())
     for kind, m_eff in (("pair", m / 2), ("wall", m)):
@@ -316,12 +361,22 @@ def _restitution(scene, ts: dict, lim: Limits, dt: float) -> list[Finding]:
             return _euler_ok(discrete_restitution(lim.contact_step(w, z, step)), e_model)
 
         good = ok(dt)
-        note = (f"{lim.integrator}: effective e {_e(e_eff)} vs model e {e_model:.4g} ({kind}), "
-                f"omega0 dt = {w * dt:.3g}")
+        note = f"{lim.integrator}: effective e {_e(e_eff)} vs model e {e_model:.4g} ({kind}), omega0 dt = {w * dt:.3g}"
         if not good:
             note += " (the contact gains energy)" if math.isfinite(e_eff) else " (unstable)"
-        out.append(Finding(f"restitution_{kind}", f"discrete restitution {kind}", e_eff, e_model, "", True, good,
-                           _largest(ok, dt), note))
+        out.append(
+            Finding(
+                f"restitution_{kind}",
+                f"discrete restitution {kind}",
+                e_eff,
+                e_model,
+                "",
+                True,
+                good,
+                _largest(ok, dt),
+                note,
+            )
+        )
     return out
 
 
@@ -340,14 +395,35 @@ def _stiffness(scene, ts: dict, lim: Limits) -> list[Finding]:
     limit_hit = MAX_OVERLAP_FRACTION * r_hit
     k_impact = m * v * v / (limit_hit * limit_hit)
     return [
-        Finding("stiffness_static", "static overlap", static, limit, "m", spring, static <= limit, None,
-                f"bed column load {load:.3g} N / k {k:g} N/m = {_length(static)}, "
-                f"{static / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
-                parameter="stiffness", safe_stiffness=k_static if spring and static > limit else None, setting=k),
-        Finding("stiffness_impact", "impact overlap", impact, limit_hit, "m", spring, impact <= limit_hit, None,
-                f"v_max sqrt(m/k) = {_length(impact)}, {impact / r_hit:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
-                parameter="stiffness",
-                safe_stiffness=max(k_impact, k_static) if spring and impact > limit else None, setting=k),
+        Finding(
+            "stiffness_static",
+            "static overlap",
+            static,
+            limit,
+            "m",
+            spring,
+            static <= limit,
+            None,
+            f"bed column load {load:.3g} N / k {k:g} N/m = {_length(static)}, "
+            f"{static / r:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
+            parameter="stiffness",
+            safe_stiffness=k_static if spring and static > limit else None,
+            setting=k,
+        ),
+        Finding(
+            "stiffness_impact",
+            "impact overlap",
+            impact,
+            limit_hit,
+            "m",
+            spring,
+            impact <= limit_hit,
+            None,
+            f"v_max sqrt(m/k) = {_length(impact)}, {impact / r_hit:.3g} R (limit {MAX_OVERLAP_FRACTION:g} R){aside}",
+            parameter="stiffness",
+            safe_stiffness=max(k_impact, k_static) if spring and impact > limit else None,
+            setting=k,
+        ),
     ]
 
 
@@ -375,16 +451,17 @@ def refusal(findings: list[Finding], source: str, dt_name: str, dt: float, subst
         return None
     f = binding(findings)
     if f.parameter == "stiffness":
-        return (f"{source}: [contact] stiffness: {f.setting:g} N/m is too soft: "
-                f"the {f.label} {_length(f.value)} is more than {MAX_OVERLAP_FRACTION:g} R "
-                f"(R = {_length(f.limit / MAX_OVERLAP_FRACTION)}), so particles pass through each other; smallest safe stiffness "
-                f"{f.safe_stiffness:.2g} N/m")
+        return (
+            f"{source}: [contact] stiffness: {f.setting:g} N/m is too soft: "
+            f"the {f.label} {_length(f.value)} is more than {MAX_OVERLAP_FRACTION:g} R "
+            f"(R = {_length(f.limit / MAX_OVERLAP_FRACTION)}), so particles pass through each other; smallest safe stiffness "
+            f"{f.safe_stiffness:.2g} N/m"
+        )
     f = min(bad, key=lambda x: x.safe_dt if x.safe_dt is not None else math.inf)
     step = f"{_num(dt)} s" if substeps == 1 else f"{_num(dt)} s with {substeps} substeps ({_num(dt / substeps)} s)"
     safe = largest_safe_dt(findings)
     what = _why(f)
-    return (f"{source}: {dt_name}: {step} {what}; largest safe dt {safe:.2g} s"
-            f" (or use --substeps auto)")
+    return f"{source}: {dt_name}: {step} {what}; largest safe dt {safe:.2g} s (or use --substeps auto)"
 
 
 def auto_substeps(scene, engine, dt: float, options: dict | None = None) -> int | None:
@@ -412,8 +489,10 @@ def _why(f: Finding) -> str:
     if f.name == "displacement_wall":
         return f"moves a particle up to {_length(f.value)} per step, more than the wall ({_length(f.limit)})"
     if f.name == "steps_per_contact":
-        return (f"gives {f.value:.3g} steps per contact (t_c {f.safe_dt * MIN_STEPS_PER_CONTACT:.3g} s), "
-                f"fewer than {MIN_STEPS_PER_CONTACT:g}")
+        return (
+            f"gives {f.value:.3g} steps per contact (t_c {f.safe_dt * MIN_STEPS_PER_CONTACT:.3g} s), "
+            f"fewer than {MIN_STEPS_PER_CONTACT:g}"
+        )
     if f.name == "drag":
         return f"is {f.value:.3g} drag relaxation times; explicit drag (euler) needs dt <= tau_p"
     if f.name.startswith("restitution"):

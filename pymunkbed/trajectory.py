@@ -128,8 +128,9 @@ class _Remote:
             # Daemonic: a run that ends without closing it (an error) has it stopped at its
             # exit, with SIGTERM, on which it closes the files. A forked writer closes its
             # copy of the run's end, so that it sees the run die.
-            proc = ctx.Process(target=_serve, args=(there, scene, folder, here if fork else None),
-                               name="pymunkbed-dump", daemon=True)
+            proc = ctx.Process(
+                target=_serve, args=(there, scene, folder, here if fork else None), name="pymunkbed-dump", daemon=True
+            )
             proc.start()
         except (AssertionError, OSError):  # a daemonic process may not have children
             return None
@@ -232,8 +233,10 @@ class _Files:
         self._xml_frames = 0  # frames in the XML at its last write
         self._xml: dict[str, list[str]] = {"fluid": [], "particles": []}  # each frame's <Grid>, made once
         w, h, t = (repr(float(x)) for x in (scene.width, scene.height, scene.thickness))
-        self._head = (f'{scene.n}\nLattice="{w} 0 0 0 {h} 0 0 0 {t}" '
-                      'Properties=species:S:1:pos:R:3:velo:R:3:radius:R:1 Time=%.17g pbc="F F F"\n')
+        self._head = (
+            f'{scene.n}\nLattice="{w} 0 0 0 {h} 0 0 0 {t}" '
+            'Properties=species:S:1:pos:R:3:velo:R:3:radius:R:1 Time=%.17g pbc="F F F"\n'
+        )
         # One %-format for a whole frame: a Python call per number (ASE's writer)
         # costs about four times as much, measured.
         self._rows = "".join(f"X %.17g %.17g 0 %.17g %.17g 0 {float(r)!r}\n" for r in scene.radius)
@@ -333,7 +336,9 @@ class _Files:
         n, grids = self.scene.n, self._xml
 
         def item(dims: str, path: str, kind: str = "Float") -> str:
-            return f'<DataItem Dimensions="{dims}" NumberType="{kind}" Precision="8" Format="HDF">{HDF5}:{path}</DataItem>'
+            return (
+                f'<DataItem Dimensions="{dims}" NumberType="{kind}" Precision="8" Format="HDF">{HDF5}:{path}</DataItem>'
+            )
 
         def attribute(name: str, kind: str, body: str) -> str:
             return f'<Attribute Name="{name}" AttributeType="{kind}" Center="Node">{body}</Attribute>'
@@ -342,10 +347,13 @@ class _Files:
             (dx, dy), fields = self._layout
             ny, nx = next(iter(fields.values())).shape[:2]
             dz = float(self.scene.thickness)
-        constant = (attribute("radius", "Scalar", item(str(n), "/particles/radius"))
-                    + attribute("species", "Scalar", item(str(n), "/particles/species", "Int")))
-        topology = (f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
-                    f'{item(f"{n} 1", "/particles/topology", "Int")}</Topology>')
+        constant = attribute("radius", "Scalar", item(str(n), "/particles/radius")) + attribute(
+            "species", "Scalar", item(str(n), "/particles/species", "Int")
+        )
+        topology = (
+            f'<Topology TopologyType="Polyvertex" NumberOfElements="{n}" NodesPerElement="1">'
+            f"{item(f'{n} 1', '/particles/topology', 'Int')}</Topology>"
+        )
         for k in range(len(grids["particles"]), self._written):
             t = self.times[k]
             pos = item(f"{n} 3", f"/particles/position/{k}")
@@ -353,11 +361,19 @@ class _Files:
                 f'<Grid Name="particles" GridType="Uniform"><Time Value="{t!r}"/>{topology}'
                 f'<Geometry GeometryType="XYZ">{pos}</Geometry>'
                 + attribute("velocity", "Vector", item(f"{n} 3", f"/particles/velocity/{k}"))
-                + attribute("position", "Vector", pos) + constant + "</Grid>\n")
+                + attribute("position", "Vector", pos)
+                + constant
+                + "</Grid>\n"
+            )
             if self._layout is not None:
-                attrs = "".join(attribute(name, "Vector" if v.ndim == 3 else "Scalar",
-                                          item(" ".join(map(str, (1,) + v.shape)), f"/fluid/{name}/{k}"))
-                                for name, v in fields.items())
+                attrs = "".join(
+                    attribute(
+                        name,
+                        "Vector" if v.ndim == 3 else "Scalar",
+                        item(" ".join(map(str, (1,) + v.shape)), f"/fluid/{name}/{k}"),
+                    )
+                    for name, v in fields.items()
+                )
                 # A 3D mesh one node thick, slowest axis first (z, y, x): ParaView's reader puts
                 # a 2DCoRectMesh in the y-z plane, away from the particles.
                 grids["fluid"].append(
@@ -366,12 +382,16 @@ class _Files:
                     '<Geometry GeometryType="ORIGIN_DXDYDZ">'
                     '<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">0 0 0</DataItem>'
                     f'<DataItem Dimensions="3" NumberType="Float" Precision="8" Format="XML">{dz!r} {dy!r} {dx!r}'
-                    f'</DataItem></Geometry>{attrs}</Grid>\n')
+                    f"</DataItem></Geometry>{attrs}</Grid>\n"
+                )
         parts = ['<?xml version="1.0"?>\n<Xdmf Version="3.0">\n<Domain>\n']
         # The fluid first: meshio's reader takes the last collection, the particles.
         for name in ("fluid", "particles") if self._layout is not None else ("particles",):
-            parts += [f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">\n',
-                      *grids[name][:self._written], "</Grid>\n"]
+            parts += [
+                f'<Grid Name="{name}" GridType="Collection" CollectionType="Temporal">\n',
+                *grids[name][: self._written],
+                "</Grid>\n",
+            ]
         parts.append("</Domain>\n</Xdmf>\n")
         write_atomic(self.folder / XDMF, "".join(parts))
         self._xml_frames = self._written

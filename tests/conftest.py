@@ -28,10 +28,12 @@ def _poured_bed_cache(tmp_path_factory):
 def ctrl_c_halfway(monkeypatch):
     """`pymunkbed run`'s progress bar raises KeyboardInterrupt past half the run, as Ctrl-C
     would there (``monkeypatch.undo()`` lets the next run go on)."""
+
     def interrupting(label, length=1000, unit="steps"):
         def update(done, total):
             if done > total / 2:
                 raise KeyboardInterrupt
+
         return update, (lambda: None)
 
     monkeypatch.setattr("pymunkbed.cli.run.progress_bar", interrupting)

@@ -9,8 +9,9 @@ from pymunkbed.cli import main
 
 def test_animate_cli_writes_gif(tmp_path):
     out = tmp_path / "bed.gif"
-    res = CliRunner().invoke(main, ["animate", "--fluid", "liquid", "--velocity", "60", "--t-end", "1",
-                                    "--frames", "6", "--out", str(out)])
+    res = CliRunner().invoke(
+        main, ["animate", "--fluid", "liquid", "--velocity", "60", "--t-end", "1", "--frames", "6", "--out", str(out)]
+    )
     assert res.exit_code == 0, res.output
     assert out.read_bytes()[:6] in (b"GIF89a", b"GIF87a")
     assert "6 frames" in res.output
@@ -26,8 +27,11 @@ def test_animate_api_frames_and_time(tmp_path):
 
 
 def test_animate_bad_input(tmp_path):
-    for args in (["--out", str(tmp_path / "x.png")], ["--fluid", "water", "--out", str(tmp_path / "x.gif")],
-                 ["--t-end", "0", "--out", str(tmp_path / "x.gif")]):
+    for args in (
+        ["--out", str(tmp_path / "x.png")],
+        ["--fluid", "water", "--out", str(tmp_path / "x.gif")],
+        ["--t-end", "0", "--out", str(tmp_path / "x.gif")],
+    ):
         res = CliRunner().invoke(main, ["animate", *args])
         assert res.exit_code == 2, res.output
 

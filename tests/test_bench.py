@@ -21,7 +21,23 @@ def test_bench_measures_a_resting_and_an_active_bed_on_every_engine(tmp_path):
 
 
 def test_bench_cli_takes_an_engines_flag(tmp_path):
-    res = CliRunner().invoke(main, ["bench", "--engine", "pymunk", "--n", "90", "--bed", "active",
-                                    "--spatial-hash", "2", "--seconds", "0.02", "--out", str(tmp_path)])
+    res = CliRunner().invoke(
+        main,
+        [
+            "bench",
+            "--engine",
+            "pymunk",
+            "--n",
+            "90",
+            "--bed",
+            "active",
+            "--spatial-hash",
+            "2",
+            "--seconds",
+            "0.02",
+            "--out",
+            str(tmp_path),
+        ],
+    )
     assert res.exit_code == 0, res.output
     assert "spatial_hash=2.0" in res.output

@@ -35,8 +35,9 @@ def numbers(summary: dict) -> dict:
     return {k: v for k, v in summary.items() if k not in ("wall_time_s", "resumed_from")}
 
 
-@pytest.mark.parametrize("engine, options", [("spring-dashpot", {}), ("spring-dashpot", {"integrator": "velocity-verlet"}),
-                                             ("pymunk", {})])
+@pytest.mark.parametrize(
+    "engine, options", [("spring-dashpot", {}), ("spring-dashpot", {"integrator": "velocity-verlet"}), ("pymunk", {})]
+)
 def test_engine_state_restores_bit_for_bit(engine, options):
     prep = prepare(load_scenario(), "liquid", 54.0, engine=engine, **options)
     a = prep.choice.build(prep.scene)
@@ -98,10 +99,12 @@ KILL_AT = Path(__file__).with_name("kill_at.py")
 #: The runs the kill tests kill: an engine, the scenario and its overrides, t_end (s).
 #: pymunk's bed is placed at random, so that its runs from other seeds measure the
 #: spread its resumed run is judged by (benchmarks/resume_spread.py).
-CASES = {"spring-dashpot": ("spring-dashpot", None, [], 3.0),
-         "friction": ("spring-dashpot", None, ["contact.friction=0.5"], 2.0),
-         "mixture": ("spring-dashpot", "mixture", ["contact.friction=0.5"], 1.0),
-         "pymunk": ("pymunk", None, ["particles.packing=random"], 10.0)}
+CASES = {
+    "spring-dashpot": ("spring-dashpot", None, [], 3.0),
+    "friction": ("spring-dashpot", None, ["contact.friction=0.5"], 2.0),
+    "mixture": ("spring-dashpot", "mixture", ["contact.friction=0.5"], 1.0),
+    "pymunk": ("pymunk", None, ["particles.packing=random"], 10.0),
+}
 #: Between 10 seeds of that bed (liquid, 60 m/s, 10 s or 20 s; benchmarks/resume_spread.py):
 #: the summary's mean height (its last fifth, the bed held at the roof) spreads by
 #: sd = 3.2e-4 m. A resumed run must land within 4 sd of its uninterrupted one.
@@ -113,15 +116,19 @@ def _start(tmp_path, args, kill=None):
     tree, whose pymunkbed/ would shadow the installed package), its stderr kept in a
     file; ``kill=(when, at)`` kills it from inside at that point (tests/kill_at.py)."""
     err = open(tmp_path / "stderr.txt", "wb")
-    cmd = [sys.executable, str(KILL_AT), *map(str, kill), "--", *args] if kill else \
-        [sys.executable, "-m", "pymunkbed", *args]
+    cmd = (
+        [sys.executable, str(KILL_AT), *map(str, kill), "--", *args]
+        if kill
+        else [sys.executable, "-m", "pymunkbed", *args]
+    )
     return subprocess.Popen(cmd, cwd=tmp_path, stdout=subprocess.DEVNULL, stderr=err, start_new_session=True)
 
 
 def _killed(proc, tmp_path, what):
     rc = proc.wait(timeout=300)
-    assert rc == -signal.SIGKILL, f"{what}: the run was not killed (exit {rc}): " + \
-        (tmp_path / "stderr.txt").read_text()[-2000:]
+    assert rc == -signal.SIGKILL, (
+        f"{what}: the run was not killed (exit {rc}): " + (tmp_path / "stderr.txt").read_text()[-2000:]
+    )
 
 
 @pytest.fixture(scope="module")
@@ -136,13 +143,21 @@ def uninterrupted(tmp_path_factory):
             sc = load_scenario(name, overrides)
             done[case] = (run(sc, engine=engine, t_end=t_end, out=out, dump=0.05 if h5py else None), out, sc)
         return done[case]
+
     return get
 
 
 #: Where each run is killed: seconds of bed time into it (0.61 just after the first
 #: checkpoint), or during the N-th checkpoint write.
-KILLS = [("spring-dashpot", ("time", 0.61)), ("spring-dashpot", ("time", 2.2)), ("spring-dashpot", ("write", 3)),
-         ("friction", ("time", 1.3)), ("mixture", ("write", 2)), ("pymunk", ("time", 4.3)), ("pymunk", ("write", 3))]
+KILLS = [
+    ("spring-dashpot", ("time", 0.61)),
+    ("spring-dashpot", ("time", 2.2)),
+    ("spring-dashpot", ("write", 3)),
+    ("friction", ("time", 1.3)),
+    ("mixture", ("write", 2)),
+    ("pymunk", ("time", 4.3)),
+    ("pymunk", ("write", 3)),
+]
 
 
 @pytest.mark.parametrize("case, kill", KILLS, ids=[f"{c}-{w}-{a}" for c, (w, a) in KILLS])
@@ -158,8 +173,19 @@ def test_sigkill_then_resume(tmp_path, case, kill, uninterrupted):
     dump = ["--dump", "0.05"] if h5py else []
     cut = tmp_path / "cut"
     scene = ([name] if name else []) + [a for o in overrides for a in ("--set", o)]
-    args = ["run", *scene, "--engine", engine, "--t-end", str(t_end), *dump,
-            "--checkpoint-every", str(every), "--out", str(cut)]
+    args = [
+        "run",
+        *scene,
+        "--engine",
+        engine,
+        "--t-end",
+        str(t_end),
+        *dump,
+        "--checkpoint-every",
+        str(every),
+        "--out",
+        str(cut),
+    ]
     _killed(_start(tmp_path, args, kill), tmp_path, what)
     assert not (cut / "summary.json").exists() or json.loads((cut / "summary.json").read_text())["status"] != "ok"
     again = resume(cut)
@@ -178,14 +204,17 @@ def test_sigkill_then_resume(tmp_path, case, kill, uninterrupted):
         assert rows[:upto] == want_rows[:upto], what
         assert len(rows) == len(want_rows) and done["status"] == "ok" and done["steps"] == want["steps"], what
         off = abs(done["mean_height"] - want["mean_height"])
-        assert off < 4 * PYMUNK_MEAN_HEIGHT_SD, f"{what}: mean height off by {off:.3g} m, {off / PYMUNK_MEAN_HEIGHT_SD:.1f} sd"
+        assert off < 4 * PYMUNK_MEAN_HEIGHT_SD, (
+            f"{what}: mean height off by {off:.3g} m, {off / PYMUNK_MEAN_HEIGHT_SD:.1f} sd"
+        )
     if h5py:
         with h5py.File(cut / "trajectory.h5") as a, h5py.File(ref / "trajectory.h5") as b:
             assert len(a["particles/position"]) == len(b["particles/position"]), what
             last = str(len(a["particles/position"]) - 1)
             if engine == "spring-dashpot":
-                np.testing.assert_array_equal(a[f"particles/position/{last}"][()], b[f"particles/position/{last}"][()],
-                                              err_msg=what)
+                np.testing.assert_array_equal(
+                    a[f"particles/position/{last}"][()], b[f"particles/position/{last}"][()], err_msg=what
+                )
 
 
 def test_cli_resume_after_ctrl_c(tmp_path, monkeypatch, ctrl_c_halfway):
@@ -214,16 +243,35 @@ def test_resume_errors_are_one_line(tmp_path):
 
 def test_a_fresh_run_replaces_an_old_checkpoint(tmp_path):
     sc = load_scenario()
-    run(sc, t_end=1.0, out=tmp_path, snapshot=False, checkpoint_every=0.2,
-        progress=lambda d, t: (_ for _ in ()).throw(KeyboardInterrupt) if d > 0.5 * t else None)
+    run(
+        sc,
+        t_end=1.0,
+        out=tmp_path,
+        snapshot=False,
+        checkpoint_every=0.2,
+        progress=lambda d, t: (_ for _ in ()).throw(KeyboardInterrupt) if d > 0.5 * t else None,
+    )
     assert (tmp_path / CHECKPOINT).exists()
     run(sc, t_end=0.05, out=tmp_path, snapshot=False)  # not the interrupted run: its checkpoint is gone
     assert not (tmp_path / CHECKPOINT).exists()
 
 
 def test_sweep_resumes_inside_a_point_after_sigkill(tmp_path):
-    args = ["sweep", "--fluid", "liquid", "--velocities", "60", "--t-end", "1", "--engine", "spring-dashpot",
-            "--workers", "1", "--checkpoint-every", "0.2"]
+    args = [
+        "sweep",
+        "--fluid",
+        "liquid",
+        "--velocities",
+        "60",
+        "--t-end",
+        "1",
+        "--engine",
+        "spring-dashpot",
+        "--workers",
+        "1",
+        "--checkpoint-every",
+        "0.2",
+    ]
     ref = tmp_path / "ref"
     res = CliRunner().invoke(main, [*args, "--out", str(ref)])
     assert res.exit_code == 0, res.output

@@ -50,8 +50,9 @@ def test_a_mass_that_underflows_is_one_line(tmp_path, cmd, key):
 
 @pytest.mark.parametrize("n", [2**31, 2**40])
 def test_iterations_past_32_bits_are_one_line(tmp_path, n):
-    one_line_error(cli("run", "--set", f"pymunk.iterations={n}", "--out", tmp_path), "[pymunk] iterations",
-                   "at most 10000")
+    one_line_error(
+        cli("run", "--set", f"pymunk.iterations={n}", "--out", tmp_path), "[pymunk] iterations", "at most 10000"
+    )
 
 
 def test_toml_nested_500_deep_is_one_line(tmp_path):
@@ -89,14 +90,19 @@ def test_ctrl_c_while_stepping_exits_130_and_says_so(tmp_path, ctrl_c_halfway):
 # --- hangs that check called safe -------------------------------------------------------
 
 
-@pytest.mark.parametrize("args, key", [
-    (["--set", "run.dt=1e-300"], "[run] dt"),
-    (["--dt", "1e-300"], "--dt"),
-    (["--engine", "spring-dashpot", "--set", "contact.stiffness=1e12"], "[spring_dashpot] steps_per_contact"),
-    (["--engine", "spring-dashpot", "--set", "spring_dashpot.steps_per_contact=1e9"],
-     "[spring_dashpot] steps_per_contact"),
-    (["--engine", "spring-dashpot", "--set", "spring_dashpot.dt=1e-9"], "[spring_dashpot] dt"),
-])
+@pytest.mark.parametrize(
+    "args, key",
+    [
+        (["--set", "run.dt=1e-300"], "[run] dt"),
+        (["--dt", "1e-300"], "--dt"),
+        (["--engine", "spring-dashpot", "--set", "contact.stiffness=1e12"], "[spring_dashpot] steps_per_contact"),
+        (
+            ["--engine", "spring-dashpot", "--set", "spring_dashpot.steps_per_contact=1e9"],
+            "[spring_dashpot] steps_per_contact",
+        ),
+        (["--engine", "spring-dashpot", "--set", "spring_dashpot.dt=1e-9"], "[spring_dashpot] dt"),
+    ],
+)
 @pytest.mark.parametrize("cmd", ["check", "run"])
 def test_runs_past_max_steps_are_refused_naming_dt_and_its_key(tmp_path, cmd, args, key):
     line = one_line_error(cli(cmd, *args, *(["--out", tmp_path] if cmd == "run" else [])), key, "--max-steps")
@@ -108,8 +114,11 @@ def test_a_billion_chipmunk_iterations_are_refused():
 
 
 def test_max_steps_can_be_lowered_and_raised(tmp_path):
-    one_line_error(cli("run", "--max-steps", "1e3", "--out", tmp_path), "[run] dt: 0.001 s gives 1e+05 engine steps",
-                   "more than --max-steps 1e+03")
+    one_line_error(
+        cli("run", "--max-steps", "1e3", "--out", tmp_path),
+        "[run] dt: 0.001 s gives 1e+05 engine steps",
+        "more than --max-steps 1e+03",
+    )
     assert cli("run", "--t-end", "0.05", "--max-steps", "50", "--out", tmp_path).exit_code == 0
     one_line_error(cli("run", "--max-steps", "0", "--out", tmp_path), "--max-steps")
 
@@ -135,8 +144,15 @@ def test_fifty_diameters_of_slop_are_refused():
     one_line_error(cli("check", "--set", "pymunk.slop=50"), "[pymunk] slop", "at most 1 d")
 
 
-@pytest.mark.parametrize("key, value", [("box.thickness", "1e300"), ("gravity.acceleration", "1e-300"),
-                                        ("fluids.liquid.density", "1e-300"), ("fluids.liquid.viscosity", "1e-300")])
+@pytest.mark.parametrize(
+    "key, value",
+    [
+        ("box.thickness", "1e300"),
+        ("gravity.acceleration", "1e-300"),
+        ("fluids.liquid.density", "1e-300"),
+        ("fluids.liquid.viscosity", "1e-300"),
+    ],
+)
 def test_values_outside_their_physical_range_warn_naming_the_key(key, value):
     res = cli("check", "--set", f"{key}={value}")
     section, name = key.rsplit(".", 1)
@@ -161,14 +177,19 @@ def test_the_bundled_scenarios_are_in_range():
 # --- the wrong option named -------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("args, named", [
-    (["--dt", "10", "--t-end", "5"], "--dt"),
-    (["rise", "--dt", "10"], "--dt"),
-    (["--dt", "200"], "--dt"),
-    (["--engine", "spring-dashpot", "--set", "spring_dashpot.steps_per_contact=1e-3", "--t-end", "1"],
-     "[spring_dashpot] steps_per_contact"),
-    (["rise", "--engine", "spring-dashpot", "--set", "contact.stiffness=1e-6"], "[contact] stiffness"),
-])
+@pytest.mark.parametrize(
+    "args, named",
+    [
+        (["--dt", "10", "--t-end", "5"], "--dt"),
+        (["rise", "--dt", "10"], "--dt"),
+        (["--dt", "200"], "--dt"),
+        (
+            ["--engine", "spring-dashpot", "--set", "spring_dashpot.steps_per_contact=1e-3", "--t-end", "1"],
+            "[spring_dashpot] steps_per_contact",
+        ),
+        (["rise", "--engine", "spring-dashpot", "--set", "contact.stiffness=1e-6"], "[contact] stiffness"),
+    ],
+)
 def test_the_option_at_fault_is_named(tmp_path, args, named):
     line = one_line_error(cli("run", *args, "--out", tmp_path))
     assert line.split(": ", 2)[2].startswith(named), line
@@ -208,15 +229,21 @@ def test_a_sweep_stopped_while_drawing_says_which_figures_exist(tmp_path, monkey
         raise KeyboardInterrupt
 
     monkeypatch.setattr(figures, "write_figures", drawing)
-    res = cli("sweep", "--fluid", "liquid", "--velocities", "10", "--t-end", "0.05", "--workers", "1", "--out", tmp_path)
+    res = cli(
+        "sweep", "--fluid", "liquid", "--velocities", "10", "--t-end", "0.05", "--workers", "1", "--out", tmp_path
+    )
     assert res.exit_code == 130
     assert seen["during"] == {"status": "being drawn", "files": []}
     rep = json.loads((tmp_path / "liquid" / "sweep.json").read_text())
     assert rep["figures"]["status"].startswith("interrupted") and rep["figures"]["files"] == ["bed_height.png"]
     monkeypatch.undo()
-    res = cli("sweep", "--fluid", "liquid", "--velocities", "10", "--t-end", "0.05", "--workers", "1", "--out", tmp_path)
+    res = cli(
+        "sweep", "--fluid", "liquid", "--velocities", "10", "--t-end", "0.05", "--workers", "1", "--out", tmp_path
+    )
     assert json.loads((tmp_path / "liquid" / "sweep.json").read_text())["figures"] == {
-        "status": "drawn", "files": ["bed_height.png", "snapshots.png", "pressure_drop.png"]}
+        "status": "drawn",
+        "files": ["bed_height.png", "snapshots.png", "pressure_drop.png"],
+    }
 
 
 # --- the smaller ones --------------------------------------------------------------------------
@@ -237,8 +264,19 @@ def test_a_huge_velocity_range_says_its_size_in_three_digits():
 
 
 def test_velocities_whose_squares_underflow_print_no_numpy_warnings(tmp_path):
-    res = cli("sweep", "--fluid", "liquid", "--velocities", "0:1e-300:1e-301", "--t-end", "0.02", "--workers", "1",
-              "--out", tmp_path)
+    res = cli(
+        "sweep",
+        "--fluid",
+        "liquid",
+        "--velocities",
+        "0:1e-300:1e-301",
+        "--t-end",
+        "0.02",
+        "--workers",
+        "1",
+        "--out",
+        tmp_path,
+    )
     assert res.exit_code == 0, res.output
     assert "Warning" not in res.output and "divide" not in res.output
 
@@ -260,8 +298,16 @@ def test_sweep_progress_moves_within_a_point(tmp_path, monkeypatch):
 
     monkeypatch.setattr(points, "PROGRESS_EVERY", 0.0)  # the workers fork after this
     seen = []
-    sweep(load_scenario(), ["liquid"], [60.0], t_end=2.0, workers=1, out=tmp_path, figures=False,
-          progress=lambda done, total: seen.append((done, total)))
+    sweep(
+        load_scenario(),
+        ["liquid"],
+        [60.0],
+        t_end=2.0,
+        workers=1,
+        out=tmp_path,
+        figures=False,
+        progress=lambda done, total: seen.append((done, total)),
+    )
     assert seen[-1] == (2000, 2000)
     assert any(0 < done < 2000 for done, _ in seen), seen
 

@@ -9,15 +9,31 @@ from click.testing import CliRunner
 
 from pymunkbed.cli import main
 
-SUMMARY_KEYS = {"scenario", "engine", "fluid", "fluid_velocity", "dt", "t_end", "steps", "seed", "n_particles",
-                "n_in_box", "mean_height", "max_height", "max_overlap", "wall_time_s", "pymunkbed_version",
-                "engine_info"}
+SUMMARY_KEYS = {
+    "scenario",
+    "engine",
+    "fluid",
+    "fluid_velocity",
+    "dt",
+    "t_end",
+    "steps",
+    "seed",
+    "n_particles",
+    "n_in_box",
+    "mean_height",
+    "max_height",
+    "max_overlap",
+    "wall_time_s",
+    "pymunkbed_version",
+    "engine_info",
+}
 
 
 def test_run_writes_summary_timeseries_snapshot(tmp_path):
     out = tmp_path / "r"
-    res = CliRunner().invoke(main, ["run", "--fluid", "liquid", "--velocity", "20", "--t-end", "0.5",
-                                    "--out", str(out)])
+    res = CliRunner().invoke(
+        main, ["run", "--fluid", "liquid", "--velocity", "20", "--t-end", "0.5", "--out", str(out)]
+    )
     assert res.exit_code == 0, res.output
     assert "liquid v_f=20 m/s" in res.output
     summary = json.loads((out / "summary.json").read_text())

@@ -1,7 +1,7 @@
 """The code's own rules, run with the suite so that CI fails on a break: the
 layers contract (import-linter, pyproject.toml's [tool.importlinter]: no import
-cycles, no layer importing one above it) and ruff's lint (pyproject.toml's
-[tool.ruff])."""
+cycles, no layer importing one above it), ruff's lint and ruff's format
+(pyproject.toml's [tool.ruff]: ``ruff format`` puts a file right)."""
 
 import shutil
 import subprocess
@@ -33,4 +33,9 @@ def test_layers_contract_is_kept():
 
 def test_ruff_lint_is_clean():
     p = _run(_tool("ruff"), "check", "--no-cache", "pymunkbed", "tests", "benchmarks")
+    assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
+
+
+def test_ruff_format_is_kept():
+    p = _run(_tool("ruff"), "format", "--check", "--no-cache", "pymunkbed", "tests", "benchmarks")
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]

@@ -48,6 +48,7 @@ def fields_at(fluid, pos, vel, slip):
         fluid.slip = slip
         return fluid.state_fields(pos, vel)
 
+
 AIR = (1.28, 1.7e-5)  # kg/m³, Pa·s
 D = 1e-3  # m
 
@@ -74,8 +75,9 @@ def bed(u=0.3, law="gidaspow", rows=40, **kw):
     """A packed bed 8 d wide and 40 rows high, under a freeboard twice its height."""
     pos = hex_bed(8, rows)
     height = rows * math.sqrt(3) / 2 * D + D
-    fluid = DarcyFluid(law, *AIR, np.full(len(pos), D), Inlet("uniform", u), (8 * D * (1 + 1e-9), 3 * height),
-                       6 * D, **kw)
+    fluid = DarcyFluid(
+        law, *AIR, np.full(len(pos), D), Inlet("uniform", u), (8 * D * (1 + 1e-9), 3 * height), 6 * D, **kw
+    )
     return fluid, pos
 
 
@@ -385,8 +387,9 @@ def test_the_pressure_drop_is_the_floors_width_average():
 
     p = np.zeros(fl.shape)
     p[0] = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
-    f = Fields(np.ones(fl.shape), p, np.zeros(fl.shape + (2,)), np.ones(fl.shape), *(np.zeros(fl.shape + (2,)),) * 3,
-               0.0, 0.0)
+    f = Fields(
+        np.ones(fl.shape), p, np.zeros(fl.shape + (2,)), np.ones(fl.shape), *(np.zeros(fl.shape + (2,)),) * 3, 0.0, 0.0
+    )
     lx = fl.lx
     assert fl.pressure_drop(f) == pytest.approx((p[0] * lx).sum() / 0.02)
     assert fl.pressure_drop(f) == pytest.approx((0.5 * 1 + 2 + 3 + 4 + 5 + 0.5 * 6) / 5)
@@ -416,7 +419,7 @@ def test_each_particle_feels_the_bed_law_in_a_uniform_bed():
     ku = sum((w * kappa[j, i])[:, None] * f.u[j, i] for j, i, w in dep.corners())
     assert u == pytest.approx(ku / (expected / fluid.volume)[:, None], rel=1e-12)
     # Against the law's own scale: β V_p/((1 − ε) ε) at the median node of the bed's interior.
-    inner = (f.eps < 0.5)
+    inner = f.eps < 0.5
     ratio = np.median(kappa[inner] / (f.beta[inner] / ((1 - f.eps[inner]) * f.eps[inner])))
     assert ratio == pytest.approx(1.0, rel=0.05)
 
@@ -443,8 +446,9 @@ def test_the_bed_surface_is_where_the_voidage_crosses_the_midpoint():
     eps[5, :3] = 0.4
     avg = float((eps[5] * fl.lx).sum() / 0.02)
     assert avg == pytest.approx((0.4 * (0.5 + 2) + 1.0 * (2 + 0.5)) / 5)
-    want = fl.y[5] + (level - avg) / (1.0 - avg) * fl.dy if avg <= level else \
-        fl.y[4] + (level - 0.4) / (avg - 0.4) * fl.dy
+    want = (
+        fl.y[5] + (level - avg) / (1.0 - avg) * fl.dy if avg <= level else fl.y[4] + (level - 0.4) / (avg - 0.4) * fl.dy
+    )
     assert fl.bed_surface(eps) == pytest.approx(want, rel=1e-12)
 
 
@@ -491,8 +495,12 @@ def test_observe_reports_the_solves_pressure_drop_surface_and_bubbles():
     obs = fluid.observe(pos, vel)
     _, f = fluid.state_fields(pos, vel)
     surface = fluid.bed_surface(f.eps)
-    assert obs == {"pressure_drop_grid": fluid.pressure_drop(f), "bed_surface": surface,
-                   "bubble_count": 0, "bubble_fraction": 0.0}
+    assert obs == {
+        "pressure_drop_grid": fluid.pressure_drop(f),
+        "bed_surface": surface,
+        "bubble_count": 0,
+        "bubble_fraction": 0.0,
+    }
     height = 40 * math.sqrt(3) / 2 * D + D
     assert surface == pytest.approx(height, abs=6 * D)
     (dx, dy), fields = fluid.grid_fields(pos)
@@ -517,8 +525,18 @@ class _Scene:
         return self.tau
 
 
-@pytest.mark.parametrize("tau, dt, n", [(0.0201, 1e-4, 10), (0.0219, 1e-4, 10), (0.0221, 1e-4, 11), (2e-3, 1e-3, 1), (1.0, 1e-4, 500),
-                                        (None, 1e-4, 1), (math.inf, 1e-4, 1)])
+@pytest.mark.parametrize(
+    "tau, dt, n",
+    [
+        (0.0201, 1e-4, 10),
+        (0.0219, 1e-4, 10),
+        (0.0221, 1e-4, 11),
+        (2e-3, 1e-3, 1),
+        (1.0, 1e-4, 500),
+        (None, 1e-4, 1),
+        (math.inf, 1e-4, 1),
+    ],
+)
 def test_the_coupling_interval_is_the_most_steps_within_a_twentieth_of_tau(tau, dt, n):
     fl = empty()
     assert fl.default_every(_Scene(tau), dt) == n
@@ -595,8 +613,14 @@ def test_the_couplings_cost_is_its_share_of_the_run():
     c = FluidCoupling(empty(), 4)
     c.couplings, c.solves, c.seconds = 10, 12, 2.0
     info = c.info(6.0)
-    assert info == {"every_steps": 4, "couplings": 10, "solves": 12, "seconds": 2.0,
-                    "seconds_per_coupling": 0.2, "fraction_of_run": 0.25}
+    assert info == {
+        "every_steps": 4,
+        "couplings": 10,
+        "solves": 12,
+        "seconds": 2.0,
+        "seconds_per_coupling": 0.2,
+        "fraction_of_run": 0.25,
+    }
     c.couplings, c.seconds = 1, 0.1
     short = c.info(0.3)
     assert short["seconds_per_coupling"] == 0.1 and short["fraction_of_run"] == pytest.approx(0.25)

@@ -24,8 +24,10 @@ def test_wen_yu_reference_values():
 def test_isolated_sphere_at_low_re_is_stokes(law):
     w = 1e-5  # Re = 1e-3
     slip = np.array([[0.0, w]])
-    f = {"schiller-naumann": lambda: drag.schiller_naumann(slip, RHO, MU, D),
-         "gidaspow": lambda: drag.gidaspow(slip, np.array([0.99999]), RHO, MU, D)}[law]()
+    f = {
+        "schiller-naumann": lambda: drag.schiller_naumann(slip, RHO, MU, D),
+        "gidaspow": lambda: drag.gidaspow(slip, np.array([0.99999]), RHO, MU, D),
+    }[law]()
     assert f[0, 1] / stokes(w) == pytest.approx(1.0, rel=0.01)  # a ratio: approx's abs=1e-12 N would be 10 %
 
 
@@ -134,8 +136,11 @@ def test_schiller_naumann_force_is_the_published_one(re):
 def test_wen_yu_u_mf_solves_wen_and_yus_ergun_balance():
     # Wen & Yu (1966): at minimum fluidization Ar = 1650 Re + 24.5 Re², i.e. with their
     # constants Re² + 2·33.7 Re = 0.0408 Ar exactly, Ar = d³ ρ_f (ρ_p − ρ_f) g / μ².
-    for d, rho_p, rho_f, mu in ((0.01, 2000, 1000, 1.0016e-3), (0.01, 2000, 1.1644, 1.85e-5),
-                                (1.545e-3, 1150, 1.28, 1.70e-5)):
+    for d, rho_p, rho_f, mu in (
+        (0.01, 2000, 1000, 1.0016e-3),
+        (0.01, 2000, 1.1644, 1.85e-5),
+        (1.545e-3, 1150, 1.28, 1.70e-5),
+    ):
         ar = d**3 * rho_f * (rho_p - rho_f) * 9.81 / mu**2
         re = drag.wen_yu_u_mf(d, rho_p, rho_f, mu) * rho_f * d / mu
         assert re**2 + 2 * 33.7 * re == pytest.approx(0.0408 * ar, rel=1e-9)
@@ -164,7 +169,9 @@ def test_voidage_conversion_end_points():
     for model in drag.VOIDAGE_MODELS:
         assert drag.voidage_3d(np.array([0.0]), model)[0] == 1.0
     # Hoomans: densest discs → densest spheres (fcc, 1 − π/(3√2)).
-    assert drag.voidage_3d(np.array([phi_hex]), "hoomans")[0] == pytest.approx(1 - math.pi / (3 * math.sqrt(2)), abs=2e-3)
+    assert drag.voidage_3d(np.array([phi_hex]), "hoomans")[0] == pytest.approx(
+        1 - math.pi / (3 * math.sqrt(2)), abs=2e-3
+    )
     # Monolayer: a sphere fills 2/3 of its cylinder.
     assert drag.voidage_3d(np.array([phi_hex]), "monolayer")[0] == pytest.approx(1 - 2 * phi_hex / 3, rel=1e-12)
 
@@ -184,10 +191,12 @@ def test_voidage_of_a_uniform_lattice_does_not_depend_on_cell_size(cells):
     # A lattice filling a box: particles more than a cell from every wall must see the
     # lattice's own area fraction, whatever the grid spacing (no aliasing with the rows).
     from pymunkbed.packing import lattice_capacity, lattice_positions
+
     w, h, d = 0.3, 0.2, 0.01
     pos = lattice_positions(lattice_capacity(w, h, d), w, h, d)
     # Locally the lattice is hexagonal at spacing d(1 + GAP); its slack sits by the right wall.
     from pymunkbed.packing import GAP
+
     phi = math.pi / (2 * math.sqrt(3)) / (1 + GAP) ** 2
     cell = cells * d
     eps = drag.particle_voidage(pos, np.full(len(pos), d / 2), w, h, cell)
@@ -218,8 +227,15 @@ def test_settling_sphere_reaches_schiller_naumann_terminal_velocity(engine):
     from pymunkbed.runner import choose_engine
     from pymunkbed.simulation import Simulation
 
-    sc = load_scenario("drop", ["flow.drag=schiller-naumann", "fluids.water.density=1000",
-                                "fluids.water.viscosity=1.0016e-3", "particles.positions=[[0.075, 0.39]]"])
+    sc = load_scenario(
+        "drop",
+        [
+            "flow.drag=schiller-naumann",
+            "fluids.water.density=1000",
+            "fluids.water.viscosity=1.0016e-3",
+            "particles.positions=[[0.075, 0.39]]",
+        ],
+    )
     scene = build_scene(sc, "water", 0.0)
     u_t = drag.terminal_velocity(0.01, 2000, 1000, 1.0016e-3, sc.gravity)
     choice = choose_engine(sc, scene, engine, dt=1e-3 if engine == "pymunk" else None)

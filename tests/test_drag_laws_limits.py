@@ -40,8 +40,13 @@ def test_voidage_is_never_below_the_floor_and_empty_space_is_one():
 
 def _lattice(rows, cols, d, hexagonal):
     s = math.sqrt(3) / 2 * d if hexagonal else d
-    return np.array([[d / 2 + c * d + (d / 2 if hexagonal and r % 2 else 0.0), d / 2 + r * s]
-                     for r in range(rows) for c in range(cols)])
+    return np.array(
+        [
+            [d / 2 + c * d + (d / 2 if hexagonal and r % 2 else 0.0), d / 2 + r * s]
+            for r in range(rows)
+            for c in range(cols)
+        ]
+    )
 
 
 @pytest.mark.parametrize("hexagonal, phi", [(False, math.pi / 4), (True, PHI_MAX)])
@@ -87,8 +92,12 @@ def test_centres_on_or_past_the_walls_deposit_on_the_wall_nodes():
     on the nodes of that wall: the area is conserved and no node goes negative."""
     w, h, cell, r = 4e-3, 3e-3, 1e-3, np.full(1, 0.2e-3)
     area = math.pi * 0.04e-6
-    for inside, outside in [((w, h), (w + 0.3e-3, h + 0.4e-3)), ((0.0, 0.0), (-0.3e-3, -0.2e-3)),
-                            ((w, 1.5e-3), (w + 0.5e-3, 1.5e-3)), ((2.5e-3, 0.0), (2.5e-3, -0.5e-3))]:
+    for inside, outside in [
+        ((w, h), (w + 0.3e-3, h + 0.4e-3)),
+        ((0.0, 0.0), (-0.3e-3, -0.2e-3)),
+        ((w, 1.5e-3), (w + 0.5e-3, 1.5e-3)),
+        ((2.5e-3, 0.0), (2.5e-3, -0.5e-3)),
+    ]:
         on = drag.node_area_fraction(np.array([inside]), r, w, h, cell)[0]
         past, dx, dy = drag.node_area_fraction(np.array([outside]), r, w, h, cell)
         assert (past >= 0).all()
@@ -113,8 +122,10 @@ def test_particle_voidage_at_the_far_corner_is_that_corners_node():
 def test_particle_voidage_defaults_to_the_monolayer():
     pos = _lattice(6, 6, 1e-3, True)
     r = np.full(len(pos), 0.5e-3)
-    np.testing.assert_array_equal(drag.particle_voidage(pos, r, 6.5e-3, 8e-3, 2e-3),
-                                  drag.particle_voidage(pos, r, 6.5e-3, 8e-3, 2e-3, "monolayer"))
+    np.testing.assert_array_equal(
+        drag.particle_voidage(pos, r, 6.5e-3, 8e-3, 2e-3),
+        drag.particle_voidage(pos, r, 6.5e-3, 8e-3, 2e-3, "monolayer"),
+    )
 
 
 # --- the laws, particle by particle ------------------------------------------------------
@@ -125,13 +136,15 @@ SLIPS = np.array([[0.0, 1e-3], [0.02, -0.01], [0.3, 0.4]])
 @pytest.mark.parametrize("law", ["schiller-naumann", "di-felice", "gidaspow"])
 def test_each_particles_drag_depends_on_its_own_slip_alone(law):
     eps = np.array([0.5, 0.7, 0.9])
-    call = {"schiller-naumann": lambda s, e: drag.schiller_naumann(s, RHO, MU, D),
-            "di-felice": lambda s, e: drag.di_felice(s, e, RHO, MU, D),
-            "gidaspow": lambda s, e: drag.gidaspow(s, e, RHO, MU, D)}[law]
+    call = {
+        "schiller-naumann": lambda s, e: drag.schiller_naumann(s, RHO, MU, D),
+        "di-felice": lambda s, e: drag.di_felice(s, e, RHO, MU, D),
+        "gidaspow": lambda s, e: drag.gidaspow(s, e, RHO, MU, D),
+    }[law]
     together = call(SLIPS, eps)
     assert together.shape == (3, 2)
     for i in range(3):
-        alone = call(SLIPS[i:i + 1], eps[i:i + 1])
+        alone = call(SLIPS[i : i + 1], eps[i : i + 1])
         np.testing.assert_allclose(together[i], alone[0], rtol=1e-12)
         # Along the slip, and growing with it.
         cross = together[i, 0] * SLIPS[i, 1] - together[i, 1] * SLIPS[i, 0]
@@ -257,8 +270,9 @@ def test_bed_coefficients_are_double_precision_from_single_precision_input(law_n
     v = np.full_like(pos, 1e-3)
     ref = drag.BedDrag(law_name, RHO, MU, law32.diameter.astype(np.float64), (0.0, 0.01), law.box, law.cell)
     assert law32.diameter.dtype == np.float64
-    np.testing.assert_allclose(law32.coefficients_reference(pos, v)[0], ref.coefficients_reference(pos, v)[0],
-                               rtol=1e-13)
+    np.testing.assert_allclose(
+        law32.coefficients_reference(pos, v)[0], ref.coefficients_reference(pos, v)[0], rtol=1e-13
+    )
 
 
 def test_di_felice_at_a_vanishing_slip_in_a_dilute_bed_is_below_stokes():
@@ -289,5 +303,6 @@ def test_grid_fields_carry_the_superficial_flux_through_every_node():
     sideways = drag.BedDrag("gidaspow", RHO, MU, law.diameter, (0.004, 0.01), law.box, law.cell)
     u_side = sideways.grid_fields(pos)[1]["fluid_velocity"]
     np.testing.assert_allclose(eps * u_side[..., 0], 0.004, rtol=1e-12)
-    assert drag.BedDrag("schiller-naumann", RHO, MU, law.diameter, (0.0, 0.01), law.box, law.cell).grid_fields(pos) \
-        is None
+    assert (
+        drag.BedDrag("schiller-naumann", RHO, MU, law.diameter, (0.0, 0.01), law.box, law.cell).grid_fields(pos) is None
+    )

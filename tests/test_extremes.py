@@ -20,8 +20,7 @@ from pymunkbed.stability import check
 
 ENGINES = ["pymunk", "spring-dashpot"]
 
-TINY = ["particles.diameter=1e-4", "particles.count=20", "box.width=1.5e-3", "box.height=4e-3",
-        "box.thickness=1.5e-3"]
+TINY = ["particles.diameter=1e-4", "particles.count=20", "box.width=1.5e-3", "box.height=4e-3", "box.thickness=1.5e-3"]
 
 
 def assert_stable(res):
@@ -53,12 +52,28 @@ def test_tiny_particles_spring_dashpot_exact_drag():
     sc = load_scenario(overrides=TINY + ["contact.stiffness=0.01"])
     assert_stable(run(sc, "liquid", 0.01, t_end=0.05, engine="spring-dashpot", snapshot=False))
     # One free particle at dt = 2.7 τ_p: exact drag relaxes to v_∞ = v_f − v_t without overshoot.
-    one = load_scenario(overrides=TINY[:1] + TINY[2:] + ["particles.count=1", "particles.packing=\"explicit\"",
-                                                         "particles.positions=[[7.5e-4, 2e-3]]",
-                                                         "contact.stiffness=0.01"])
+    one = load_scenario(
+        overrides=TINY[:1]
+        + TINY[2:]
+        + [
+            "particles.count=1",
+            'particles.packing="explicit"',
+            "particles.positions=[[7.5e-4, 2e-3]]",
+            "contact.stiffness=0.01",
+        ]
+    )
     with pytest.warns(StabilityWarning, match="steps per contact"):  # only the (absent) contacts are unsafe
-        res = run(one, "liquid", 0.01, t_end=0.03, dt=3e-3, engine="spring-dashpot", unsafe=True,
-                  integrator="semi-implicit-euler", snapshot=False)
+        res = run(
+            one,
+            "liquid",
+            0.01,
+            t_end=0.03,
+            dt=3e-3,
+            engine="spring-dashpot",
+            unsafe=True,
+            integrator="semi-implicit-euler",
+            snapshot=False,
+        )
     assert_stable(res)
     v_t = res.scene.terminal_velocity()
     assert res.velocities[0, 1] == pytest.approx(0.01 - v_t, rel=1e-3)
@@ -74,8 +89,9 @@ def test_fast_flow_refused_then_pinned_at_roof_with_substeps(tmp_path):
     res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "0.05", "--out", str(tmp_path / "a")])
     assert res.exit_code == 2 and "largest safe dt 5.9e-05 s" in res.output
     out = tmp_path / "b"
-    res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "0.05", "--substeps", "auto",
-                                    "--out", str(out)])
+    res = CliRunner().invoke(
+        main, ["run", "--velocity", "1e5", "--t-end", "0.05", "--substeps", "auto", "--out", str(out)]
+    )
     assert res.exit_code == 0, res.output
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "ok" and s["n_in_box"] == 90 and s["substeps"] == 17
@@ -117,8 +133,10 @@ def test_very_stiff(engine):
 
 
 def test_very_soft_refused_naming_stiffness(tmp_path):
-    res = CliRunner().invoke(main, ["run", "--engine", "spring-dashpot", "--set", "contact.stiffness=1",
-                                    "--t-end", "0.1", "--out", str(tmp_path)])
+    res = CliRunner().invoke(
+        main,
+        ["run", "--engine", "spring-dashpot", "--set", "contact.stiffness=1", "--t-end", "0.1", "--out", str(tmp_path)],
+    )
     assert res.exit_code == 2
     line = res.output.strip()
     assert "\n" not in line
@@ -160,15 +178,27 @@ def test_no_fluid(engine, tmp_path):
     assert s["fluid"] == "none" and s["relaxation_time"] is None and s["n_in_box"] == 90
 
 
-MERCURY = ["--set", "fluids.mercury.density=13500", "--set", "fluids.mercury.viscosity=1.5e-3",
-           "--fluid", "mercury"]
+MERCURY = ["--set", "fluids.mercury.density=13500", "--set", "fluids.mercury.viscosity=1.5e-3", "--fluid", "mercury"]
 
 
 @pytest.mark.parametrize("engine", ENGINES)
 def test_denser_fluid_floats_to_roof(engine, tmp_path):
     extra = ["--set", "contact.stiffness=1e4"] if engine == "spring-dashpot" else []  # 2000 N/m is too soft
-    args = ["run", *MERCURY, *extra, "--velocity", "0", "--t-end", "0.4", "--engine", engine,
-            "--substeps", "auto", "--out", str(tmp_path)]
+    args = [
+        "run",
+        *MERCURY,
+        *extra,
+        "--velocity",
+        "0",
+        "--t-end",
+        "0.4",
+        "--engine",
+        engine,
+        "--substeps",
+        "auto",
+        "--out",
+        str(tmp_path),
+    ]
     res = CliRunner().invoke(main, args)
     assert res.exit_code == 0, res.output
     s = json.loads((tmp_path / "summary.json").read_text())

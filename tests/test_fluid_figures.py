@@ -55,8 +55,16 @@ def test_snapshot_without_a_coupled_fluid_draws_as_before(tmp_path):
     snapshot_figure(summary, scene, scene.positions, tmp_path / "new.png")
     # The drawing as it was before the coupled fluid, pixel for pixel.
     fig, ax = plt.subplots(figsize=(2.4, 5.2))
-    draw_bed(ax, scene.positions, scene.radius, scene.width, scene.height,
-             "liquid, v_f = 60 m/s\nt = 0.1 s (pymunk)", scene.species, scene.species_names)
+    draw_bed(
+        ax,
+        scene.positions,
+        scene.radius,
+        scene.width,
+        scene.height,
+        "liquid, v_f = 60 m/s\nt = 0.1 s (pymunk)",
+        scene.species,
+        scene.species_names,
+    )
     fig.tight_layout()
     fig.savefig(tmp_path / "old.png", dpi=110)
     plt.close(fig)

@@ -116,7 +116,8 @@ def test_u_mf_from_the_pressure_drop_is_the_uncoupled_bed_laws(law):
 
     def uncoupled(u):
         k, target = BedDrag(law, *AIR, np.full(n, D), (0.0, u), fluid.box, fluid.cell).coefficients(
-            pos, np.zeros_like(pos))
+            pos, np.zeros_like(pos)
+        )
         return float((k * target[:, 1]).sum()) - weight
 
     def root(f, lo=1e-3, hi=5.0):
@@ -152,8 +153,7 @@ def test_bubbles_are_the_dilute_regions_below_the_surface():
 
 # --- on the engines ------------------------------------------------------------
 
-SMALL = ["particles.count=300", "box.width=0.03", "box.height=0.12", "fluid_grid.cell=6e-3",
-         "run.sample_interval=0.01"]
+SMALL = ["particles.count=300", "box.width=0.03", "box.height=0.12", "fluid_grid.cell=6e-3", "run.sample_interval=0.01"]
 
 
 @pytest.mark.parametrize("engine", ["spring-dashpot", "pymunk"])
@@ -198,22 +198,54 @@ def test_check_reports_the_grid_the_coupling_and_the_solves_cost():
     assert "ms a coupling" in res.output
 
 
-@pytest.mark.parametrize("args, key", [
-    (["--set", "flow.drag=stokes"], "[flow] coupling"),
-    (["--set", "flow.drag=schiller-naumann"], "[flow] coupling"),
-    (["--fluid", "none"], "[flow] coupling"),
-    (["--set", "fluid_grid.cell=2e-3"], "[fluid_grid] cell"),
-    (["--set", "flow.inlet.profile=spout"], "[flow.inlet] profile"),
-    (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_velocity=2.0",
-      "--set", "flow.inlet.jet_width=0.2"], "[flow.inlet] jet_width"),
-    (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.02",
-      "--set", "flow.inlet.jet_velocity=-1.0"], "[flow.inlet] jet_velocity"),
-    (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_velocity"),
-    (["--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_width"),
-    (["--velocity", "-0.5"], "[flow] velocity"),
-    (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.02", "--set", "flow.inlet.jet_velocity=2.0",
-      "--velocity", "1.0"], "--velocity"),
-])
+@pytest.mark.parametrize(
+    "args, key",
+    [
+        (["--set", "flow.drag=stokes"], "[flow] coupling"),
+        (["--set", "flow.drag=schiller-naumann"], "[flow] coupling"),
+        (["--fluid", "none"], "[flow] coupling"),
+        (["--set", "fluid_grid.cell=2e-3"], "[fluid_grid] cell"),
+        (["--set", "flow.inlet.profile=spout"], "[flow.inlet] profile"),
+        (
+            [
+                "--set",
+                "flow.inlet.profile=jet",
+                "--set",
+                "flow.inlet.jet_velocity=2.0",
+                "--set",
+                "flow.inlet.jet_width=0.2",
+            ],
+            "[flow.inlet] jet_width",
+        ),
+        (
+            [
+                "--set",
+                "flow.inlet.profile=jet",
+                "--set",
+                "flow.inlet.jet_width=0.02",
+                "--set",
+                "flow.inlet.jet_velocity=-1.0",
+            ],
+            "[flow.inlet] jet_velocity",
+        ),
+        (["--set", "flow.inlet.profile=jet", "--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_velocity"),
+        (["--set", "flow.inlet.jet_width=0.02"], "[flow.inlet] jet_width"),
+        (["--velocity", "-0.5"], "[flow] velocity"),
+        (
+            [
+                "--set",
+                "flow.inlet.profile=jet",
+                "--set",
+                "flow.inlet.jet_width=0.02",
+                "--set",
+                "flow.inlet.jet_velocity=2.0",
+                "--velocity",
+                "1.0",
+            ],
+            "--velocity",
+        ),
+    ],
+)
 def test_bad_coupled_input_is_one_line_naming_the_key(args, key):
     res = CliRunner().invoke(main, ["run", "bubbling", "--t-end", "0.01", *args])
     assert res.exit_code == 2, res.output
@@ -240,8 +272,14 @@ def test_drag_set_again_after_steps_is_integrated_exactly(engine):
     # act as the first did (pymunk once wrote each step's force over its constant force).
     from pymunkbed.runner import prepare
 
-    prep = prepare(load_scenario(overrides=["particles.count=1", "box.height=10.0"]), fluid="liquid",
-                   velocity=0.0, engine=engine, unsafe=True, on_warning=lambda m: None)  # no contact here
+    prep = prepare(
+        load_scenario(overrides=["particles.count=1", "box.height=10.0"]),
+        fluid="liquid",
+        velocity=0.0,
+        engine=engine,
+        unsafe=True,
+        on_warning=lambda m: None,
+    )  # no contact here
     eng = prep.choice.build(prep.scene)
     m = float(prep.scene.mass[0])
     weight = float(sum(f.force(None)[0, 1] for f in prep.scene.forces if not hasattr(f, "coefficients")))
@@ -278,8 +316,15 @@ def test_the_relaxation_time_is_the_starting_beds_before_and_after_a_run():
 def test_a_jet_scene_takes_its_inlet_from_flow_inlet():
     from pymunkbed.scene import build_scene
 
-    sc = load_scenario("bubbling", overrides=["flow.inlet.profile=jet", "flow.inlet.jet_width=0.015",
-                                              "flow.inlet.jet_velocity=1.5", "flow.inlet.background_velocity=0.4"])
+    sc = load_scenario(
+        "bubbling",
+        overrides=[
+            "flow.inlet.profile=jet",
+            "flow.inlet.jet_width=0.015",
+            "flow.inlet.jet_velocity=1.5",
+            "flow.inlet.background_velocity=0.4",
+        ],
+    )
     scene = build_scene(sc)
     fluid = scene.drag
     assert fluid.inlet_nodes.sum() == pytest.approx(0.015 * 1.5 + 0.075 * 0.4)

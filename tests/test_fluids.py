@@ -136,8 +136,9 @@ def test_a_model_defined_in_a_test_runs_checks_animates_dumps_and_resumes(pulsed
     assert check.exit_code == 0 and "pulsed upflow: 40 m/s x (1 +- 0.5), period 0.05 s" in check.output, check.output
 
     gif = tmp_path / "p.gif"
-    anim = cli.invoke(main, ["animate", *pulsed, "--velocity", "40", "--t-end", "0.1", "--frames", "3",
-                             "--out", str(gif)])
+    anim = cli.invoke(
+        main, ["animate", *pulsed, "--velocity", "40", "--t-end", "0.1", "--frames", "3", "--out", str(gif)]
+    )
     assert anim.exit_code == 0 and gif.read_bytes()[:3] == b"GIF", anim.output
 
     # Ctrl-C half-way, then --resume: the rows the uninterrupted run wrote, to the bit.
@@ -158,8 +159,13 @@ def test_a_pulse_of_no_amplitude_is_the_imposed_stokes_flow(pulsed):
     imposed flow's own Stokes drag, so the bed is the same."""
     sc = load_scenario(overrides=["run.sample_interval=0.01"])
     imposed = run(sc, "liquid", 40.0, t_end=0.2, engine="spring-dashpot")
-    flat = run(sc.with_overrides("flow.coupling=pulsed", "pulsed.amplitude=0.0"), "liquid", 40.0, t_end=0.2,
-               engine="spring-dashpot")
+    flat = run(
+        sc.with_overrides("flow.coupling=pulsed", "pulsed.amplitude=0.0"),
+        "liquid",
+        40.0,
+        t_end=0.2,
+        engine="spring-dashpot",
+    )
     for key in ("mean_height", "max_height", "kinetic_energy", "pressure_drop"):
         assert np.allclose(flat.timeseries[key], imposed.timeseries[key], rtol=1e-9, atol=0), key
     # And the pulse is felt: at a = 0.5 the bed moves otherwise.

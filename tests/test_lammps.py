@@ -36,8 +36,9 @@ from pymunkbed.simulation import Simulation
 from pymunkbed.validate import TOLERANCES
 
 INSTALL = "pip install 'pymunkbed[lammps]'"
-needs_lammps = pytest.mark.skipif("lammps" not in engines.available(),
-                                  reason=engines.unavailable().get("lammps", "lammps is available"))
+needs_lammps = pytest.mark.skipif(
+    "lammps" not in engines.available(), reason=engines.unavailable().get("lammps", "lammps is available")
+)
 
 
 # --- without the extra -----------------------------------------------------------------
@@ -64,9 +65,14 @@ def test_without_the_extra_lammps_is_not_available_and_says_what_to_install(no_l
         load_scenario(overrides=["run.engine=lammps"])
 
 
-@pytest.mark.parametrize("command", [["run", "--engine", "lammps", "--t-end", "0.01"],
-                                     ["bench", "--engine", "lammps", "--n", "90"],
-                                     ["check", "--engine", "lammps"]])
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["run", "--engine", "lammps", "--t-end", "0.01"],
+        ["bench", "--engine", "lammps", "--n", "90"],
+        ["check", "--engine", "lammps"],
+    ],
+)
 def test_without_the_extra_the_cli_refuses_in_one_line_with_exit_2(no_lammps, command, tmp_path):
     res = CliRunner().invoke(main, command + ["--out", str(tmp_path)] if command[0] != "check" else command)
     assert res.exit_code == 2, res.output
@@ -91,11 +97,14 @@ def test_the_lammps_section_changes_no_scenario_digest_unless_a_file_sets_it(mon
 def test_the_wheel_has_granular_and_loads_from_a_plain_environment(tmp_path):
     # No LD_LIBRARY_PATH: liblammps finds libmpi.so.12 because the engine loads it first.
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
-    code = ("from pymunkbed import engines; e = engines.get('lammps'); "
-            "import lammps; L = lammps.lammps(cmdargs=['-log', 'none', '-screen', 'none']); "
-            "print(L.has_package('GRANULAR'))")
-    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True,
-                         cwd=tmp_path)
+    code = (
+        "from pymunkbed import engines; e = engines.get('lammps'); "
+        "import lammps; L = lammps.lammps(cmdargs=['-log', 'none', '-screen', 'none']); "
+        "print(L.has_package('GRANULAR'))"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True, cwd=tmp_path
+    )
     assert out.stdout.strip() == "True"
 
 
@@ -106,7 +115,8 @@ def test_damping_is_per_unit_effective_mass_so_both_pair_kinds_get_the_scenes_re
     m, gamma = float(floor.mass[0]), floor.damping
     wall_engine = Method("lammps").build(sc, floor)
     assert wall_engine.gamma_n_wall == pytest.approx(gamma / m) and wall_engine.gamma_n_pair == pytest.approx(
-        2 * gamma / m)
+        2 * gamma / m
+    )
     e_wall = floor_bounce(wall_engine, float(floor.radius[0]))
     e_pair, dp = pair_bounce(Method("lammps").build(sc, pair), float(pair.radius[0]), pair.mass)
     # Against the model's e (the tolerance validate uses) …
@@ -272,13 +282,30 @@ def _mpirun() -> Path:
 def test_two_mpi_ranks_run_the_same_bed_and_write_once_from_rank_0(tmp_path):
     # A box wider than tall, so that LAMMPS splits it across x and both ranks own particles.
     pymunkbed = Path(sys.executable).parent / "pymunkbed"
-    args = ["run", "--engine", "lammps", "--velocity", "30", "--t-end", "0.2", "--set", "box.width=0.4",
-            "--set", "box.height=0.15"]
+    args = [
+        "run",
+        "--engine",
+        "lammps",
+        "--velocity",
+        "30",
+        "--t-end",
+        "0.2",
+        "--set",
+        "box.width=0.4",
+        "--set",
+        "box.height=0.15",
+    ]
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
-    one = subprocess.run([str(pymunkbed), *args, "--out", str(tmp_path / "one")], env=env, capture_output=True,
-                         text=True, timeout=120)
-    two = subprocess.run([str(_mpirun()), "-np", "2", str(pymunkbed), *args, "--out", str(tmp_path / "two")],
-                         env=env, capture_output=True, text=True, timeout=120)
+    one = subprocess.run(
+        [str(pymunkbed), *args, "--out", str(tmp_path / "one")], env=env, capture_output=True, text=True, timeout=120
+    )
+    two = subprocess.run(
+        [str(_mpirun()), "-np", "2", str(pymunkbed), *args, "--out", str(tmp_path / "two")],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert one.returncode == 0 and two.returncode == 0, two.stderr
     assert two.stdout.count("wrote ") == 1 and "2 MPI ranks" in two.stdout
     # Every file, the last one (the snapshot) too: a rank that is done waits for rank 0 at exit.
@@ -296,13 +323,21 @@ def test_a_rank_that_is_done_waits_at_exit_for_rank_0_to_finish_writing(tmp_path
     # Without MPI_Finalize at exit, mpirun ends the job when rank 1 exits, and rank 0, still
     # writing (a big bed's snapshot takes seconds), is killed with its files half written.
     done = tmp_path / "written"
-    code = ("import time; from pymunkbed import engines, load_scenario, build_scene; "
-            "scene = build_scene(load_scenario(), 'none'); e = engines.make_engine('lammps', scene, 1e-5); "
-            f"e.writes_output and (time.sleep(2), open({str(done)!r}, 'w').write('ok'))")
+    code = (
+        "import time; from pymunkbed import engines, load_scenario, build_scene; "
+        "scene = build_scene(load_scenario(), 'none'); e = engines.make_engine('lammps', scene, 1e-5); "
+        f"e.writes_output and (time.sleep(2), open({str(done)!r}, 'w').write('ok'))"
+    )
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
     # cwd: the installed pymunkbed, not a checkout's sources (CI installs it, not in editable mode).
-    res = subprocess.run([str(_mpirun()), "-np", "2", sys.executable, "-c", code], env=env, capture_output=True,
-                         text=True, timeout=120, cwd=tmp_path)
+    res = subprocess.run(
+        [str(_mpirun()), "-np", "2", sys.executable, "-c", code],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=tmp_path,
+    )
     assert res.returncode == 0, res.stderr
     assert done.read_text() == "ok"
 
@@ -314,9 +349,27 @@ def test_bench_on_two_ranks_agrees_on_its_step_counts_and_prints_once(tmp_path):
     # rank 0's, or the ranks call `run` with different N and wait on each other for ever.
     pymunkbed = Path(sys.executable).parent / "pymunkbed"
     env = {k: v for k, v in os.environ.items() if k != "LD_LIBRARY_PATH"}
-    res = subprocess.run([str(_mpirun()), "-np", "2", str(pymunkbed), "bench", "--engine", "lammps", "--n", "90",
-                          "--seconds", "0.2", "--out", str(tmp_path)], env=env, capture_output=True, text=True,
-                         timeout=120)
+    res = subprocess.run(
+        [
+            str(_mpirun()),
+            "-np",
+            "2",
+            str(pymunkbed),
+            "bench",
+            "--engine",
+            "lammps",
+            "--n",
+            "90",
+            "--seconds",
+            "0.2",
+            "--out",
+            str(tmp_path),
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert res.returncode == 0, res.stderr
     assert res.stdout.count("wrote ") == 1
     record = json.loads((tmp_path / "bench.json").read_text())["records"][0]

@@ -17,8 +17,10 @@ from pymunkbed import build_scene, load_scenario
 from pymunkbed import operations as ops
 
 
-@pytest.mark.parametrize("tau, dt, n", [(1.0, 1e-4, 10), (0.0512, 1e-4, 5), (0.0101, 1e-4, 1), (1e-3, 1e-4, 1),
-                                        (0.0299, 1e-4, 2), (0.0512, 2e-4, 2)])
+@pytest.mark.parametrize(
+    "tau, dt, n",
+    [(1.0, 1e-4, 10), (0.0512, 1e-4, 5), (0.0101, 1e-4, 1), (1e-3, 1e-4, 1), (0.0299, 1e-4, 2), (0.0512, 2e-4, 2)],
+)
 def test_the_drag_refresh_interval_keeps_n_dt_under_a_hundredth_of_tau(tau, dt, n):
     mass = np.array([2.0 * tau, 5.0])
     k = np.array([2.0, 1.0])  # τ = m/K: tau for the first, 5 s for the second
@@ -64,8 +66,7 @@ def test_a_drag_that_does_not_say_it_varies_is_taken_as_fixed():
         def coefficients(self, positions, velocities):
             return np.ones(len(positions)), np.zeros((len(positions), 2))
 
-    scene = SimpleNamespace(drag=Fixed(), positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)),
-                            mass=np.ones(2))
+    scene = SimpleNamespace(drag=Fixed(), positions=np.zeros((2, 2)), velocities=np.zeros((2, 2)), mass=np.ones(2))
     assert ops.DragRefresh.for_scene(scene, 1e-4) is None
 
 

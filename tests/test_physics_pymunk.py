@@ -85,7 +85,9 @@ def test_restitution_mapping_for_both_pair_kinds(e_pair):
     sc = load_scenario("pair", [f"contact.restitution={e_pair}"])
     scene = build_scene(sc)
     assert bounce_restitution(make_engine("pymunk", scene, 1e-4), pair=True) == pytest.approx(e_pair, rel=0.02)
-    sc = load_scenario("drop", [f"contact.restitution={e_pair}", "gravity.acceleration=0", "particles.velocities=[[0, -1.0]]"])
+    sc = load_scenario(
+        "drop", [f"contact.restitution={e_pair}", "gravity.acceleration=0", "particles.velocities=[[0, -1.0]]"]
+    )
     scene = build_scene(sc)
     assert bounce_restitution(make_engine("pymunk", scene, 1e-4)) == pytest.approx(scene.restitution_wall(), rel=0.02)
 

@@ -39,9 +39,15 @@ class ToyDashpot(Engine):
 
     @classmethod
     def stability_limits(cls, scene, options):
-        return Limits(engine=cls.name, wall_thickness=0.0, wall_reach=float(scene.radius.min()),
-                      wall_label="wall plane", resolves_contacts=True, integrator="semi-implicit-euler",
-                      contact_step=lambda w, z, dt: step_matrix(w, z, dt, "semi-implicit-euler"))
+        return Limits(
+            engine=cls.name,
+            wall_thickness=0.0,
+            wall_reach=float(scene.radius.min()),
+            wall_label="wall plane",
+            resolves_contacts=True,
+            integrator="semi-implicit-euler",
+            contact_step=lambda w, z, dt: step_matrix(w, z, dt, "semi-implicit-euler"),
+        )
 
     def __init__(self, scene, dt):
         self.scene, self.dt = scene, dt
@@ -93,8 +99,9 @@ def test_unknown_engine_and_option_are_refused(toy):
 
 def test_third_engine_runs_through_the_cli(toy, tmp_path):
     out = tmp_path / "run"
-    res = CliRunner().invoke(main, ["run", "--engine", NAME, "--fluid", "liquid", "--velocity", "30",
-                                    "--t-end", "0.2", "--out", str(out)])
+    res = CliRunner().invoke(
+        main, ["run", "--engine", NAME, "--fluid", "liquid", "--velocity", "30", "--t-end", "0.2", "--out", str(out)]
+    )
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["engine"] == NAME and summary["status"] == "ok"
@@ -185,7 +192,8 @@ def test_engines_declare_their_limits_so_stability_names_none():
 def test_an_installed_package_registers_its_engine_through_the_entry_point_group(tmp_path, monkeypatch):
     # A distribution on sys.path that declares [pymunkbed.engines] in its entry points.
     (tmp_path / "ep_engine_pkg.py").write_text(
-        "from pymunkbed.engines.base import Engine\n\nclass EntryPointEngine(Engine):\n    section = 'ep_engine'\n")
+        "from pymunkbed.engines.base import Engine\n\nclass EntryPointEngine(Engine):\n    section = 'ep_engine'\n"
+    )
     info = tmp_path / "ep_engine_pkg-0.1.dist-info"
     info.mkdir()
     (info / "METADATA").write_text("Metadata-Version: 2.1\nName: ep-engine-pkg\nVersion: 0.1\n")

@@ -34,8 +34,15 @@ class At:
 
 def dry(n=4, r=0.01):
     pos = np.array([[0.1, 0.01], [0.2, 0.01], [0.3, 0.05], [0.4, 0.5]])[:n]
-    return Scene(width=1.0, height=1.0, thickness=0.02, radius=np.full(n, r), mass=np.arange(1.0, n + 1),
-                 positions=pos, velocities=np.zeros((n, 2)))
+    return Scene(
+        width=1.0,
+        height=1.0,
+        thickness=0.02,
+        radius=np.full(n, r),
+        mass=np.arange(1.0, n + 1),
+        positions=pos,
+        velocities=np.zeros((n, 2)),
+    )
 
 
 def test_each_observable_is_its_definition_at_a_known_state():

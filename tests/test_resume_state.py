@@ -123,8 +123,9 @@ def _interrupted_and_resumed(tmp_path, sc, **kw):
 
 def test_friction_run_resumed_after_ctrl_c_is_the_uninterrupted_one(tmp_path):
     sc = load_scenario(overrides=FRICTION)
-    whole, again = _interrupted_and_resumed(tmp_path, sc, fluid="liquid", velocity=54.0, engine="spring-dashpot",
-                                            t_end=1.0)
+    whole, again = _interrupted_and_resumed(
+        tmp_path, sc, fluid="liquid", velocity=54.0, engine="spring-dashpot", t_end=1.0
+    )
     assert whole.summary["max_spin"] > 1e-3
     assert numbers(again.summary) == numbers(whole.summary)
     np.testing.assert_array_equal(again.positions, whole.positions)

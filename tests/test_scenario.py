@@ -28,8 +28,15 @@ def test_top_level_paper_toml_is_the_embedded_default(scenario_dir):
 
 
 def test_set_overrides_and_bare_words():
-    sc = load_scenario(overrides=["particles.count=1", "particles.packing=random", "fluids.oil.density=900",
-                                  "fluids.oil.viscosity=0.1", "flow.velocities=[1, 2.5]"])
+    sc = load_scenario(
+        overrides=[
+            "particles.count=1",
+            "particles.packing=random",
+            "fluids.oil.density=900",
+            "fluids.oil.viscosity=0.1",
+            "flow.velocities=[1, 2.5]",
+        ]
+    )
     assert sc.particles.count == 1 and sc.particles.packing == "random"
     assert sc.fluids["oil"].viscosity == 0.1 and sc.velocities == (1.0, 2.5)
     assert parse_value("random") == "random" and parse_value("1e-3") == 1e-3
@@ -55,7 +62,11 @@ BAD = [
     ("non-positive dt", ("dt = 1e-3 ", "dt = -1e-3 "), "[run] dt: must be positive"),
     ("dt >= t_end", ("t_end = 100.0", "t_end = 0.0005"), "[run] dt: must be less than t_end"),
     ("too many particles", ("count = 90", "count = 5000"), "[particles] count: 5000 particles do not fit"),
-    ("both damping and restitution", ("restitution = 0.9", "restitution = 0.9\ndamping = 0.1"), "exactly one of damping or restitution"),
+    (
+        "both damping and restitution",
+        ("restitution = 0.9", "restitution = 0.9\ndamping = 0.1"),
+        "exactly one of damping or restitution",
+    ),
     ("bad default fluid", ('fluid = "liquid"', 'fluid = "honey"'), "[flow] fluid: 'honey'"),
 ]
 
@@ -82,12 +93,15 @@ def test_not_toml(tmp_path):
     assert res.exit_code == 2 and "x.toml: not valid TOML" in res.output
 
 
-@pytest.mark.parametrize("expr,message", [
-    ("particles.count", "expected section.key=value"),
-    ("particles.colour=1", "unknown key particles.colour"),
-    ("particles.count=[1,", "cannot read value"),
-    ("particles.count=0", "[particles] count: must be positive"),
-])
+@pytest.mark.parametrize(
+    "expr,message",
+    [
+        ("particles.count", "expected section.key=value"),
+        ("particles.colour=1", "unknown key particles.colour"),
+        ("particles.count=[1,", "cannot read value"),
+        ("particles.count=0", "[particles] count: must be positive"),
+    ],
+)
 def test_bad_set_expression(tmp_path, expr, message):
     res = CliRunner().invoke(main, ["run", "--set", expr, "--out", str(tmp_path)])
     assert res.exit_code == 2 and message in res.output and len(res.output.strip().splitlines()) == 1
@@ -105,20 +119,23 @@ def test_explicit_positions_checked(tmp_path):
         load_scenario("drop", ["particles.positions=[[0.075, 0.9]]"])
 
 
-@pytest.mark.parametrize("args,message", [
-    (["run", "--velocity", "nan"], "--velocity"),
-    (["run", "--t-end", "inf"], "--t-end"),
-    (["run", "--t-end", "-1"], "--t-end"),
-    (["run", "--seed", "-1"], "--seed"),
-    (["check", "--dt", "-1"], "--dt"),
-    (["sweep", "--workers", "0"], "--workers"),
-    (["bench", "--seconds", "nan"], "--seconds"),
-    (["bench", "--n", "100000000000"], "--n"),
-    (["tradeoff", "--tolerance", "nan"], "--tolerance"),
-    (["animate", "--t-end", "inf"], "--t-end"),
-    (["run", "/"], "/: is a folder, not a scenario file"),
-    (["run", "--t-end", "0.05", "--out", "/proc/pymunkbed-cannot-write"], "cannot write"),
-])
+@pytest.mark.parametrize(
+    "args,message",
+    [
+        (["run", "--velocity", "nan"], "--velocity"),
+        (["run", "--t-end", "inf"], "--t-end"),
+        (["run", "--t-end", "-1"], "--t-end"),
+        (["run", "--seed", "-1"], "--seed"),
+        (["check", "--dt", "-1"], "--dt"),
+        (["sweep", "--workers", "0"], "--workers"),
+        (["bench", "--seconds", "nan"], "--seconds"),
+        (["bench", "--n", "100000000000"], "--n"),
+        (["tradeoff", "--tolerance", "nan"], "--tolerance"),
+        (["animate", "--t-end", "inf"], "--t-end"),
+        (["run", "/"], "/: is a folder, not a scenario file"),
+        (["run", "--t-end", "0.05", "--out", "/proc/pymunkbed-cannot-write"], "cannot write"),
+    ],
+)
 def test_bad_options_one_line_exit_2(args, message):
     res = CliRunner().invoke(main, args)
     assert res.exit_code == 2, res.output
@@ -142,4 +159,5 @@ def test_tiny_particles_do_not_hang_the_lattice():
     with pytest.warns(ScenarioWarning, match=r"\[particles\] diameter: 1e-09 m is outside its physical range"):
         sc = load_scenario(overrides=["particles.diameter=1e-9"])
     from pymunkbed import build_scene
+
     assert build_scene(sc).positions.shape == (90, 2)

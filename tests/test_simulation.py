@@ -76,8 +76,9 @@ class Log(Reporter):
 def scene(n=3):
     pos = np.column_stack((np.linspace(0.1, 0.3, n), np.full(n, 0.5)))
     vel = np.tile([0.0, 0.01], (n, 1))
-    return Scene(width=1.0, height=1.0, thickness=0.01, radius=np.full(n, 0.01), mass=np.ones(n),
-                 positions=pos, velocities=vel)
+    return Scene(
+        width=1.0, height=1.0, thickness=0.01, radius=np.full(n, 0.01), mass=np.ones(n), positions=pos, velocities=vel
+    )
 
 
 def test_an_engine_without_its_stepping_methods_cannot_be_built():

@@ -36,7 +36,9 @@ def test_species_tables_build_the_bed():
     assert list(np.bincount(scene.species)) == [80, 20]
     assert set(2 * scene.radius[scene.species == 0]) == {0.01} and set(2 * scene.radius[scene.species == 1]) == {0.02}
     assert np.allclose(scene.mass, 2000.0 * math.pi * (2 * scene.radius) ** 3 / 6)
-    assert np.allclose(scene.density, 2000.0) and np.allclose(scene.moment_of_inertia, 0.4 * scene.mass * scene.radius**2)
+    assert np.allclose(scene.density, 2000.0) and np.allclose(
+        scene.moment_of_inertia, 0.4 * scene.mass * scene.radius**2
+    )
     v_t = scene.species_terminal_velocities()
     assert v_t["large"] / v_t["small"] == pytest.approx(4.0)  # ∝ d²
 
@@ -67,8 +69,12 @@ def test_uniform_and_discrete_sizes():
     d = draw({"sizes": [1e-3, 2e-3, 3e-3], "fractions": [0.5, 0.3, 0.2]}, 101, np.random.default_rng(0), 1, 1)
     counts = {s: int((d == s).sum()) for s in (1e-3, 2e-3, 3e-3)}
     assert counts == {1e-3: 51, 2e-3: 30, 3e-3: 20}  # N f by largest remainder: exact, whatever the seed
-    sc = load_scenario(overrides=['particles.diameter={distribution="lognormal", median=0.01, sigma=0.2}',
-                                  'particles.packing="random"'])
+    sc = load_scenario(
+        overrides=[
+            'particles.diameter={distribution="lognormal", median=0.01, sigma=0.2}',
+            'particles.packing="random"',
+        ]
+    )
     scene = build_scene(sc)
     assert len(set(scene.radius)) > 80 and scene.species is None  # one species of many sizes
     assert np.array_equal(scene.radius, build_scene(sc, seed=5).radius)  # --seed moves the particles, not their sizes
@@ -86,9 +92,13 @@ def test_random_packing_of_mixed_sizes_does_not_overlap():
 
 
 def test_lattice_fills_species_of_one_size_in_order():
-    sc = MIXTURE.with_species([{"name": "heavy", "count": 14, "diameter": 0.01, "density": 3000.0},
-                               {"name": "light", "count": 14, "diameter": 0.01, "density": 2000.0}],
-                              'particles.packing="lattice"')
+    sc = MIXTURE.with_species(
+        [
+            {"name": "heavy", "count": 14, "diameter": 0.01, "density": 3000.0},
+            {"name": "light", "count": 14, "diameter": 0.01, "density": 2000.0},
+        ],
+        'particles.packing="lattice"',
+    )
     scene = build_scene(sc)
     assert scene.positions[scene.species == 0, 1].max() < scene.positions[scene.species == 1, 1].min()
 
@@ -146,22 +156,42 @@ def test_one_species_run_adds_no_species_output():
 # --- bad input: one line, exit 2, naming the key --------------------------------
 
 BAD = [
-    ("species count does not fit", ["--set", "species.large.count=500"],
-     "[species.large] count: 500 particles do not fit in the box"),
-    ("negative sigma", ["--set", 'species.large.diameter={distribution="lognormal", median=0.02, sigma=-0.1}'],
-     "[species.large] diameter.sigma: must be positive"),
-    ("negative fraction", ["--set", "species.large.diameter={sizes=[0.01, 0.02], fractions=[1.1, -0.1]}"],
-     "[species.large] diameter.fractions: must not be negative"),
-    ("fractions do not sum to 1", ["--set", "species.large.diameter={sizes=[0.01, 0.02], fractions=[0.5, 0.4]}"],
-     "[species.large] diameter.fractions: must sum to 1"),
-    ("unknown distribution", ["--set", 'species.large.diameter={distribution="gamma", median=0.02}'],
-     "[species.large] diameter.distribution: must be one of"),
+    (
+        "species count does not fit",
+        ["--set", "species.large.count=500"],
+        "[species.large] count: 500 particles do not fit in the box",
+    ),
+    (
+        "negative sigma",
+        ["--set", 'species.large.diameter={distribution="lognormal", median=0.02, sigma=-0.1}'],
+        "[species.large] diameter.sigma: must be positive",
+    ),
+    (
+        "negative fraction",
+        ["--set", "species.large.diameter={sizes=[0.01, 0.02], fractions=[1.1, -0.1]}"],
+        "[species.large] diameter.fractions: must not be negative",
+    ),
+    (
+        "fractions do not sum to 1",
+        ["--set", "species.large.diameter={sizes=[0.01, 0.02], fractions=[0.5, 0.4]}"],
+        "[species.large] diameter.fractions: must sum to 1",
+    ),
+    (
+        "unknown distribution",
+        ["--set", 'species.large.diameter={distribution="gamma", median=0.02}'],
+        "[species.large] diameter.distribution: must be one of",
+    ),
     ("negative friction", ["--set", "contact.friction=-0.1"], "[contact] friction: must not be negative"),
-    ("mixed sizes on a lattice", ["--set", "particles.packing=lattice"],
-     '[particles] packing: "lattice" needs particles of one size'),
-    ("lognormal shorthand on a lattice", ["paper", "--set",
-                                          'particles.diameter={distribution="lognormal", median=0.01, sigma=0.2}'],
-     '[particles] packing: "lattice" needs particles of one size'),
+    (
+        "mixed sizes on a lattice",
+        ["--set", "particles.packing=lattice"],
+        '[particles] packing: "lattice" needs particles of one size',
+    ),
+    (
+        "lognormal shorthand on a lattice",
+        ["paper", "--set", 'particles.diameter={distribution="lognormal", median=0.01, sigma=0.2}'],
+        '[particles] packing: "lattice" needs particles of one size',
+    ),
     ("count in both places", ["--set", "particles.count=5"], "[particles] count: give it in each [[species]] table"),
 ]
 

@@ -16,8 +16,9 @@ CORE = {"pymunk", "spring-dashpot"}
 
 def passed(records):
     bad = [r for r in records if r["passed"] is False]
-    assert not bad, "\n".join(f"{r['case']} {r['engine']}: {r['measured']} vs {r['expected']} ({r['note']})"
-                              for r in bad)
+    assert not bad, "\n".join(
+        f"{r['case']} {r['engine']}: {r['measured']} vs {r['expected']} ({r['note']})" for r in bad
+    )
     return {(r["case"], r["engine"]): r for r in records}
 
 
@@ -42,8 +43,9 @@ def test_sliding_sphere_rolls_at_five_sevenths_and_never_spins_without_friction(
     v0, mu, g = cases.ROLLING_V0, cases.ROLLING_FRICTION, load_scenario().gravity
     for engine in ("pymunk", "spring-dashpot"):
         assert got[("rolling: v = 5/7 v0", engine)]["measured"] == pytest.approx(5 / 7 * v0, rel=0.01)
-        assert got[("rolling: starts at 2v0/(7μg)", engine)]["measured"] == pytest.approx(2 * v0 / (7 * mu * g),
-                                                                                        rel=0.02)
+        assert got[("rolling: starts at 2v0/(7μg)", engine)]["measured"] == pytest.approx(
+            2 * v0 / (7 * mu * g), rel=0.02
+        )
         assert got[("rolling: μ = 0 never spins", engine)]["measured"] < 1e-9
 
 
@@ -66,8 +68,9 @@ def test_two_sizes_the_smaller_lifts_first_at_its_own_v_t(tmp_path, monkeypatch)
     monkeypatch.setenv("PYMUNKBED_CACHE", str(tmp_path))
     got = passed(cases.case_two_sizes(quick=True))
     # Not vacuous: each core engine ran just below and just above the small species' v_t.
-    runs = {engine for (case, engine) in got if case.startswith("two sizes: 0.99 ")} \
-        & {engine for (case, engine) in got if case.startswith("two sizes: 1.01 ")}
+    runs = {engine for (case, engine) in got if case.startswith("two sizes: 0.99 ")} & {
+        engine for (case, engine) in got if case.startswith("two sizes: 1.01 ")
+    }
     assert CORE <= runs, sorted(got)
 
 

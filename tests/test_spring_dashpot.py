@@ -22,9 +22,13 @@ TWO_CORES = pytest.mark.skipif(numba.config.NUMBA_NUM_THREADS < 2, reason="one c
 # Each integrator under Stokes drag, and a bed law: the runs the thread-count tests compare.
 #: The other integrators' and the bed law's parallel kernels each take about 30 s to
 #: compile on a fresh clone, a third of the suite's budget: they run under -m slow.
-THREAD_CASES = [("semi-implicit-euler", "stokes"),
-                *(pytest.param(*case, marks=pytest.mark.slow) for case in
-                  (("velocity-verlet", "stokes"), ("euler", "stokes"), ("semi-implicit-euler", "gidaspow")))]
+THREAD_CASES = [
+    ("semi-implicit-euler", "stokes"),
+    *(
+        pytest.param(*case, marks=pytest.mark.slow)
+        for case in (("velocity-verlet", "stokes"), ("euler", "stokes"), ("semi-implicit-euler", "gidaspow"))
+    ),
+]
 
 
 def dt_for(scene, integrator):
@@ -286,8 +290,9 @@ def test_the_link_in_shares_builds_the_one_cores_lists(parallel):
         some = rng.random(n) < 1 / 3
         moved[some] = np.column_stack([rng.uniform(0, width, some.sum()), rng.uniform(0, height, some.sum())])
         f, ref_f = np.zeros((n, 2)), np.zeros((n, 2))
-        in_shares(moved, vel, radius, 1e3, 1.0, width, height, cell, nx, ny, work[0], work[1], work[2], number, f,
-                  shares)
+        in_shares(
+            moved, vel, radius, 1e3, 1.0, width, height, cell, nx, ny, work[0], work[1], work[2], number, f, shares
+        )
         rows = serial(moved, vel, radius, 1e3, 1.0, width, height, cell, nx, ny, *ref_work[:3], number, ref_f)
         assert (bounds[2, :shares_count].sum() > 0) == (shares_count > 1)  # rows crossed into others' columns
         assert work[0][-1] == rows
@@ -333,8 +338,14 @@ def _pressed_lattice():
 
 
 def _same_run(a, b):
-    return all(np.array_equal(x, y) for x, y in ((a.positions(), b.positions()), (a.velocities(), b.velocities()),
-                                                  (a.contact_forces(), b.contact_forces())))
+    return all(
+        np.array_equal(x, y)
+        for x, y in (
+            (a.positions(), b.positions()),
+            (a.velocities(), b.velocities()),
+            (a.contact_forces(), b.contact_forces()),
+        )
+    )
 
 
 @TWO_CORES

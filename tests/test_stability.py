@@ -60,8 +60,10 @@ def test_max_speed_bounds():
 # --- the discrete contact's restitution ---------------------------------------
 
 
-@pytest.mark.parametrize("k, dt, measured", [(100, 1e-3, 1.46), (1000, 1e-3, 3.52), (1000, 1e-4, 1.05),
-                                             (10000, 1e-4, 1.46), (1000, 1e-5, 0.91)])
+@pytest.mark.parametrize(
+    "k, dt, measured",
+    [(100, 1e-3, 1.46), (1000, 1e-3, 3.52), (1000, 1e-4, 1.05), (10000, 1e-4, 1.46), (1000, 1e-5, 0.91)],
+)
 def test_explicit_euler_restitution_matches_measured_table(k, dt, measured):
     # PHYSICS.md's single floor bounce (m* = m, e set to 0.9).
     e = discrete_restitution(step_matrix(math.sqrt(k / M), E09_ZETA, dt, "euler"))
@@ -123,8 +125,11 @@ def test_explicit_drag_binds_only_for_euler():
     assert scene.relaxation_time() == pytest.approx(1.109e-3, rel=1e-3)
     dt = 3e-3  # > 2 τ_p
     assert by_name(check(scene, "spring-dashpot", dt, {"integrator": "euler"}))["drag"].refuses
-    for engine, opts in (("pymunk", None), ("spring-dashpot", {"integrator": "semi-implicit-euler"}),
-                         ("spring-dashpot", {"integrator": "velocity-verlet"})):
+    for engine, opts in (
+        ("pymunk", None),
+        ("spring-dashpot", {"integrator": "semi-implicit-euler"}),
+        ("spring-dashpot", {"integrator": "velocity-verlet"}),
+    ):
         f = by_name(check(scene, engine, dt, opts))["drag"]
         assert not f.binding and f.ok
 
@@ -166,8 +171,14 @@ def test_check_cli_paper_scene_safe():
     res = CliRunner().invoke(main, ["check"])
     assert res.exit_code == 0, res.output
     out = res.output
-    for text in ("contact duration", "drag relaxation time", "tau_p = m/6 pi mu R = 11.09 s",
-                 "displacement per step", "binding limit: displacement per step", "largest safe dt"):
+    for text in (
+        "contact duration",
+        "drag relaxation time",
+        "tau_p = m/6 pi mu R = 11.09 s",
+        "displacement per step",
+        "binding limit: displacement per step",
+        "largest safe dt",
+    ):
         assert text in out
     assert out.strip().endswith("safe")
 
@@ -194,15 +205,17 @@ def test_run_cli_refusal_exit_2_and_unsafe(tmp_path):
     assert res.output.count("\n") == 1 and res.output.startswith("Error:") and "[run] dt" in res.output
     assert not (tmp_path / "a" / "summary.json").exists()
     out = tmp_path / "b"
-    res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "0.01", "--substeps", "auto",
-                                    "--out", str(out)])
+    res = CliRunner().invoke(
+        main, ["run", "--velocity", "1e5", "--t-end", "0.01", "--substeps", "auto", "--out", str(out)]
+    )
     assert res.exit_code == 0, res.output
     summary = json.loads((out / "summary.json").read_text())
     assert summary["substeps"] == 17 and summary["stability"]["ok"]
     names = {f["name"] for f in summary["stability"]["findings"]}
     assert {"steps_per_contact", "drag", "displacement_radius", "displacement_wall"} <= names
-    res = CliRunner().invoke(main, ["run", "--velocity", "1e5", "--t-end", "0.005", "--unsafe",
-                                    "--out", str(tmp_path / "c")])
+    res = CliRunner().invoke(
+        main, ["run", "--velocity", "1e5", "--t-end", "0.005", "--unsafe", "--out", str(tmp_path / "c")]
+    )
     assert "Warning: unsafe run" in res.output
     # Unsafe but not lost: Stokes τ_p = ρ_p d²/(18 μ) = 11 s, so in 5 ms the bed gains about
     # U t/τ_p = 45 m/s and rises about U t²/(2 τ_p) ≈ 0.1 m: its top (0.06 m) stays under the

@@ -50,8 +50,7 @@ def paper(fluid="liquid", u=0.0, *overrides, **changes):
 
 def small_liquid(u=0.0):
     """The paper's bed at d = 0.1 mm in water: τ_p = 1.1 ms and v_t = 5.4 mm/s."""
-    return paper("liquid", u, "particles.diameter=1e-4", "particles.count=10", "box.width=1.5e-3",
-                 "box.height=4e-3")
+    return paper("liquid", u, "particles.diameter=1e-4", "particles.count=10", "box.width=1.5e-3", "box.height=4e-3")
 
 
 def pair(speed=1.0, **changes):
@@ -102,8 +101,12 @@ def test_dt_limits_are_the_analytic_ones_in_their_units(make, engine, options, d
     t_c = contact.contact_duration(scene.stiffness, scene.damping, m / 2)
     v = max_speed(scene)
     spc = f["steps_per_contact"]
-    assert (spc.value, spc.limit, spc.unit, spc.binding) == (pytest.approx(t_c / dt), MIN_STEPS_PER_CONTACT,
-                                                            "steps", lim.resolves_contacts)
+    assert (spc.value, spc.limit, spc.unit, spc.binding) == (
+        pytest.approx(t_c / dt),
+        MIN_STEPS_PER_CONTACT,
+        "steps",
+        lim.resolves_contacts,
+    )
     assert spc.ok == (t_c / dt >= MIN_STEPS_PER_CONTACT)
     assert spc.safe_dt == (pytest.approx(t_c / MIN_STEPS_PER_CONTACT) if lim.resolves_contacts else None)
     for name, reach in (("displacement_radius", r), ("displacement_wall", lim.wall_reach)):
@@ -114,8 +117,14 @@ def test_dt_limits_are_the_analytic_ones_in_their_units(make, engine, options, d
     drag = f["drag"]
     tau = scene.relaxation_time()
     if tau is None:
-        assert (drag.value, drag.limit, drag.unit, drag.binding, drag.ok, drag.safe_dt) == (0.0, None, "", False,
-                                                                                            True, None)
+        assert (drag.value, drag.limit, drag.unit, drag.binding, drag.ok, drag.safe_dt) == (
+            0.0,
+            None,
+            "",
+            False,
+            True,
+            None,
+        )
     else:
         explicit = lim.explicit_drag
         assert (drag.value, drag.unit, drag.binding) == (pytest.approx(dt / tau), "", explicit)
@@ -223,8 +232,13 @@ def test_the_discrete_restitution_tends_to_each_contact_kinds_own_e(integrator):
     f = by_name(check(scene, "spring-dashpot", 1e-8, {"integrator": integrator}))
     for kind in ("pair", "wall"):
         x = f[f"restitution_{kind}"]
-        assert (x.value, x.limit, x.unit, x.binding, x.ok) == (ts[f"restitution_{kind}_discrete"],
-                                                              ts[f"restitution_{kind}"], "", True, True)
+        assert (x.value, x.limit, x.unit, x.binding, x.ok) == (
+            ts[f"restitution_{kind}_discrete"],
+            ts[f"restitution_{kind}"],
+            "",
+            True,
+            True,
+        )
         assert integrator in x.note and f"{x.value:.4g}" in x.note
         assert "gains energy" not in x.note and "unstable" not in x.note
 
@@ -327,7 +341,13 @@ def test_the_smallest_safe_stiffness_is_where_the_overlap_reaches_half_a_radius(
     load, v, m = column_load(scene), max_speed(scene), float(scene.mass.min())
     for x, value in ((static, load / 5.0), (impact, v * math.sqrt(m / 5.0))):
         assert (x.value, x.limit, x.unit, x.binding, x.parameter, x.setting) == (
-            pytest.approx(value), MAX_OVERLAP_FRACTION * r, "m", True, "stiffness", 5.0)
+            pytest.approx(value),
+            MAX_OVERLAP_FRACTION * r,
+            "m",
+            True,
+            "stiffness",
+            5.0,
+        )
         assert x.refuses and x.safe_dt is None
         assert f"{x.value / r:.3g} R" in x.note
         assert "None" not in x.line()
@@ -403,17 +423,31 @@ def test_a_finding_as_a_dict_is_valid_json():
     json.dumps(d, allow_nan=False)
 
 
-@pytest.mark.parametrize("x, text", [(1.0, "1 m"), (1.5, "1.5 m"), (0.01, "1 cm"), (0.05, "5 cm"),
-                                     (0.001, "1 mm"), (0.0010495, "1 mm"), (0.009945, "9.9 mm"),
-                                     (2.5e-4, "250 um"), (1.234999e-4, "123 um"), (-0.002, "-2 mm")])
+@pytest.mark.parametrize(
+    "x, text",
+    [
+        (1.0, "1 m"),
+        (1.5, "1.5 m"),
+        (0.01, "1 cm"),
+        (0.05, "5 cm"),
+        (0.001, "1 mm"),
+        (0.0010495, "1 mm"),
+        (0.009945, "9.9 mm"),
+        (2.5e-4, "250 um"),
+        (1.234999e-4, "123 um"),
+        (-0.002, "-2 mm"),
+    ],
+)
 def test_lengths_are_printed_in_the_unit_that_reads_best(x, text):
     assert _length(x) == text
 
 
 def test_a_refusal_names_the_limit_with_the_smallest_safe_dt():
-    fs = [_f("displacement_radius", value=0.02, limit=0.005, safe_dt=3e-4),
-          _f("steps_per_contact", value=4.0, limit=10.0, safe_dt=1e-4),
-          _f("drag", ok=True, safe_dt=1e-6)]
+    fs = [
+        _f("displacement_radius", value=0.02, limit=0.005, safe_dt=3e-4),
+        _f("steps_per_contact", value=4.0, limit=10.0, safe_dt=1e-4),
+        _f("drag", ok=True, safe_dt=1e-6),
+    ]
     msg = refusal(fs, "src", "--dt", 4e-4)
     assert msg == refusal(fs, "src", "--dt", 4e-4, substeps=1)  # one step by default
     assert "substeps (" not in msg
@@ -421,29 +455,37 @@ def test_a_refusal_names_the_limit_with_the_smallest_safe_dt():
     assert f"t_c {1e-4 * MIN_STEPS_PER_CONTACT:.3g} s" in msg
     assert "largest safe dt 1e-06 s" in msg  # every binding limit counts, not only the refusing ones
     # A refusing finding without a dt limit ranks after every one with a limit.
-    nolimit = [_f("displacement_radius", value=0.02, limit=0.005, safe_dt=None),
-               _f("drag", value=2.5, safe_dt=1e-4)]
+    nolimit = [_f("displacement_radius", value=0.02, limit=0.005, safe_dt=None), _f("drag", value=2.5, safe_dt=1e-4)]
     assert "relaxation time" in refusal(nolimit, "src", "--dt", 4e-4)
     four = refusal(fs, "src", "--dt", 4e-4, substeps=4)
     assert "with 4 substeps (0.0001 s)" in four
     assert refusal([_f("a", ok=True)], "src", "--dt", 1e-3) is None
 
 
-@pytest.mark.parametrize("finding, words", [
-    (_f("displacement_radius", value=0.02, limit=0.005), ["2 cm", "radius 5 mm"]),
-    (_f("displacement_wall", value=0.02, limit=0.0025), ["2 cm", "wall (2.5 mm)"]),
-    (_f("steps_per_contact", value=4.0, limit=10.0, safe_dt=1e-4), ["4 steps per contact", "t_c 0.001 s"]),
-    (_f("drag", value=2.5, limit=1.0), ["2.5 drag relaxation times"]),
-    (_f("restitution_pair", value=1.7, limit=0.9), ["pair contact", "effective e 1.7", "e is 0.9"]),
-    (_f("restitution_wall", value=math.inf, limit=0.93), ["wall contact", "grows without bound", "e is 0.93"]),
-])
+@pytest.mark.parametrize(
+    "finding, words",
+    [
+        (_f("displacement_radius", value=0.02, limit=0.005), ["2 cm", "radius 5 mm"]),
+        (_f("displacement_wall", value=0.02, limit=0.0025), ["2 cm", "wall (2.5 mm)"]),
+        (_f("steps_per_contact", value=4.0, limit=10.0, safe_dt=1e-4), ["4 steps per contact", "t_c 0.001 s"]),
+        (_f("drag", value=2.5, limit=1.0), ["2.5 drag relaxation times"]),
+        (_f("restitution_pair", value=1.7, limit=0.9), ["pair contact", "effective e 1.7", "e is 0.9"]),
+        (_f("restitution_wall", value=math.inf, limit=0.93), ["wall contact", "grows without bound", "e is 0.93"]),
+    ],
+)
 def test_a_refusal_says_what_the_step_does_wrong(finding, words):
     msg = refusal([finding], "src", "--dt", 1e-3)
     for w in words:
         assert w in msg
     assert "None" not in msg
-    others = {"displacement_radius": "its radius", "displacement_wall": "the wall", "steps_per_contact": "per contact",
-              "drag": "relaxation", "restitution_pair": "gain energy", "restitution_wall": "gain energy"}
+    others = {
+        "displacement_radius": "its radius",
+        "displacement_wall": "the wall",
+        "steps_per_contact": "per contact",
+        "drag": "relaxation",
+        "restitution_pair": "gain energy",
+        "restitution_wall": "gain energy",
+    }
     for name, w in others.items():
         if w != others[finding.name]:
             assert w not in msg

@@ -99,13 +99,19 @@ def test_largest_reaches_two_to_the_sixty_up_and_two_to_the_minus_two_hundred_do
 
 
 def _f(name, binding=True, ok=True, safe_dt=None, parameter="dt", safe_stiffness=None):
-    return st.Finding(name, name, 1.0, 1.0, "", binding, ok, safe_dt, "", parameter=parameter,
-                      safe_stiffness=safe_stiffness)
+    return st.Finding(
+        name, name, 1.0, 1.0, "", binding, ok, safe_dt, "", parameter=parameter, safe_stiffness=safe_stiffness
+    )
 
 
 def test_the_binding_dt_limit_is_the_smallest_binding_safe_dt():
-    fs = [_f("a", safe_dt=3e-4), _f("b", safe_dt=1e-4), _f("c", binding=False, safe_dt=1e-6),
-          _f("d", safe_dt=None), _f("k", ok=True, parameter="stiffness")]
+    fs = [
+        _f("a", safe_dt=3e-4),
+        _f("b", safe_dt=1e-4),
+        _f("c", binding=False, safe_dt=1e-6),
+        _f("d", safe_dt=None),
+        _f("k", ok=True, parameter="stiffness"),
+    ]
     assert st.binding(fs).name == "b"
     assert st.largest_safe_dt(fs) == 1e-4
     assert st.binding([_f("c", binding=False, safe_dt=1e-6), _f("d", safe_dt=None)]) is None
@@ -116,16 +122,25 @@ def test_the_binding_dt_limit_is_the_smallest_binding_safe_dt():
 
 
 def test_a_too_soft_contact_binds_before_any_dt_limit_the_stiffest_demand_first():
-    fs = [_f("a", ok=False, safe_dt=1e-9),
-          _f("soft1", ok=False, parameter="stiffness", safe_stiffness=200.0),
-          _f("soft2", ok=False, parameter="stiffness", safe_stiffness=900.0),
-          _f("fine", ok=True, parameter="stiffness", safe_stiffness=5000.0)]
+    fs = [
+        _f("a", ok=False, safe_dt=1e-9),
+        _f("soft1", ok=False, parameter="stiffness", safe_stiffness=200.0),
+        _f("soft2", ok=False, parameter="stiffness", safe_stiffness=900.0),
+        _f("fine", ok=True, parameter="stiffness", safe_stiffness=5000.0),
+    ]
     assert st.binding(fs).name == "soft2"
     # A refusing stiffness finding with no number still binds.
     assert st.binding([_f("a", safe_dt=1e-9), _f("soft", ok=False, parameter="stiffness")]).name == "soft"
     # A known demand, however small, binds before one with no number.
-    assert st.binding([_f("soft", ok=False, parameter="stiffness"),
-                       _f("tiny", ok=False, parameter="stiffness", safe_stiffness=0.5)]).name == "tiny"
+    assert (
+        st.binding(
+            [
+                _f("soft", ok=False, parameter="stiffness"),
+                _f("tiny", ok=False, parameter="stiffness", safe_stiffness=0.5),
+            ]
+        ).name
+        == "tiny"
+    )
 
 
 # --- substeps -----------------------------------------------------------------------
@@ -163,8 +178,15 @@ def test_substeps_follow_the_engines_options():
 def test_no_number_of_substeps_helps_a_contact_unstable_at_every_step():
     scene = build_scene(load_scenario(), "none", 0.0)
     base = st.limits_of(scene, "spring-dashpot")
-    growing = st.Limits(base.engine, base.wall_thickness, base.wall_reach, base.wall_label, True,
-                        contact_step=lambda w, z, dt: np.diag((1.5, 0.5)), integrator="growing")
+    growing = st.Limits(
+        base.engine,
+        base.wall_thickness,
+        base.wall_reach,
+        base.wall_label,
+        True,
+        contact_step=lambda w, z, dt: np.diag((1.5, 0.5)),
+        integrator="growing",
+    )
     fs = st.check(scene, growing, 1e-4)
     assert st.largest_safe_dt(fs) == 0.0
     assert st.auto_substeps(scene, growing, 1e-4) is None

@@ -45,8 +45,17 @@ def test_a_bed_at_rest_or_at_the_roof_stops_steady_with_the_full_runs_heights(en
 
 def test_a_bed_that_heats_itself_runs_to_t_end_and_says_it_was_not_steady():
     # Explicit Euler at dt = 4e-5 s gains energy at every contact: the bed never settles.
-    res = run(load_scenario(), "liquid", 0.0, t_end=2.0, engine="spring-dashpot", integrator="euler", dt=4e-5,
-              until="steady", **QUIET)
+    res = run(
+        load_scenario(),
+        "liquid",
+        0.0,
+        t_end=2.0,
+        engine="spring-dashpot",
+        integrator="euler",
+        dt=4e-5,
+        until="steady",
+        **QUIET,
+    )
     s = res.summary
     assert s["status"] == "ok" and s["stopped"] == "t_end" and s["steady"] is False
     assert res.timeseries["kinetic_energy"][-1] > 0.0
@@ -81,8 +90,7 @@ def test_sweep_until_steady_gives_the_full_sweeps_verdicts(tmp_path):
 
 def test_cli_until_and_the_scenario_key(tmp_path):
     out = tmp_path / "run"
-    res = CliRunner().invoke(main, ["run", "--velocity", "30", "--t-end", "5", "--until", "steady",
-                                    "--out", str(out)])
+    res = CliRunner().invoke(main, ["run", "--velocity", "30", "--t-end", "5", "--until", "steady", "--out", str(out)])
     assert res.exit_code == 0, res.output
     assert "steady from t =" in res.output
     assert json.loads((out / "summary.json").read_text())["stopped"] == "steady"

@@ -69,7 +69,9 @@ def test_csv_has_one_row_per_velocity(liquid):
     out, _ = liquid
     rows = list(csv.DictReader((out / "liquid" / "sweep.csv").open()))
     assert [float(r["fluid_velocity"]) for r in rows] == [10.0 * i for i in range(11)]
-    assert {"fluid_velocity", "mean_height", "max_height", "pressure_drop", "fluidized", "wall_time_s"} <= rows[0].keys()
+    assert {"fluid_velocity", "mean_height", "max_height", "pressure_drop", "fluidized", "wall_time_s"} <= rows[
+        0
+    ].keys()
     assert [r["fluidized"] for r in rows] == ["0"] * 6 + ["1"] * 5
     # ΔP = drag / (w·t): with the bed at rest, N·6πμR·v_f / (w·t)
     sc = load_scenario()
@@ -100,8 +102,20 @@ def test_second_run_reuses_points_and_changed_inputs_recompute(liquid):
     assert "(1 run, 10 reused)" in res.output, res.output
 
     # Changed inputs never reuse: a different stiffness recomputes, and the CSV holds only the new points.
-    res = invoke("--fluid", "liquid", "--velocities", "50,60", "--t-end", 3, "--workers", 2, "--out", out,
-                 "--set", "contact.stiffness=3000")
+    res = invoke(
+        "--fluid",
+        "liquid",
+        "--velocities",
+        "50,60",
+        "--t-end",
+        3,
+        "--workers",
+        2,
+        "--out",
+        out,
+        "--set",
+        "contact.stiffness=3000",
+    )
     assert res.exit_code == 0, res.output
     assert "(2 run, 0 reused)" in res.output
     rows = list(csv.DictReader((out / "liquid" / "sweep.csv").open()))
@@ -126,10 +140,13 @@ def test_point_key_changes_with_inputs():
     assert base != point_key(sc, "liquid", 50.0, 3.0, 1e-3, "pymunk", unsafe=True)
 
 
-@pytest.mark.parametrize("engine, own, other", [
-    ("pymunk", "pymunk.iterations=20", "spring_dashpot.steps_per_contact=20"),
-    ("spring-dashpot", "spring_dashpot.steps_per_contact=20", "pymunk.iterations=20"),
-])
+@pytest.mark.parametrize(
+    "engine, own, other",
+    [
+        ("pymunk", "pymunk.iterations=20", "spring_dashpot.steps_per_contact=20"),
+        ("spring-dashpot", "spring_dashpot.steps_per_contact=20", "pymunk.iterations=20"),
+    ],
+)
 def test_point_key_hashes_only_the_running_engines_section(engine, own, other):
     """Editing another engine's section keeps the cached points; editing this one's does not."""
     sc = load_scenario()
@@ -140,8 +157,9 @@ def test_point_key_hashes_only_the_running_engines_section(engine, own, other):
 
 def test_refine_lands_on_stokes_terminal_velocity(tmp_path):
     v_t = stokes_v_t(load_scenario(), "liquid")
-    res = invoke("--fluid", "liquid", "--velocities", "50,60", "--t-end", 20, "--workers", 2, "--out", tmp_path,
-                 "--refine")
+    res = invoke(
+        "--fluid", "liquid", "--velocities", "50,60", "--t-end", 20, "--workers", 2, "--out", tmp_path, "--refine"
+    )
     assert res.exit_code == 0, res.output
     rep = json.loads((tmp_path / "liquid" / "sweep.json").read_text())
     lo, hi = rep["u_mf_bracket"]
@@ -253,8 +271,20 @@ def test_ergun_fit_keeps_coefficients_non_negative():
 def test_sub_m_s_sweep_with_bed_drag(tmp_path):
     """A real fluidization curve (gidaspow): a sub-m/s range keeps every velocity
     distinct, and ΔP rises to the bed-weight plateau, where u_mf from ΔP lies."""
-    res = invoke("--fluid", "liquid", "--velocities", "0.02:0.14:0.02", "--t-end", 4, "--workers", 2,
-                 "--set", "flow.drag=gidaspow", "--out", tmp_path)
+    res = invoke(
+        "--fluid",
+        "liquid",
+        "--velocities",
+        "0.02:0.14:0.02",
+        "--t-end",
+        4,
+        "--workers",
+        2,
+        "--set",
+        "flow.drag=gidaspow",
+        "--out",
+        tmp_path,
+    )
     assert res.exit_code == 0, res.output
     expect = [0.02, 0.04, 0.06, 0.08, 0.1, 0.12, 0.14]
     rows = list(csv.DictReader((tmp_path / "liquid" / "sweep.csv").open()))
@@ -271,8 +301,16 @@ def test_sub_m_s_sweep_with_bed_drag(tmp_path):
 # --- --substeps and --unsafe ---------------------------------------------------------
 
 # One thread: explicit Euler's parallel kernel is compiled only by the slow thread tests.
-EULER = ("--engine", "spring-dashpot", "--dt", "1e-3", "--set", "spring_dashpot.integrator=euler",
-         "--set", "spring_dashpot.threads=1")
+EULER = (
+    "--engine",
+    "spring-dashpot",
+    "--dt",
+    "1e-3",
+    "--set",
+    "spring_dashpot.integrator=euler",
+    "--set",
+    "spring_dashpot.threads=1",
+)
 
 
 def test_refused_settings_stop_the_sweep_before_any_point(tmp_path):
@@ -284,16 +322,28 @@ def test_refused_settings_stop_the_sweep_before_any_point(tmp_path):
 
 
 def test_substeps_and_unsafe_reach_the_runs_and_the_keys(tmp_path):
-    res = invoke("--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--substeps", "auto",
-                 "--out", tmp_path)
+    res = invoke(
+        "--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--substeps", "auto", "--out", tmp_path
+    )
     assert res.exit_code == 0, res.output
     point = json.loads(next((tmp_path / "liquid" / "points").glob("*/point.json")).read_text())
     assert point["substeps"] > 1
     assert json.loads((tmp_path / "liquid" / "sweep.json").read_text())["settings"]["substeps"] == "auto"
 
     # The same N given explicitly is the same point; --unsafe is another.
-    res = invoke("--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--substeps",
-                 point["substeps"], "--out", tmp_path)
+    res = invoke(
+        "--fluid",
+        "liquid",
+        "--velocities",
+        "60",
+        "--t-end",
+        0.05,
+        *EULER,
+        "--substeps",
+        point["substeps"],
+        "--out",
+        tmp_path,
+    )
     assert "(0 run, 1 reused)" in res.output, res.output
     res = invoke("--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--unsafe", "--out", tmp_path)
     assert res.exit_code == 0, res.output
@@ -308,18 +358,21 @@ def test_bad_substeps_exits_2(tmp_path):
     assert res.exit_code == 2 and "--substeps" in res.output
 
 
-@pytest.mark.parametrize("text, expect", [
-    ("0,10,20", (0.0, 10.0, 20.0)),
-    ("0:100:10", tuple(10.0 * i for i in range(11))),
-    ("0:1:0.1", tuple(round(0.1 * i, 12) for i in range(11))),
-    ("0:25:10", (0.0, 10.0, 20.0)),
-    ("20,0:10:10,10", (0.0, 10.0, 20.0)),
-    ("5000:7000:500", (5000.0, 5500.0, 6000.0, 6500.0, 7000.0)),
-    ("54.4", (54.4,)),
-    ("0.01:0.1:0.01", tuple(round(0.01 * i, 12) for i in range(1, 11))),
-    ("0:1e-5:1e-6", tuple(float(f"{i}e-6") for i in range(11))),
-    ("1e-7:3e-7:1e-7", (1e-7, 2e-7, 3e-7)),
-])
+@pytest.mark.parametrize(
+    "text, expect",
+    [
+        ("0,10,20", (0.0, 10.0, 20.0)),
+        ("0:100:10", tuple(10.0 * i for i in range(11))),
+        ("0:1:0.1", tuple(round(0.1 * i, 12) for i in range(11))),
+        ("0:25:10", (0.0, 10.0, 20.0)),
+        ("20,0:10:10,10", (0.0, 10.0, 20.0)),
+        ("5000:7000:500", (5000.0, 5500.0, 6000.0, 6500.0, 7000.0)),
+        ("54.4", (54.4,)),
+        ("0.01:0.1:0.01", tuple(round(0.01 * i, 12) for i in range(1, 11))),
+        ("0:1e-5:1e-6", tuple(float(f"{i}e-6") for i in range(11))),
+        ("1e-7:3e-7:1e-7", (1e-7, 2e-7, 3e-7)),
+    ],
+)
 def test_parse_velocities(text, expect):
     assert parse_velocities(text) == expect
 
@@ -337,17 +390,20 @@ def test_bracket():
     assert bracket(pts[2:]) == (None, 20)
 
 
-@pytest.mark.parametrize("args, needle", [
-    (["--velocities", "0:100"], "--velocities"),
-    (["--velocities", "x"], "--velocities"),
-    (["--fluid", "water"], "water"),
-    (["--t-end", "-1"], "--t-end"),
-    (["--set", "contact.stiffness=-1"], "stiffness"),
-    (["--set", "nope"], "--set"),
-    (["--workers", "0"], "--workers"),
-    (["--engine", "verlet"], "--engine"),
-    (["no/such/file.toml"], "no/such/file.toml"),
-])
+@pytest.mark.parametrize(
+    "args, needle",
+    [
+        (["--velocities", "0:100"], "--velocities"),
+        (["--velocities", "x"], "--velocities"),
+        (["--fluid", "water"], "water"),
+        (["--t-end", "-1"], "--t-end"),
+        (["--set", "contact.stiffness=-1"], "stiffness"),
+        (["--set", "nope"], "--set"),
+        (["--workers", "0"], "--workers"),
+        (["--engine", "verlet"], "--engine"),
+        (["no/such/file.toml"], "no/such/file.toml"),
+    ],
+)
 def test_bad_input_exits_2(tmp_path, args, needle):
     res = invoke(*args, "--out", tmp_path)
     assert res.exit_code == 2, res.output
@@ -358,8 +414,18 @@ def test_bad_input_exits_2(tmp_path, args, needle):
 
 def test_scheduler_without_distributed_is_one_line_exit_2(tmp_path, monkeypatch):
     monkeypatch.setitem(sys.modules, "distributed", None)  # as if not installed
-    res = invoke("--fluid", "liquid", "--velocities", "50", "--t-end", 1, "--scheduler", "tcp://127.0.0.1:8786",
-                 "--out", tmp_path)
+    res = invoke(
+        "--fluid",
+        "liquid",
+        "--velocities",
+        "50",
+        "--t-end",
+        1,
+        "--scheduler",
+        "tcp://127.0.0.1:8786",
+        "--out",
+        tmp_path,
+    )
     assert res.exit_code == 2, res.output
     assert res.output.strip().splitlines() == [res.output.strip()]
     assert "pip install 'pymunkbed[dask]'" in res.output
@@ -368,8 +434,23 @@ def test_scheduler_without_distributed_is_one_line_exit_2(tmp_path, monkeypatch)
 def test_a_failed_point_is_named_and_fails_the_sweep(tmp_path):
     # 1e5 m/s tunnels through the roof (forced with --unsafe): that point is reported,
     # left out of the verdict, and the sweep exits 1 after writing everything.
-    res = CliRunner().invoke(main, ["sweep", "--fluid", "liquid", "--velocities", "40,100000", "--t-end", "0.1",
-                                    "--unsafe", "--workers", "1", "--out", str(tmp_path)])
+    res = CliRunner().invoke(
+        main,
+        [
+            "sweep",
+            "--fluid",
+            "liquid",
+            "--velocities",
+            "40,100000",
+            "--t-end",
+            "0.1",
+            "--unsafe",
+            "--workers",
+            "1",
+            "--out",
+            str(tmp_path),
+        ],
+    )
     assert res.exit_code == 1, res.output
     assert "FAILED point: liquid v_f=100000 m/s" in res.output and "left the box" in res.output
     rep = json.loads((tmp_path / "liquid" / "sweep.json").read_text())
@@ -395,8 +476,16 @@ def test_sweep_points_share_the_cores_through_the_engines_threads_option(tmp_pat
     assert _spare_threads("pymunk", pool, 1, sc) == ()
     # A count the scenario sets itself is its own: the sweep leaves it.
     assert _spare_threads("spring-dashpot", pool, 1, load_scenario(overrides=["spring_dashpot.threads=1"])) == ()
-    res = sweep_module.sweep(load_scenario(), ["liquid"], [0.0, 10.0], t_end=0.002, engine="spring-dashpot", workers=2,
-                out=tmp_path, figures=False)["liquid"]
+    res = sweep_module.sweep(
+        load_scenario(),
+        ["liquid"],
+        [0.0, 10.0],
+        t_end=0.002,
+        engine="spring-dashpot",
+        workers=2,
+        out=tmp_path,
+        figures=False,
+    )["liquid"]
     for p in res.points:
         summary = json.loads((tmp_path / "liquid" / "points" / p["folder"] / "summary.json").read_text())
         assert summary["engine_info"]["threads"] == max(1, cores // 2)

@@ -13,8 +13,19 @@ from click.testing import CliRunner
 from pymunkbed.cli import main
 
 ARGS = ("--fluid", "liquid", "--velocities", "50,60", "--t-end", 2)
-SAME = ("fluid_velocity", "mean_height", "max_height", "pressure_drop", "status", "n_in_box", "max_overlap",
-        "digest", "substeps", "key", "folder")
+SAME = (
+    "fluid_velocity",
+    "mean_height",
+    "max_height",
+    "pressure_drop",
+    "status",
+    "n_in_box",
+    "max_overlap",
+    "digest",
+    "substeps",
+    "key",
+    "folder",
+)
 
 
 def invoke(*args):
@@ -56,8 +67,10 @@ def test_cluster_results_equal_local(cluster, local, tmp_path):
         assert (folder_a / "summary.json").exists()
 
     def rows(out):
-        return [{k: v for k, v in r.items() if k != "wall_time_s"}
-                for r in csv.DictReader((out / "liquid" / "sweep.csv").open())]
+        return [
+            {k: v for k, v in r.items() if k != "wall_time_s"}
+            for r in csv.DictReader((out / "liquid" / "sweep.csv").open())
+        ]
 
     assert rows(tmp_path) == rows(local)
     ra, rb = (json.loads((o / "liquid" / "sweep.json").read_text()) for o in (tmp_path, local))

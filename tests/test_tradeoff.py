@@ -53,7 +53,10 @@ def test_quick_cli_writes_csv_png_json(quick_run):
     rows = _rows(out)
     assert {r["engine"] for r in rows} == set(engines.available())  # every engine that can run here
     assert {r["integrator"] for r in rows if r["engine"] == "spring-dashpot"} == {
-        "euler", "semi-implicit-euler", "velocity-verlet"}
+        "euler",
+        "semi-implicit-euler",
+        "velocity-verlet",
+    }
     assert len({r["iterations"] for r in rows if r["engine"] == "pymunk"}) >= 2
     assert sum(r["reference"] == "bed_height" for r in rows) == 1
     data = json.loads((out / "tradeoff.json").read_text())
@@ -84,8 +87,14 @@ def test_cheapest_setting_is_within_tolerance_per_its_own_row(quick_run):
     ok = [r for r in data["rows"] if r["within_tolerance"] and not r["refused"]]
     assert best["wall_time_s"] == min(r["wall_time_s"] for r in ok)
     # And the CSV row of that setting agrees.
-    row = next(r for r in _rows(out) if r["engine"] == best["engine"] and r["integrator"] == best["integrator"]
-               and np.isclose(float(r["dt"]), best["dt"], rtol=1e-5) and r["iterations"] == str(best["iterations"]))
+    row = next(
+        r
+        for r in _rows(out)
+        if r["engine"] == best["engine"]
+        and r["integrator"] == best["integrator"]
+        and np.isclose(float(r["dt"]), best["dt"], rtol=1e-5)
+        and r["iterations"] == str(best["iterations"])
+    )
     assert all(float(row[f"error_{o}"]) <= tol for o in data["observables"])
 
 
@@ -93,11 +102,11 @@ def test_pareto_front_on_hand_made_points():
     costs = [1.0, 2.0, 3.0, 4.0, 2.0, 0.5, 5.0, 3.0]
     errs = [0.5, 0.1, 0.2, 0.01, 0.1, float("inf"), 0.01, float("nan")]
     assert pareto_front(costs, errs) == [
-        True,   # cheapest finite point
-        True,   # 2.0/0.1 ...
+        True,  # cheapest finite point
+        True,  # 2.0/0.1 ...
         False,  # dominated by (2.0, 0.1)
         True,
-        True,   # ... and its exact duplicate: neither strictly beats the other
+        True,  # ... and its exact duplicate: neither strictly beats the other
         False,  # infinite error (failed): never on the front
         False,  # same error as (4.0, 0.01), dearer
         False,  # nan
@@ -110,8 +119,16 @@ def test_semi_implicit_restitution_error_falls_with_dt():
     t_c = floor_scene(sc).contact_duration()
     refs = {"floor": floor_scene(sc).restitution_wall(), "pair": pair_scene(sc).restitution_pair()}
     for kind, ref in refs.items():
-        errs = [np.abs(bounce_restitution(Setting("spring-dashpot", t_c / n, {"integrator": "semi-implicit-euler"}), sc,
-                                          kind, phases=8) / ref - 1).max() for n in (10, 50, 200)]
+        errs = [
+            np.abs(
+                bounce_restitution(
+                    Setting("spring-dashpot", t_c / n, {"integrator": "semi-implicit-euler"}), sc, kind, phases=8
+                )
+                / ref
+                - 1
+            ).max()
+            for n in (10, 50, 200)
+        ]
         assert errs[0] > errs[1] > errs[2], (kind, errs)
         assert errs[2] < errs[0] / 4, (kind, errs)
 

@@ -17,9 +17,20 @@ from pymunkbed.tradeoff.fluid import COUPLED_ONLY, FILES, STATS, Plan, fluid_tra
 
 # 300 discs in a 0.03 × 0.12 m box for 0.1 s: the reference (4 d, half the default
 # interval, 2 solves), the imposed flow and the default coupled setting.
-TINY = Plan(t_end=0.1, cells=(4.0,), every=(), picard=0, reference=(4.0, 0.5, 2),
-            overrides=("particles.count=300", "box.width=0.03", "box.height=0.12", "fluid_grid.cell=6e-3",
-                       "run.sample_interval=0.01"))
+TINY = Plan(
+    t_end=0.1,
+    cells=(4.0,),
+    every=(),
+    picard=0,
+    reference=(4.0, 0.5, 2),
+    overrides=(
+        "particles.count=300",
+        "box.width=0.03",
+        "box.height=0.12",
+        "fluid_grid.cell=6e-3",
+        "run.sample_interval=0.01",
+    ),
+)
 
 
 @pytest.fixture(scope="module")

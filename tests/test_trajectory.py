@@ -51,8 +51,9 @@ def test_dump_reads_back_with_ase_and_meshio_last_frame_is_final_state(tmp_path,
 
 def test_bed_drag_grid_fields_share_the_particles_time_axis(tmp_path):
     _, meshio, h5py = readers()
-    res = run(load_scenario("experiment"), "gas", 0.05, t_end=0.02, out=tmp_path, dump=0.005, snapshot=False,
-              substeps="auto")
+    res = run(
+        load_scenario("experiment"), "gas", 0.05, t_end=0.02, out=tmp_path, dump=0.005, snapshot=False, substeps="auto"
+    )
     root = ET.parse(tmp_path / "trajectory.xdmf").getroot()
     collections = {g.get("Name"): g for g in root.find("Domain")}
     assert list(collections) == ["fluid", "particles"]

@@ -22,8 +22,20 @@ def test_validate_quick_passes_and_writes_files(tmp_path):
     assert all(r["passed"] is not False for r in records)
     assert sum(r["passed"] is True for r in records) >= 20
     cases = {r["case"].split()[0] for r in records}
-    assert {"floor_bounce_e", "pair_e", "pair_momentum", "resting_overlap", "stokes_rise", "bed_height",
-            "u_mf", "euler_energy_gain", "euler_gains_energy", "u_mf,", "ΔP", "expansion:"} <= cases
+    assert {
+        "floor_bounce_e",
+        "pair_e",
+        "pair_momentum",
+        "resting_overlap",
+        "stokes_rise",
+        "bed_height",
+        "u_mf",
+        "euler_energy_gain",
+        "euler_gains_energy",
+        "u_mf,",
+        "ΔP",
+        "expansion:",
+    } <= cases
     engines = {(r["case"], r["engine"]) for r in records}
     for case in ("floor_bounce_e", "pair_e", "stokes_rise", "bed_height", "u_mf"):
         assert {(case, "pymunk"), (case, "spring-dashpot")} <= engines

@@ -33,14 +33,20 @@ from .run import substeps_option, unsafe_option
 @dt_option
 @engine_option
 @click.option("--frames", type=click.IntRange(2, 500), default=80, show_default=True, help="Frames in the GIF.")
-@click.option("--out", type=click.Path(dir_okay=False), default="runs/animate.gif", show_default=True,
-              help="The GIF file to write.")
+@click.option(
+    "--out",
+    type=click.Path(dir_okay=False),
+    default="runs/animate.gif",
+    show_default=True,
+    help="The GIF file to write.",
+)
 @substeps_option
 @unsafe_option
 @max_steps_option
 @set_option
-def animate_command(scenario, fluid, velocity, t_end, until, dt, engine, frames, out, substeps, unsafe, max_steps,
-                    assignments):
+def animate_command(
+    scenario, fluid, velocity, t_end, until, dt, engine, frames, out, substeps, unsafe, max_steps, assignments
+):
     """Write a GIF of one run of SCENARIO (default the paper's Table 1) at one fluid velocity."""
     sc = load(scenario, assignments)
     if t_end is not None and not t_end > 0:
@@ -50,9 +56,22 @@ def animate_command(scenario, fluid, velocity, t_end, until, dt, engine, frames,
     update, close = progress_bar("animate", unit="frames")
     with bad_input():
         try:
-            info = animate(sc, fluid, velocity, t_end=t_end, dt=dt, engine=engine, frames=frames, out=out,
-                           progress=update, substeps=substeps, unsafe=unsafe, until=until, max_steps=max_steps,
-                           on_warning=lambda m: click.echo(f"warning: {m}", err=True))
+            info = animate(
+                sc,
+                fluid,
+                velocity,
+                t_end=t_end,
+                dt=dt,
+                engine=engine,
+                frames=frames,
+                out=out,
+                progress=update,
+                substeps=substeps,
+                unsafe=unsafe,
+                until=until,
+                max_steps=max_steps,
+                on_warning=lambda m: click.echo(f"warning: {m}", err=True),
+            )
         finally:
             close()
     head = f"FAILED: stopped early: {info['reason']} | " if info["reason"] else ""

@@ -9,18 +9,38 @@ from .options import EngineName, engine_flags, finite, shown
 
 
 @click.command("bench")
-@click.option("--engine", "engines", multiple=True, type=EngineName(),
-              help="Engine (repeatable; default every one).")
-@click.option("--n", "ns", multiple=True, type=click.IntRange(1, 1_000_000), help=f"Bed size (repeatable; default {', '.join(map(str, DEFAULT_NS))}).")
-@click.option("--bed", "beds", multiple=True, type=click.Choice(BEDS),
-              help="resting (the paper's liquid bed at rest) or active (fluidized gas, Gidaspow); repeatable, default both.")
+@click.option("--engine", "engines", multiple=True, type=EngineName(), help="Engine (repeatable; default every one).")
+@click.option(
+    "--n",
+    "ns",
+    multiple=True,
+    type=click.IntRange(1, 1_000_000),
+    help=f"Bed size (repeatable; default {', '.join(map(str, DEFAULT_NS))}).",
+)
+@click.option(
+    "--bed",
+    "beds",
+    multiple=True,
+    type=click.Choice(BEDS),
+    help="resting (the paper's liquid bed at rest) or active (fluidized gas, Gidaspow); repeatable, default both.",
+)
 @engine_flags
-@click.option("--seconds", type=click.FloatRange(0.01, 600), callback=finite, default=2.0, show_default=True, help="Wall time per measurement.")
-@click.option("--out", type=click.Path(file_okay=False), default="runs/bench", show_default=True, help="Folder for bench.json.")
+@click.option(
+    "--seconds",
+    type=click.FloatRange(0.01, 600),
+    callback=finite,
+    default=2.0,
+    show_default=True,
+    help="Wall time per measurement.",
+)
+@click.option(
+    "--out", type=click.Path(file_okay=False), default="runs/bench", show_default=True, help="Folder for bench.json."
+)
 def bench_command(engines, ns, beds, engine_options, seconds, out):
     """Measure particle-steps per second on the paper's bed, widened to N particles.
 
     An engine's own flags (e.g. --threads, --spatial-hash) go to the engines that have them."""
+
     def progress(r):
         click.echo(f"  {r['engine']} {r['bed']} N={r['n']}: {r['particle_steps_per_s']:.3e} particle-steps/s", err=True)
 

@@ -47,14 +47,27 @@ def check_command(scenario, fluid, velocity, engine, engine_options, dt, t_end, 
     options = own_options(engine_options, engine or sc.engine)
     with bad_input():
         # unsafe=True: the refusal comes back to be printed below the time scales.
-        prep = prepare(sc, fluid, velocity, t_end=t_end, dt=dt, engine=engine, substeps=substeps, unsafe=True,
-                       on_warning=lambda m: None, max_steps=max_steps, **options)
+        prep = prepare(
+            sc,
+            fluid,
+            velocity,
+            t_end=t_end,
+            dt=dt,
+            engine=engine,
+            substeps=substeps,
+            unsafe=True,
+            on_warning=lambda m: None,
+            max_steps=max_steps,
+            **options,
+        )
     scene, choice, n, findings, refused = prep.scene, prep.choice, prep.substeps, prep.findings, prep.refused
     fl = scene.fluid
     step = choice.dt
     sub = f", {n} substeps of {step / n:.3g} s" if n > 1 else ""
-    click.echo(f"{sc.source}: {choice.label}, {fl.name if fl else 'no fluid'} v_f={scene.fluid_velocity:g} m/s, "
-               f"dt {step:.3g} s{sub}")
+    click.echo(
+        f"{sc.source}: {choice.label}, {fl.name if fl else 'no fluid'} v_f={scene.fluid_velocity:g} m/s, "
+        f"dt {step:.3g} s{sub}"
+    )
     for f in findings:
         click.echo(f.line())
     f = binding(findings)

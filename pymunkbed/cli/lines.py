@@ -13,7 +13,7 @@ def cost_line(prep: Prepared, per_step: float, timed: int) -> str:
     """The steps of a run and its estimated wall time (:func:`estimate`), in one line."""
     c = prep.choice
     sub = f" in {prep.substeps} substeps" if prep.substeps > 1 else ""
-    head = (f"{prep.steps:,} steps of dt = {c.dt:.3g} s{sub} ({c.dt_source}) to t_end = {prep.t_end:g} s")
+    head = f"{prep.steps:,} steps of dt = {c.dt:.3g} s{sub} ({c.dt_source}) to t_end = {prep.t_end:g} s"
     if not timed or not math.isfinite(per_step):
         return head + "; no estimate (the scene stops at once)"
     wall = per_step * prep.steps

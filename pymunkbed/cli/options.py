@@ -38,9 +38,14 @@ def bad_input():
 # A plain string: load_scenario resolves it (a file, else a bundled name) and says what is wrong.
 scenario_argument = click.argument("scenario", required=False)
 set_option = click.option(
-    "--set", "assignments", multiple=True, metavar="SECTION.KEY=VALUE",
+    "--set",
+    "assignments",
+    multiple=True,
+    metavar="SECTION.KEY=VALUE",
     help="Override a scenario key (repeatable); the value is TOML, or a bare word as a string.",
 )
+
+
 def finite(ctx, param, value):
     """A float option must be a finite number (click lets nan and inf through)."""
     if value is not None and not math.isfinite(value):
@@ -57,12 +62,15 @@ def positive(ctx, param, value):
 
 
 t_end_option = click.option("--t-end", type=float, callback=positive, help="End time, s (default: [run] t_end).")
-dt_option = click.option("--dt", type=float, callback=positive,
-                         help="Time step, s (default: the engine's, from the scenario).")
-velocity_option = click.option("--velocity", type=float, callback=finite,
-                               help="Upward fluid velocity, m/s (default: [flow] velocity).")
-seed_option = click.option("--seed", type=click.IntRange(min=0),
-                           help="Seed of the random packing (default: [particles] seed).")
+dt_option = click.option(
+    "--dt", type=float, callback=positive, help="Time step, s (default: the engine's, from the scenario)."
+)
+velocity_option = click.option(
+    "--velocity", type=float, callback=finite, help="Upward fluid velocity, m/s (default: [flow] velocity)."
+)
+seed_option = click.option(
+    "--seed", type=click.IntRange(min=0), help="Seed of the random packing (default: [particles] seed)."
+)
 
 
 def _count(ctx, param, value):
@@ -78,19 +86,37 @@ def _count(ctx, param, value):
     return n
 
 
-max_steps_option = click.option("--max-steps", callback=_count, default=f"{MAX_STEPS:g}", show_default=True,
-                                metavar="N", help="Refuse a run of more engine steps than this (t_end / dt x substeps).")
-dump_option = click.option("--dump", type=float, callback=positive, metavar="EVERY",
-                           help="Write the trajectory every EVERY s of bed time: trajectory.extxyz (OVITO, ASE) and "
-                                "trajectory.xdmf with trajectory.h5 (ParaView); needs pip install 'pymunkbed[io]'.")
-checkpoint_option = click.option("--checkpoint-every", type=float, callback=positive,
-                                 metavar="T", help="Write checkpoint.npz every T s of bed time (rounded up to whole "
-                                                   "sample intervals), from which --resume continues a killed run.")
+max_steps_option = click.option(
+    "--max-steps",
+    callback=_count,
+    default=f"{MAX_STEPS:g}",
+    show_default=True,
+    metavar="N",
+    help="Refuse a run of more engine steps than this (t_end / dt x substeps).",
+)
+dump_option = click.option(
+    "--dump",
+    type=float,
+    callback=positive,
+    metavar="EVERY",
+    help="Write the trajectory every EVERY s of bed time: trajectory.extxyz (OVITO, ASE) and "
+    "trajectory.xdmf with trajectory.h5 (ParaView); needs pip install 'pymunkbed[io]'.",
+)
+checkpoint_option = click.option(
+    "--checkpoint-every",
+    type=float,
+    callback=positive,
+    metavar="T",
+    help="Write checkpoint.npz every T s of bed time (rounded up to whole "
+    "sample intervals), from which --resume continues a killed run.",
+)
 
 
 def shown(folder, *names: str) -> str:
     """``folder/first, second, …`` as a user reads it (no leading "/" for --out '')."""
     return ", ".join([os.path.join(str(folder), names[0]), *names[1:]])
+
+
 class EngineName(click.ParamType):
     """An engine's name, checked against the registry when the command runs (so an
     engine registered after import, or through an entry point, is accepted)."""
@@ -112,9 +138,11 @@ engine_option = click.option("--engine", type=EngineName(), help="Engine (defaul
 
 
 until_option = click.option(
-    "--until", type=click.Choice(STOPS),
+    "--until",
+    type=click.Choice(STOPS),
     help="Stop at t_end (the paper's protocol), or once the bed is steady, t_end staying the upper bound "
-         "(default: [run] stop).")
+    "(default: [run] stop).",
+)
 
 
 def _flag_type(kind):
@@ -140,8 +168,9 @@ def engine_flags(command):
     @functools.wraps(command)
     def wrapper(*args, **kwargs):
         given = {flag: kwargs.pop(params[flag]) for flag in flags}
-        chosen = {flag: (flags[flag][0].key, value, flags[flag][1]) for flag, value in given.items()
-                  if value is not None}
+        chosen = {
+            flag: (flags[flag][0].key, value, flags[flag][1]) for flag, value in given.items() if value is not None
+        }
         return command(*args, engine_options=chosen, **kwargs)
 
     for flag, (opt, owners) in reversed(list(flags.items())):
@@ -206,8 +235,10 @@ def _progress_lines(label: str, unit: str):
         t0, d0 = first[0]
         rate = (done - d0) / (now - t0) if now > t0 else 0.0
         eta = _duration((total - done) / rate) if rate > 0 else "unknown"
-        click.echo(f"{label}: {100 * done / total:.0f}% ({done:,.0f}/{total:,.0f} {unit}), {rate:.3g} {unit}/s, "
-                   f"ETA {eta}", err=True)
+        click.echo(
+            f"{label}: {100 * done / total:.0f}% ({done:,.0f}/{total:,.0f} {unit}), {rate:.3g} {unit}/s, ETA {eta}",
+            err=True,
+        )
 
     return update
 
@@ -218,4 +249,3 @@ def _duration(seconds: float) -> str:
     if seconds < 5400:
         return f"{seconds / 60:.0f} min"
     return f"{seconds / 3600:.1f} h"
-

@@ -49,11 +49,14 @@ def _substeps(ctx, param, value):
 
 
 substeps_option = click.option(
-    "--substeps", callback=_substeps, metavar="N|auto",
+    "--substeps",
+    callback=_substeps,
+    metavar="N|auto",
     help="Split each step into N engine steps of dt/N; 'auto' picks the smallest N that passes the stability check.",
 )
 unsafe_option = click.option(
-    "--unsafe", is_flag=True,
+    "--unsafe",
+    is_flag=True,
     help="Run even when the stability check refuses (e.g. the paper's explicit Euler at dt = 1e-3 s), with a warning.",
 )
 
@@ -70,16 +73,43 @@ unsafe_option = click.option(
 @engine_flags
 @substeps_option
 @unsafe_option
-@click.option("--out", type=click.Path(file_okay=False), default="runs/run", show_default=True,
-              help="Folder for summary.json, timeseries.csv and snapshot.png.")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    default="runs/run",
+    show_default=True,
+    help="Folder for summary.json, timeseries.csv and snapshot.png.",
+)
 @dump_option
 @checkpoint_option
-@click.option("--resume", "resume_dir", type=click.Path(file_okay=False), metavar="DIR",
-              help="Continue the run in DIR from its last checkpoint; its settings come from the checkpoint.")
+@click.option(
+    "--resume",
+    "resume_dir",
+    type=click.Path(file_okay=False),
+    metavar="DIR",
+    help="Continue the run in DIR from its last checkpoint; its settings come from the checkpoint.",
+)
 @max_steps_option
 @set_option
-def run_command(scenario, fluid, velocity, t_end, until, dt, seed, engine, engine_options, substeps, unsafe, out, dump,
-                checkpoint_every, resume_dir, max_steps, assignments):
+def run_command(
+    scenario,
+    fluid,
+    velocity,
+    t_end,
+    until,
+    dt,
+    seed,
+    engine,
+    engine_options,
+    substeps,
+    unsafe,
+    out,
+    dump,
+    checkpoint_every,
+    resume_dir,
+    max_steps,
+    assignments,
+):
     """Run one scene: SCENARIO (a TOML file; default the paper's Table 1) at one fluid velocity.
 
     Settings that would be unstable or tunnel are refused (exit status 2) unless
@@ -88,11 +118,15 @@ def run_command(scenario, fluid, velocity, t_end, until, dt, seed, engine, engin
     warn = lambda m: click.echo(f"Warning: {m}", err=True)  # noqa: E731
     if resume_dir is not None:
         ctx = click.get_current_context()
-        given = [p.opts[0] if p.opts else p.name for p in ctx.command.params
-                 if p.name not in ("resume_dir",) and ctx.get_parameter_source(p.name) == ParameterSource.COMMANDLINE]
+        given = [
+            p.opts[0] if p.opts else p.name
+            for p in ctx.command.params
+            if p.name not in ("resume_dir",) and ctx.get_parameter_source(p.name) == ParameterSource.COMMANDLINE
+        ]
         if given or engine_options:
-            raise BadInput(f"--resume: the run's settings come from its checkpoint; drop "
-                           f"{', '.join(given + list(engine_options))}")
+            raise BadInput(
+                f"--resume: the run's settings come from its checkpoint; drop {', '.join(given + list(engine_options))}"
+            )
         update, close = progress_bar(f"resume {resume_dir}")
         with bad_input():
             try:
@@ -103,8 +137,21 @@ def run_command(scenario, fluid, velocity, t_end, until, dt, seed, engine, engin
     sc = load(scenario, assignments)
     options = own_options(engine_options, engine or sc.engine)
     with bad_input():
-        prep = prepare(sc, fluid, velocity, t_end=t_end, dt=dt, seed=seed, engine=engine, substeps=substeps,
-                       unsafe=unsafe, on_warning=warn, max_steps=max_steps, until=until, **options)
+        prep = prepare(
+            sc,
+            fluid,
+            velocity,
+            t_end=t_end,
+            dt=dt,
+            seed=seed,
+            engine=engine,
+            substeps=substeps,
+            unsafe=unsafe,
+            on_warning=warn,
+            max_steps=max_steps,
+            until=until,
+            **options,
+        )
         if dump is not None:
             trajectory.require()
     os.makedirs(out or ".", exist_ok=True)  # an unwritable --out fails now, before the estimate
@@ -117,8 +164,9 @@ def run_command(scenario, fluid, velocity, t_end, until, dt, seed, engine, engin
             result = run_prepared(prep, out=out, progress=update, dump=dump, checkpoint_every=checkpoint_every)
         except KeyboardInterrupt:  # while the run finished its files: the summary, if there, says which
             there = os.path.exists(os.path.join(out, "summary.json"))
-            click.echo("Interrupted." + (f" {shown(out, 'summary.json')} says what was written." if there else ""),
-                       err=True)
+            click.echo(
+                "Interrupted." + (f" {shown(out, 'summary.json')} says what was written." if there else ""), err=True
+            )
             sys.exit(130)
         finally:
             close()
@@ -131,8 +179,11 @@ def _report(result, out) -> None:
         sys.exit(0 if result.ok else 1)
     click.echo(one_line(result.summary))
     names = ["summary.json", "timeseries.csv"]
-    names += [n for n in ("snapshot.png", *fluids.files(), EXTXYZ, XDMF, HDF5, CHECKPOINT)
-              if os.path.exists(os.path.join(out, n))]
+    names += [
+        n
+        for n in ("snapshot.png", *fluids.files(), EXTXYZ, XDMF, HDF5, CHECKPOINT)
+        if os.path.exists(os.path.join(out, n))
+    ]
     click.echo(f"wrote {shown(out, *names)}")
     if result.summary["status"] == "interrupted":
         sys.exit(130)

@@ -38,30 +38,63 @@ def _velocities(ctx, param, value):
 @click.command("sweep")
 @scenario_argument
 @click.option("--fluid", "fluids", multiple=True, help="Fluid to sweep (repeatable; default: every fluid).")
-@click.option("--velocities", callback=_velocities, metavar="LIST|START:END:STEP",
-              help="Fluid velocities, m/s: 0,10,20 or 0:100:10, ends included (default: [flow] velocities).")
+@click.option(
+    "--velocities",
+    callback=_velocities,
+    metavar="LIST|START:END:STEP",
+    help="Fluid velocities, m/s: 0,10,20 or 0:100:10, ends included (default: [flow] velocities).",
+)
 @t_end_option
 @until_option
 @dt_option
 @engine_option
 @substeps_option
 @unsafe_option
-@click.option("--workers", type=click.IntRange(min=1),
-              help="Worker processes (default: every core); with --scheduler, the points per --refine round "
-                   "(default: the cluster's threads).")
-@click.option("--scheduler", metavar="ADDRESS",
-              help="Run the points on this Dask distributed scheduler (e.g. tcp://host:8786) instead of local "
-                   "processes; needs pip install 'pymunkbed[dask]'.")
-@click.option("--out", type=click.Path(file_okay=False), default="runs/sweep", show_default=True,
-              help="Folder for the results, one subfolder per fluid; finished points there are reused.")
+@click.option(
+    "--workers",
+    type=click.IntRange(min=1),
+    help="Worker processes (default: every core); with --scheduler, the points per --refine round "
+    "(default: the cluster's threads).",
+)
+@click.option(
+    "--scheduler",
+    metavar="ADDRESS",
+    help="Run the points on this Dask distributed scheduler (e.g. tcp://host:8786) instead of local "
+    "processes; needs pip install 'pymunkbed[dask]'.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    default="runs/sweep",
+    show_default=True,
+    help="Folder for the results, one subfolder per fluid; finished points there are reused.",
+)
 @click.option("--refine", is_flag=True, help="Bisect the u_mf bracket until it is narrower than 0.1 %.")
 @click.option("--force", is_flag=True, help="Recompute points even when finished ones exist.")
 @dump_option
 @checkpoint_option
 @max_steps_option
 @set_option
-def sweep_command(scenario, fluids, velocities, t_end, until, dt, engine, substeps, unsafe, workers, scheduler, out,
-                  refine, force, dump, checkpoint_every, max_steps, assignments):
+def sweep_command(
+    scenario,
+    fluids,
+    velocities,
+    t_end,
+    until,
+    dt,
+    engine,
+    substeps,
+    unsafe,
+    workers,
+    scheduler,
+    out,
+    refine,
+    force,
+    dump,
+    checkpoint_every,
+    max_steps,
+    assignments,
+):
     """Sweep the fluid velocity and find the minimum fluidization velocity u_mf.
 
     Each velocity is one run (in its own worker process, or on a Dask cluster with
@@ -80,11 +113,27 @@ def sweep_command(scenario, fluids, velocities, t_end, until, dt, engine, subste
     update, close = progress_bar("sweep")
     with bad_input():
         try:
-            results = sweep(sc, list(fluids) or None, velocities, t_end=t_end, dt=dt, engine=engine,
-                            substeps=substeps, unsafe=unsafe, workers=workers, scheduler=scheduler, out=out,
-                            refine=refine, force=force, progress=update, until=until,
-                            on_warning=lambda m: click.echo(f"Warning: {m}", err=True), dump=dump,
-                            checkpoint_every=checkpoint_every, max_steps=max_steps)
+            results = sweep(
+                sc,
+                list(fluids) or None,
+                velocities,
+                t_end=t_end,
+                dt=dt,
+                engine=engine,
+                substeps=substeps,
+                unsafe=unsafe,
+                workers=workers,
+                scheduler=scheduler,
+                out=out,
+                refine=refine,
+                force=force,
+                progress=update,
+                until=until,
+                on_warning=lambda m: click.echo(f"Warning: {m}", err=True),
+                dump=dump,
+                checkpoint_every=checkpoint_every,
+                max_steps=max_steps,
+            )
         except SchedulerError as err:
             raise BadInput(f"--scheduler {scheduler}: {err}") from None
         finally:

@@ -11,14 +11,28 @@ from .options import bad_input, finite, load, progress_bar, scenario_argument, s
 @click.command("tradeoff")
 @scenario_argument
 @click.option("--quick", is_flag=True, help="A small grid and short runs (seconds, not minutes).")
-@click.option("--tolerance", type=click.FloatRange(min=0, min_open=True), callback=finite, default=0.02, show_default=True,
-              help="Relative error every observable must stay within for the recommended setting.")
-@click.option("--fluid-model", is_flag=True,
-              help="Instead of the engines' grid: the imposed flow against the coupled fluid, its coupling interval "
-                   "and its cell size, on a small bubbling bed (SCENARIO default: bubbling); writes "
-                   "fluid_tradeoff.csv, .json, .md and .png.")
-@click.option("--out", type=click.Path(file_okay=False), default="runs/tradeoff", show_default=True,
-              help="Folder for tradeoff.csv, tradeoff.json, tradeoff.md and tradeoff.png.")
+@click.option(
+    "--tolerance",
+    type=click.FloatRange(min=0, min_open=True),
+    callback=finite,
+    default=0.02,
+    show_default=True,
+    help="Relative error every observable must stay within for the recommended setting.",
+)
+@click.option(
+    "--fluid-model",
+    is_flag=True,
+    help="Instead of the engines' grid: the imposed flow against the coupled fluid, its coupling interval "
+    "and its cell size, on a small bubbling bed (SCENARIO default: bubbling); writes "
+    "fluid_tradeoff.csv, .json, .md and .png.",
+)
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    default="runs/tradeoff",
+    show_default=True,
+    help="Folder for tradeoff.csv, tradeoff.json, tradeoff.md and tradeoff.png.",
+)
 @set_option
 def tradeoff_command(scenario, quick, tolerance, fluid_model, out, assignments):
     """Measure the wall time and the error of restitution, the Stokes rise, the bed height
@@ -37,8 +51,10 @@ def tradeoff_command(scenario, quick, tolerance, fluid_model, out, assignments):
     finally:
         close()
     click.echo(table(result))
-    click.echo(f"wrote {shown(out, 'tradeoff.csv', 'tradeoff.json', 'tradeoff.md', 'tradeoff.png')} "
-               f"({result['total_wall_s']:.1f} s)")
+    click.echo(
+        f"wrote {shown(out, 'tradeoff.csv', 'tradeoff.json', 'tradeoff.md', 'tradeoff.png')} "
+        f"({result['total_wall_s']:.1f} s)"
+    )
 
 
 def _fluid_model(scenario, quick, out, assignments):

@@ -11,8 +11,13 @@ from .options import shown
 
 @click.command("validate")
 @click.option("--quick", is_flag=True, help="Shorter runs and fewer cases (about a few seconds).")
-@click.option("--out", type=click.Path(file_okay=False), default="runs/validate", show_default=True,
-              help="Folder for validate.md, validate.json and validate.png.")
+@click.option(
+    "--out",
+    type=click.Path(file_okay=False),
+    default="runs/validate",
+    show_default=True,
+    help="Folder for validate.md, validate.json and validate.png.",
+)
 def validate_command(quick, out):
     """Check every engine against analytic results and each other; exit 1 if any check fails."""
     from ..validate import validate  # local import: numba compiles on first use
@@ -23,10 +28,15 @@ def validate_command(quick, out):
     for r in records:
         mark = "info" if r["passed"] is None else ("ok  " if r["passed"] else "FAIL")
         rule = {"above": "must exceed", "compare": "comparison, no tolerance"}.get(
-            r["mode"], f"{r['mode']} tol {r['tolerance']:.3g}")
-        click.echo(f"{mark} {r['case']:<36} {r['engine']:<15} measured {r['measured']:.6g} "
-                   f"expected {r['expected']:.6g} ({rule})")
-    click.echo(f"{len(checks) - len(failed)}/{len(checks)} checks passed; wrote {shown(out, 'validate.md')}, "
-               f"validate.json, validate.png, validate_beds.png")
+            r["mode"], f"{r['mode']} tol {r['tolerance']:.3g}"
+        )
+        click.echo(
+            f"{mark} {r['case']:<36} {r['engine']:<15} measured {r['measured']:.6g} "
+            f"expected {r['expected']:.6g} ({rule})"
+        )
+    click.echo(
+        f"{len(checks) - len(failed)}/{len(checks)} checks passed; wrote {shown(out, 'validate.md')}, "
+        f"validate.json, validate.png, validate_beds.png"
+    )
     if failed:
         sys.exit(1)

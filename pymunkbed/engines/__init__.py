@@ -29,8 +29,7 @@ DEFAULT = "pymunk"  # a scenario's [run] engine when it names none: the paper's 
 
 _REGISTRY: dict[str, type[Engine]] = {}
 _MISSING: dict[str, str] = {}  # engines registered but unable to run here, with the reason
-_BUILTIN = ("pymunkbed.engines.pymunk_engine", "pymunkbed.engines.spring_dashpot",
-            "pymunkbed.engines.lammps_engine")
+_BUILTIN = ("pymunkbed.engines.pymunk_engine", "pymunkbed.engines.spring_dashpot", "pymunkbed.engines.lammps_engine")
 _loaded = False
 
 
@@ -115,6 +114,24 @@ def sections() -> dict[str, type[Engine]]:
     return {cls.section: cls for cls in _REGISTRY.values()}
 
 
-__all__ = ["Engine", "Option", "DEFAULT", "EngineUnavailable", "register", "unregister", "available", "unavailable",
-           "get", "make_engine", "sections", "ENTRY_POINT_GROUP", "CAPABILITIES", "CHECKPOINT", "EXPLICIT_EULER", "FRICTION",
-           "FUSED_DRAG", "SPECIES", "THREADS"]
+__all__ = [
+    "Engine",
+    "Option",
+    "DEFAULT",
+    "EngineUnavailable",
+    "register",
+    "unregister",
+    "available",
+    "unavailable",
+    "get",
+    "make_engine",
+    "sections",
+    "ENTRY_POINT_GROUP",
+    "CAPABILITIES",
+    "CHECKPOINT",
+    "EXPLICIT_EULER",
+    "FRICTION",
+    "FUSED_DRAG",
+    "SPECIES",
+    "THREADS",
+]

@@ -90,8 +90,7 @@ def contact_dt(section: str, scene, options: dict, t_end: float | None = None) -
     if t_end is not None and 0 < step < t_end:
         step = t_end / math.ceil(t_end / step)
     # Named by the keys that set it: a message about this dt is about them.
-    return step, (f"[{section}] steps_per_contact (dt = \"auto\": t_c/{n:g}, "
-                  f"t_c {t_c:.3g} s from [contact] stiffness)")
+    return step, (f'[{section}] steps_per_contact (dt = "auto": t_c/{n:g}, t_c {t_c:.3g} s from [contact] stiffness)')
 
 
 @dataclass(frozen=True)
@@ -270,6 +269,7 @@ class Engine(ABC):
 
     def shared(self, value: float) -> float:
         return value
+
     def state(self) -> dict:
         """Everything this engine needs to continue from where it is, as a dict of
         numpy arrays (a checkpoint holds it). An engine that draws random numbers

@@ -134,9 +134,8 @@ class LammpsEngine(Engine):
     section = "lammps"
     digest_defaults = False  # added after scenarios' digests were recorded
     options = (
-        Option("dt", "dt_or_auto", "auto", "time step, s, or \"auto\": t_c / steps_per_contact", init=False),
-        Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",
-               init=False),
+        Option("dt", "dt_or_auto", "auto", 'time step, s, or "auto": t_c / steps_per_contact', init=False),
+        Option("steps_per_contact", "pos", 50.0, 'steps per pair contact duration t_c, for dt = "auto"', init=False),
     )
 
     @classmethod
@@ -148,9 +147,15 @@ class LammpsEngine(Engine):
     @classmethod
     def stability_limits(cls, scene, options: dict) -> Limits:
         return Limits(
-            engine=cls.name, integrator="velocity-verlet", wall_thickness=0.0,
-            wall_reach=float(scene.radius.min()), wall_label="wall plane (centre lost past R)",
-            resolves_contacts=True, contact_step=step_matrix, explicit_drag=True)
+            engine=cls.name,
+            integrator="velocity-verlet",
+            wall_thickness=0.0,
+            wall_reach=float(scene.radius.min()),
+            wall_label="wall plane (centre lost past R)",
+            resolves_contacts=True,
+            contact_step=step_matrix,
+            explicit_drag=True,
+        )
 
     @classmethod
     def fidelity_settings(cls, scene, quick: bool) -> list[dict]:
@@ -162,8 +167,10 @@ class LammpsEngine(Engine):
     @classmethod
     def summary_note(cls, summary: dict) -> str:
         ranks = summary.get("engine_info", {}).get("mpi_ranks", 1)
-        return (f", t_c {summary['contact_duration']:.3g} s = {summary['steps_per_contact']:.3g} "
-                f"steps per contact, {ranks} MPI rank{'s' if ranks != 1 else ''}")
+        return (
+            f", t_c {summary['contact_duration']:.3g} s = {summary['steps_per_contact']:.3g} "
+            f"steps per contact, {ranks} MPI rank{'s' if ranks != 1 else ''}"
+        )
 
     # --- a built engine ----------------------------------------------------------
 
@@ -171,11 +178,15 @@ class LammpsEngine(Engine):
     def refusal(cls, scene, options: dict) -> str | None:
         mass = np.asarray(scene.mass, dtype=float)
         if not np.all(mass == mass[0]):
-            return ("[species]: the lammps engine needs particles of one mass: gran/hooke's damping is per "
-                    "unit effective mass, so unequal masses cannot all get the scene's damping (kg/s)")
+            return (
+                "[species]: the lammps engine needs particles of one mass: gran/hooke's damping is per "
+                "unit effective mass, so unequal masses cannot all get the scene's damping (kg/s)"
+            )
         if getattr(scene, "friction", 0.0) > 0:
-            return ("[contact] friction: the lammps engine is frictionless (gran/hooke with K_t = γ_t = "
-                    "xmu = 0); set friction = 0 or use another engine")
+            return (
+                "[contact] friction: the lammps engine is frictionless (gran/hooke with K_t = γ_t = "
+                "xmu = 0); set friction = 0 or use another engine"
+            )
         return None
 
     def __init__(self, scene, dt: float):
@@ -345,7 +356,7 @@ class LammpsEngine(Engine):
             "steps_per_contact": t_c / self.dt,
             "dashpot_clipped": False,
             "drag": ("fix external callback" if self._mode == "callback" else "fix addforce + fix viscous")
-                    + ", explicit (velocity Verlet)",
+            + ", explicit (velocity Verlet)",
             "neighbor_skin_m": SKIN * s.diameter,
             "mpi_ranks": self.ranks,
             "lammps_version": int(self.lmp.version()),

@@ -71,26 +71,59 @@ class PymunkEngine(Engine):
     section = "pymunk"
     capabilities = frozenset({CHECKPOINT, SPECIES, FRICTION, FUSED_DRAG})
     options = (
-        Option("iterations", "posint", 10, "Chipmunk solver iterations per step",
-               bounds=Bounds(1, 100, refuse_hi=10_000, why="a step costs an iteration over every contact, and "
-                             "Chipmunk's solver has converged within about 30")),
-        Option("slop", "nonneg", 1e-3, "allowed overlap before positional correction, in particle diameters",
-               bounds=Bounds(0.0, 0.1, "d", refuse_hi=1.0, why="an allowed overlap of a diameter lets particles "
-                             "pass through each other")),
-        Option("spatial_hash", "nonneg", 0.0,
-               "cell of Chipmunk's spatial hash, in particle diameters (0: its bounding-box tree); 2 makes a "
-               "moving bed several times faster", flag="--spatial-hash", added_later=True),
+        Option(
+            "iterations",
+            "posint",
+            10,
+            "Chipmunk solver iterations per step",
+            bounds=Bounds(
+                1,
+                100,
+                refuse_hi=10_000,
+                why="a step costs an iteration over every contact, and Chipmunk's solver has converged within about 30",
+            ),
+        ),
+        Option(
+            "slop",
+            "nonneg",
+            1e-3,
+            "allowed overlap before positional correction, in particle diameters",
+            bounds=Bounds(
+                0.0,
+                0.1,
+                "d",
+                refuse_hi=1.0,
+                why="an allowed overlap of a diameter lets particles pass through each other",
+            ),
+        ),
+        Option(
+            "spatial_hash",
+            "nonneg",
+            0.0,
+            "cell of Chipmunk's spatial hash, in particle diameters (0: its bounding-box tree); 2 makes a "
+            "moving bed several times faster",
+            flag="--spatial-hash",
+            added_later=True,
+        ),
     )
 
     @classmethod
     def stability_limits(cls, scene, options: dict) -> Limits:
         wall = 2 * WALL_HALF_THICKNESS * scene.diameter
         return Limits(
-            engine=cls.name, wall_thickness=wall, wall_reach=wall, wall_label="wall thickness (2d)",
-            resolves_contacts=False, contact_step=None, explicit_drag=False,
-            notes=(("steps_per_contact", " (pymunk's impulse contacts have no t_c limit)"),
-                   ("restitution", "Chipmunk impulses give e = {pair} pair, {wall} wall at any dt"),
-                   ("stiffness", "; pymunk has no overlap spring")))
+            engine=cls.name,
+            wall_thickness=wall,
+            wall_reach=wall,
+            wall_label="wall thickness (2d)",
+            resolves_contacts=False,
+            contact_step=None,
+            explicit_drag=False,
+            notes=(
+                ("steps_per_contact", " (pymunk's impulse contacts have no t_c limit)"),
+                ("restitution", "Chipmunk impulses give e = {pair} pair, {wall} wall at any dt"),
+                ("stiffness", "; pymunk has no overlap spring"),
+            ),
+        )
 
     @classmethod
     def fidelity_settings(cls, scene, quick: bool) -> list[dict]:
@@ -114,8 +147,9 @@ class PymunkEngine(Engine):
         self.mu_particle, self.mu_wall = contact.chipmunk_frictions(scene.friction)
         sphere = scene.friction > 0  # without friction nothing turns a body: keep the disc's moment
         self.bodies = []
-        for r, m, p, v, i_sphere in zip(scene.radius, scene.mass, scene.positions, scene.velocities,
-                                        scene.moment_of_inertia):
+        for r, m, p, v, i_sphere in zip(
+            scene.radius, scene.mass, scene.positions, scene.velocities, scene.moment_of_inertia
+        ):
             moment = float(i_sphere) if sphere else pymunk.moment_for_circle(float(m), 0, float(r))
             body = pymunk.Body(float(m), moment)
             body.position = (float(p[0]), float(p[1]))
@@ -128,7 +162,12 @@ class PymunkEngine(Engine):
         # Thick walls whose inner faces are the box edges (see WALL_HALF_THICKNESS).
         t, w, h = WALL_HALF_THICKNESS * d, scene.width, scene.height
         static = space.static_body
-        for a, b in (((-t, -t), (w + t, -t)), ((-t, h + t), (w + t, h + t)), ((-t, -t), (-t, h + t)), ((w + t, -t), (w + t, h + t))):
+        for a, b in (
+            ((-t, -t), (w + t, -t)),
+            ((-t, h + t), (w + t, h + t)),
+            ((-t, -t), (-t, h + t)),
+            ((w + t, -t), (w + t, h + t)),
+        ):
             seg = pymunk.Segment(static, a, b, t)
             seg.elasticity, seg.friction = self.e_wall, self.mu_wall
             space.add(seg)
@@ -237,8 +276,9 @@ class PymunkEngine(Engine):
     def set_drag(self, coefficient, fluid_velocity) -> None:
         """Per particle K (N,) in kg/s and u (N, 2) in m/s: F = K (u − v) from now on."""
         self._bed = None
-        self._drag_terms = self._linear_drag(np.asarray(coefficient, dtype=float),
-                                             np.asarray(fluid_velocity, dtype=float))
+        self._drag_terms = self._linear_drag(
+            np.asarray(coefficient, dtype=float), np.asarray(fluid_velocity, dtype=float)
+        )
 
     def fuse(self, operation) -> bool:
         """The scene's own drag refresh runs every step inside :meth:`advance`."""
@@ -257,8 +297,7 @@ class PymunkEngine(Engine):
             return f"non-finite position of particle {int(self._order[self._live][int(np.argmax(bad))])}"
         out = ~((pos >= self._lo) & (pos <= self._hi)).all(axis=1)
         i = int(np.argmax(out))
-        return (f"particle {int(self._order[self._live][i])} left the box at "
-                f"({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m")
+        return f"particle {int(self._order[self._live][i])} left the box at ({pos[i, 0]:.4g}, {pos[i, 1]:.4g}) m"
 
     def positions(self) -> np.ndarray:
         return self._state[self._particle_rows, 0:2].copy()
@@ -269,6 +308,7 @@ class PymunkEngine(Engine):
     def angular_velocities(self) -> np.ndarray:
         """Spin ω (N,), rad/s, counter-clockwise."""
         return np.array([b.angular_velocity for b in self.bodies])
+
     def state(self) -> dict:
         """The whole Chipmunk space as pymunk pickles it: bodies, shapes and the
         cached contacts with their accumulated impulses (Chipmunk's warm start), its
@@ -278,8 +318,10 @@ class PymunkEngine(Engine):
         original's velocities by about 1e-4 m/s, with equal arbiters. So a resumed
         pymunk run agrees with an uninterrupted one in its statistics, not bit for
         bit. Also the drag set through :meth:`set_drag`, where one was."""
-        out = {"space": np.frombuffer(pickle.dumps(self.space), dtype=np.uint8).copy(),
-               "bed": np.array(self._bed is not None)}
+        out = {
+            "space": np.frombuffer(pickle.dumps(self.space), dtype=np.uint8).copy(),
+            "bed": np.array(self._bed is not None),
+        }
         if self._drag_terms is not None:
             out["drag_gain"], out["drag_target"] = (np.array(a) for a in self._drag_terms)
         return out
@@ -305,13 +347,17 @@ class PymunkEngine(Engine):
         return {
             "iterations": self.iterations,
             "collision_slop_m": self.slop * self.scene.diameter,
-            "spatial_index": (f"spatial hash, cell {self.spatial_hash:g} d" if self.spatial_hash > 0
-                              else "bounding-box tree"),
+            "spatial_index": (
+                f"spatial hash, cell {self.spatial_hash:g} d" if self.spatial_hash > 0 else "bounding-box tree"
+            ),
             "elasticity_particle": self.e_particle,
             "elasticity_wall": self.e_wall,
             "pymunk_version": pymunk.version,
-            **({"friction_particle": self.mu_particle, "friction_wall": self.mu_wall, "moment": "sphere 2/5 m R^2"}
-               if self.scene.friction > 0 else {}),
+            **(
+                {"friction_particle": self.mu_particle, "friction_wall": self.mu_wall, "moment": "sphere 2/5 m R^2"}
+                if self.scene.friction > 0
+                else {}
+            ),
         }
 
 

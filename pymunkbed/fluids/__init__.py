@@ -97,5 +97,16 @@ def tables() -> dict[str, tuple[str, dict]]:
     return {table: (name, keys) for name, cls in _REGISTRY.items() for table, keys in cls.tables.items()}
 
 
-__all__ = ["FluidModel", "DEFAULT", "ENTRY_POINT_GROUP", "register", "unregister", "available", "get", "default_model", "files", "sections",
-           "tables"]
+__all__ = [
+    "FluidModel",
+    "DEFAULT",
+    "ENTRY_POINT_GROUP",
+    "register",
+    "unregister",
+    "available",
+    "get",
+    "default_model",
+    "files",
+    "sections",
+    "tables",
+]

@@ -63,8 +63,9 @@ class FluidModel:
     # --- before a scene ----------------------------------------------------------
 
     @classmethod
-    def read(cls, source: str, flow: dict, tables: dict, section: dict | None, box: dict,
-             diameter: float) -> tuple[dict, dict]:
+    def read(
+        cls, source: str, flow: dict, tables: dict, section: dict | None, box: dict, diameter: float
+    ) -> tuple[dict, dict]:
         """Check what this model reads of a scenario: ``flow`` ([flow], checked),
         ``tables`` (each of its :attr:`tables`: ``(values, given)``, its values checked
         with defaults filled and the keys the file gave, or None where absent),

@@ -24,8 +24,12 @@ from . import register
 from .base import FluidModel
 
 #: [flow.inlet]: the inlet at the floor (m, m/s).
-INLET = {"profile": (("uniform", "jet"), False, "uniform"), "jet_width": ("pos", False, None),
-         "jet_velocity": ("nonneg", False, None), "background_velocity": ("nonneg", False, 0.0)}
+INLET = {
+    "profile": (("uniform", "jet"), False, "uniform"),
+    "jet_width": ("pos", False, None),
+    "jet_velocity": ("nonneg", False, None),
+    "background_velocity": ("nonneg", False, 0.0),
+}
 BED_LAWS = ("gidaspow", "di-felice")
 
 
@@ -66,8 +70,11 @@ class DarcyCoupling(Operation):
         """The lagged slip: with it a resumed run couples as the uninterrupted one did;
         and the work so far (couplings, solves, seconds), so that a resumed run's summary
         counts the whole run's, not only what it did since the checkpoint."""
-        work = {"couplings": np.array(self.couplings), "solves": np.array(self.solves),
-                "seconds": np.array(self.seconds)}
+        work = {
+            "couplings": np.array(self.couplings),
+            "solves": np.array(self.solves),
+            "seconds": np.array(self.seconds),
+        }
         return work if self.slip is None else {"slip": self.slip.copy(), **work}
 
     def restore(self, state: dict) -> None:
@@ -79,9 +86,14 @@ class DarcyCoupling(Operation):
 
     def info(self, wall: float) -> dict:
         """The coupling's cost over a run of ``wall`` s inside the engine."""
-        return {"every_steps": self.every, "couplings": self.couplings, "solves": self.solves,
-                "seconds": self.seconds, "seconds_per_coupling": self.seconds / max(self.couplings, 1),
-                "fraction_of_run": self.seconds / (self.seconds + wall) if self.seconds + wall > 0 else 0.0}
+        return {
+            "every_steps": self.every,
+            "couplings": self.couplings,
+            "solves": self.solves,
+            "seconds": self.seconds,
+            "seconds_per_coupling": self.seconds / max(self.couplings, 1),
+            "fraction_of_run": self.seconds / (self.seconds + wall) if self.seconds + wall > 0 else 0.0,
+        }
 
 
 class DarcyModel(FluidModel):
@@ -112,12 +124,16 @@ class DarcyModel(FluidModel):
     @classmethod
     def read(cls, source, flow, tables, section, box, diameter):
         if flow["drag"] not in BED_LAWS:
-            raise ScenarioError(f'{source}: [flow] coupling: "darcy" needs a bed drag law ([flow] drag = "gidaspow" '
-                                f'or "di-felice"), not {flow["drag"]!r}')
+            raise ScenarioError(
+                f'{source}: [flow] coupling: "darcy" needs a bed drag law ([flow] drag = "gidaspow" '
+                f'or "di-felice"), not {flow["drag"]!r}'
+            )
         if section["cell"] is not None and section["cell"] < 2 * diameter:
-            raise ScenarioError(f"{source}: [fluid_grid] cell: must be at least 2 particle diameters "
-                                f"({2 * diameter:g} m): a finer grid resolves single discs, not a voidage; "
-                                f"got {section['cell']!r}")
+            raise ScenarioError(
+                f"{source}: [fluid_grid] cell: must be at least 2 particle diameters "
+                f"({2 * diameter:g} m): a finer grid resolves single discs, not a voidage; "
+                f"got {section['cell']!r}"
+            )
         inlet, given = tables["flow.inlet"] or (None, ())
         inlet = inlet or {k: default for k, (_, _, default) in INLET.items()}
         if inlet["profile"] == "uniform":
@@ -131,8 +147,10 @@ class DarcyModel(FluidModel):
                 if inlet[key] is None:
                     raise ScenarioError(f'{source}: [flow.inlet] {key}: missing (profile = "jet" needs it)')
             if inlet["jet_width"] > box["width"]:
-                raise ScenarioError(f"{source}: [flow.inlet] jet_width: {inlet['jet_width']:g} m is wider than the "
-                                    f"box ({box['width']:g} m)")
+                raise ScenarioError(
+                    f"{source}: [flow.inlet] jet_width: {inlet['jet_width']:g} m is wider than the "
+                    f"box ({box['width']:g} m)"
+                )
         # As given: read again, it reads the same.
         resolved = {"profile": inlet["profile"], **{k: inlet[k] for k in given}}
         return {**section, "inlet": inlet}, {"flow.inlet": resolved}
@@ -147,19 +165,34 @@ class DarcyModel(FluidModel):
         spec = opts["inlet"]
         if spec["profile"] == "uniform":
             if velocity < 0:
-                raise ScenarioError(f"{scenario.source}: [flow] velocity: the coupled fluid's inlet velocity must not "
-                                    f"be negative (the floor is its inlet), got {velocity!r}")
+                raise ScenarioError(
+                    f"{scenario.source}: [flow] velocity: the coupled fluid's inlet velocity must not "
+                    f"be negative (the floor is its inlet), got {velocity!r}"
+                )
             inlet = Inlet("uniform", velocity)
         elif given:
-            raise ScenarioError(f"{scenario.source}: --velocity: the inlet is a jet, whose velocities are its own "
-                                "([flow.inlet] jet_velocity and background_velocity)")
+            raise ScenarioError(
+                f"{scenario.source}: --velocity: the inlet is a jet, whose velocities are its own "
+                "([flow.inlet] jet_velocity and background_velocity)"
+            )
         else:
             inlet = Inlet("jet", 0.0, spec["jet_width"], spec["jet_velocity"], spec.get("background_velocity", 0.0))
         box, diameter = scenario.box, 2 * radius
         cell = opts.get("cell") or CELL_DIAMETERS * float(diameter.max())
-        return cls(DarcyFluid(scenario.drag, fluid.density, fluid.viscosity, diameter, inlet, (box.width, box.height),
-                              min(cell, max(box.width, box.height)), scenario.voidage_model, opts.get("every"),
-                              opts.get("iterations") or 1))
+        return cls(
+            DarcyFluid(
+                scenario.drag,
+                fluid.density,
+                fluid.viscosity,
+                diameter,
+                inlet,
+                (box.width, box.height),
+                min(cell, max(box.width, box.height)),
+                scenario.voidage_model,
+                opts.get("every"),
+                opts.get("iterations") or 1,
+            )
+        )
 
     # --- in a run ----------------------------------------------------------------
 
@@ -225,26 +258,35 @@ class DarcyModel(FluidModel):
         if math.isfinite(per_step) and per_step > 0:
             steps = op.every / prep.substeps
             share = f", {100 * cost / (cost + steps * per_step):.2g}% of the run"
-        return [f"fluid grid: {g['cells'][0]} x {g['cells'][1]} cells of {1e3 * g['cell_m'][0]:.3g} x "
-                f"{1e3 * g['cell_m'][1]:.3g} mm ({g['cell_diameters']:.3g} d), {g['law']} beta, inlet {g['inlet']}; "
-                f"coupled every {op.every} engine steps (n dt = {op.every * step:.3g} s, "
-                f"tau_p/20 = {tau / 20:.3g} s), {fl.iterations} pressure solve(s) a coupling: "
-                f"{1e3 * cost:.3g} ms a coupling{share}"]
+        return [
+            f"fluid grid: {g['cells'][0]} x {g['cells'][1]} cells of {1e3 * g['cell_m'][0]:.3g} x "
+            f"{1e3 * g['cell_m'][1]:.3g} mm ({g['cell_diameters']:.3g} d), {g['law']} beta, inlet {g['inlet']}; "
+            f"coupled every {op.every} engine steps (n dt = {op.every * step:.3g} s, "
+            f"tau_p/20 = {tau / 20:.3g} s), {fl.iterations} pressure solve(s) a coupling: "
+            f"{1e3 * cost:.3g} ms a coupling{share}"
+        ]
 
     def summary(self, sim, ts, window):
         """The grid, the coupling's cost and the means of its observables over the window."""
         op = self.coupling(sim)
-        return {"fluid_grid": {**self.fluid.describe(), **(op.info(sim.wall) if op else {}),
-                               **{k: float(np.mean(ts[k][window])) for k in COLUMNS}}}
+        return {
+            "fluid_grid": {
+                **self.fluid.describe(),
+                **(op.info(sim.wall) if op else {}),
+                **{k: float(np.mean(ts[k][window])) for k in COLUMNS},
+            }
+        }
 
     @classmethod
     def note(cls, summary):
         g = summary.get("fluid_grid")
         if not g:
             return ""
-        return (f", fluid grid {g['cells'][0]}x{g['cells'][1]} coupled every {g['every_steps']} steps "
-                f"({g['seconds']:.3g} s), dP_grid {g['pressure_drop_grid']:.4g} Pa, "
-                f"bubble count {g['bubble_count']:.2g}")
+        return (
+            f", fluid grid {g['cells'][0]}x{g['cells'][1]} coupled every {g['every_steps']} steps "
+            f"({g['seconds']:.3g} s), dP_grid {g['pressure_drop_grid']:.4g} Pa, "
+            f"bubble count {g['bubble_count']:.2g}"
+        )
 
     def draw(self, fig, ax, positions, velocities=None, sim=None, arrows=True):
         """The voidage behind the bed, with its colorbar; with ``arrows`` the fluid's
@@ -281,8 +323,12 @@ class FluidFields(Reporter):
         self.write()
 
     def arrays(self) -> dict[str, np.ndarray]:
-        return {"x": self.fluid.x, "y": self.fluid.y, "t": np.array(self.t),
-                **{k: np.array(v) for k, v in self.frames.items()}}
+        return {
+            "x": self.fluid.x,
+            "y": self.fluid.y,
+            "t": np.array(self.t),
+            **{k: np.array(v) for k, v in self.frames.items()},
+        }
 
     def write(self) -> None:
         if self.path is None:

@@ -33,8 +33,18 @@ class ImposedFlow(FluidModel):
             # and cloud-in-cell weights spread each particle over 4 d.
             box, diameter = scenario.box, 2 * radius
             cell = scenario.voidage_cell or min(2 * float(diameter.max()), box.width)
-            self.forces = [BedDrag(scenario.drag, fluid.density, fluid.viscosity, diameter, (0.0, velocity),
-                                   (box.width, box.height), cell, scenario.voidage_model)]
+            self.forces = [
+                BedDrag(
+                    scenario.drag,
+                    fluid.density,
+                    fluid.viscosity,
+                    diameter,
+                    (0.0, velocity),
+                    (box.width, box.height),
+                    cell,
+                    scenario.voidage_model,
+                )
+            ]
         return self
 
     def grid_fields(self, scene, positions, velocities=None, sim=None):

@@ -81,8 +81,11 @@ def fluidized_threshold(packed_height: float, diameter: float) -> float:
 def criterion_text(packed_height: float, diameter: float, stop: str = "t_end") -> str:
     """The criterion in words, for sweep.json; ``stop`` is the points' ``[run] stop``."""
     rise = fluidized_threshold(packed_height, diameter)
-    window = ("the last fifth of the run" if stop == "t_end" else
-              "the steady window where the run stopped steady (else the last fifth of the run)")
+    window = (
+        "the last fifth of the run"
+        if stop == "t_end"
+        else "the steady window where the run stopped steady (else the last fifth of the run)"
+    )
     return (
         f"fluidized when the bed's mean particle-centre height, averaged over {window}, "
         f"exceeds the packed bed's ({packed_height:.4g} m, the densest lattice) by more than "
@@ -170,15 +173,24 @@ def pressure_fit(velocities, pressure_drops, bed_weight: float) -> PressureFit:
     rising = (u > 0) & (dp < RISING_FRACTION * bed_weight)
     a, b = ergun_fit(u[rising], dp[rising])
     if not rising.any() or not (a > 0 or b > 0):
-        return PressureFit(None, bed_weight, None, None, None, int(rising.sum()), 0,
-                           f"no fixed-bed point to fit: none with U > 0 and dP < {RISING_FRACTION:g} x bed weight")
+        return PressureFit(
+            None,
+            bed_weight,
+            None,
+            None,
+            None,
+            int(rising.sum()),
+            0,
+            f"no fixed-bed point to fit: none with U > 0 and dP < {RISING_FRACTION:g} x bed weight",
+        )
     extrapolated = a * u + b * u * u
     flat = (np.abs(dp - bed_weight) <= PLATEAU_BAND * bed_weight) & (dp < (1 - OFF_LINE) * extrapolated)
     measured = float(dp[flat].mean()) if flat.any() else None
     plateau = bed_weight if measured is None else measured
     if not np.any(dp >= (1 - PLATEAU_BAND) * bed_weight):
-        return PressureFit(None, plateau, measured, a, b, int(rising.sum()), int(flat.sum()),
-                           "no point reaches the bed-weight plateau")
+        return PressureFit(
+            None, plateau, measured, a, b, int(rising.sum()), int(flat.sum()), "no point reaches the bed-weight plateau"
+        )
     # a·U + b·U² = P, in the form that stays exact as b → 0.
     u_mf = 2 * plateau / (a + math.sqrt(a * a + 4 * b * plateau)) if b > 0 else plateau / a
     return PressureFit(u_mf, plateau, measured, a, b, int(rising.sum()), int(flat.sum()))

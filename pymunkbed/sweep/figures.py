@@ -80,8 +80,14 @@ def bed_height_figure(res, path) -> Path:
         pts = [p for p in res.points if (p.get("species") or {}).get(name)]
         if pts:
             color = SPECIES_COLORS[i % len(SPECIES_COLORS)][0]
-            ax.plot([p["fluid_velocity"] for p in pts], [p["species"][name]["mean_height"] for p in pts], "^:",
-                    color=color, ms=3, label=f"species {name}: average")
+            ax.plot(
+                [p["fluid_velocity"] for p in pts],
+                [p["species"][name]["mean_height"] for p in pts],
+                "^:",
+                color=color,
+                ms=3,
+                label=f"species {name}: average",
+            )
             if sp["u_mf"] is not None:
                 ax.axvline(sp["u_mf"], color=color, lw=1, ls="-.", label=f"{name}: u_mf = {sp['u_mf']:.4g} m/s")
     ax.axhline(r["packed_mean_height"], color="0.5", lw=0.8, ls=":", label="packed bed (mean centre)")
@@ -92,10 +98,21 @@ def bed_height_figure(res, path) -> Path:
     notes = []
     paper = r["paper"] or {}
     for x, label, kw in (
-        (r["u_mf"], f"u_mf = {r['u_mf']:.4g} m/s (this sweep)" if r["u_mf"] is not None else "", dict(color="g", lw=1.6)),
-        (r["stokes_terminal_velocity"], f"Stokes v_t = {r['stokes_terminal_velocity']:.4g} m/s",
-         dict(color="m", lw=1, ls="--")),
-        (paper.get("simulation"), f"paper, simulated: {paper.get('simulation')} m/s", dict(color="0.4", lw=1, ls=(0, (1, 2)))),
+        (
+            r["u_mf"],
+            f"u_mf = {r['u_mf']:.4g} m/s (this sweep)" if r["u_mf"] is not None else "",
+            dict(color="g", lw=1.6),
+        ),
+        (
+            r["stokes_terminal_velocity"],
+            f"Stokes v_t = {r['stokes_terminal_velocity']:.4g} m/s",
+            dict(color="m", lw=1, ls="--"),
+        ),
+        (
+            paper.get("simulation"),
+            f"paper, simulated: {paper.get('simulation')} m/s",
+            dict(color="0.4", lw=1, ls=(0, (1, 2))),
+        ),
         (r["wen_yu_u_mf"], f"Wen–Yu u_mf = {r['wen_yu_u_mf']:.3g} m/s", dict(color="c", lw=1, ls="--")),
         (paper.get("experiment"), f"paper, experiment: {paper.get('experiment')} m/s", dict(color="y", lw=1, ls="--")),
     ):
@@ -105,11 +122,20 @@ def bed_height_figure(res, path) -> Path:
     if r["u_mf"] is None:
         notes.insert(0, f"u_mf: none — not fluidized in {lo:g}–{hi:g} m/s")
     if notes:
-        ax.text(0.02, 0.97, "\n".join(notes), transform=ax.transAxes, va="top", fontsize=7,
-                bbox=dict(boxstyle="round", fc="w", ec="0.7"))
+        ax.text(
+            0.02,
+            0.97,
+            "\n".join(notes),
+            transform=ax.transAxes,
+            va="top",
+            fontsize=7,
+            bbox=dict(boxstyle="round", fc="w", ec="0.7"),
+        )
     s = r["settings"]
-    ax.set_title(f"{res.fluid}: bed height vs fluid velocity\n({s['engine']}, t_end = {s['t_end']:g} s, "
-                 f"dt = {s['dt']:g} s)", fontsize=9)
+    ax.set_title(
+        f"{res.fluid}: bed height vs fluid velocity\n({s['engine']}, t_end = {s['t_end']:g} s, dt = {s['dt']:g} s)",
+        fontsize=9,
+    )
     _velocity_axis(ax, v)
     ax.set_ylabel("height (m)")
     ax.legend(fontsize=6.5, loc="center right")
@@ -133,16 +159,27 @@ def snapshots_figure(res, path) -> Path:
         pos = np.load(p["positions_file"])
         radius = np.full(len(pos), p["radius"]) if scene is None else scene.radius
         tag = "" if p["fluidized"] is None else (" F" if p["fluidized"] else "")
-        draw_bed(ax, pos, radius, sc.box.width, sc.box.height, f"{p['fluid_velocity']:g} m/s{tag}",
-                 None if scene is None else scene.species, scene.species_names if scene is not None and k == 0 else None)
+        draw_bed(
+            ax,
+            pos,
+            radius,
+            sc.box.width,
+            sc.box.height,
+            f"{p['fluid_velocity']:g} m/s{tag}",
+            None if scene is None else scene.species,
+            scene.species_names if scene is not None and k == 0 else None,
+        )
     s = res.report["settings"]
     fig.suptitle(f"{res.fluid}: final bed at t = {s['t_end']:g} s (F = fluidized)", fontsize=9)
     return _save(fig, path)
 
 
 def _one_size(sc) -> bool:
-    return sc is None or all(s.sized for s in sc.particles.species) and len(
-        {s.nominal_diameter for s in sc.particles.species}) == 1
+    return (
+        sc is None
+        or all(s.sized for s in sc.particles.species)
+        and len({s.nominal_diameter for s in sc.particles.species}) == 1
+    )
 
 
 def pressure_drop_figure(res, path) -> Path:
@@ -152,8 +189,13 @@ def pressure_drop_figure(res, path) -> Path:
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     v, dp = _xy(res.points, "pressure_drop")
     ax.plot(v, dp, "o-", color=_COLORS.get(res.fluid, "k"), ms=4, label="ΔP = vertical drag / (w·t), last fifth")
-    ax.axhline(r["bed_weight_pressure"], color="k", lw=1, ls="--",
-               label=f"bed weight N·m·(1−ρ_f/ρ_p)·g/(w·t) = {r['bed_weight_pressure']:.3g} Pa")
+    ax.axhline(
+        r["bed_weight_pressure"],
+        color="k",
+        lw=1,
+        ls="--",
+        label=f"bed weight N·m·(1−ρ_f/ρ_p)·g/(w·t) = {r['bed_weight_pressure']:.3g} Pa",
+    )
     if stokes and sc is not None and len(v):
         fl = sc.fluid(res.fluid)
         p = sc.particles
@@ -162,26 +204,45 @@ def pressure_drop_figure(res, path) -> Path:
         else:  # Σ 6πμR over the drawn sizes
             c = 6 * math.pi * fl.viscosity * float(build_scene(sc, res.fluid, 0.0).radius.sum())
         xs = np.linspace(min(0.0, v.min()), v.max(), 50)
-        ax.plot(xs, c * xs / (sc.box.width * sc.box.thickness), color="0.6", lw=0.8, ls=":",
-                label="N·6πμR·v_f/(w·t): every particle at rest")
+        ax.plot(
+            xs,
+            c * xs / (sc.box.width * sc.box.thickness),
+            color="0.6",
+            lw=0.8,
+            ls=":",
+            label="N·6πμR·v_f/(w·t): every particle at rest",
+        )
     fit = r.get("pressure_fit") or {}
     u_p = r.get("u_mf_pressure")
     if fit.get("a") is not None and len(v):
         a, b = fit["a"], fit["b"]
         top = max(v.max(), u_p or 0.0)
         xs = np.linspace(0.0, u_p if u_p is not None else top, 80)
-        ax.plot(xs, a * xs + b * xs**2, color="tab:orange", lw=1.4,
-                label=f"fixed-bed fit ΔP = aU + bU² (a = {a:.3g}, b = {b:.3g}; {fit['rising_points']} points)")
+        ax.plot(
+            xs,
+            a * xs + b * xs**2,
+            color="tab:orange",
+            lw=1.4,
+            label=f"fixed-bed fit ΔP = aU + bU² (a = {a:.3g}, b = {b:.3g}; {fit['rising_points']} points)",
+        )
     measured = r.get("pressure_plateau_measured")
     if measured is not None:
-        ax.axhline(measured, color="tab:orange", lw=1.2, ls="-.",
-                   label=f"plateau, measured: {measured:.3g} Pa ({fit.get('plateau_points')} points)")
+        ax.axhline(
+            measured,
+            color="tab:orange",
+            lw=1.2,
+            ls="-.",
+            label=f"plateau, measured: {measured:.3g} Pa ({fit.get('plateau_points')} points)",
+        )
     if u_p is not None:
         ax.axvline(u_p, color="tab:orange", lw=1.4, ls="--", label=f"u_mf from ΔP = {u_p:.4g} m/s")
     if r["u_mf"] is not None:
         ax.axvline(r["u_mf"], color="g", lw=1.4, label=f"u_mf from bed height = {r['u_mf']:.4g} m/s")
-    note = ("Stokes drag without voidage: a resting bed's ΔP grows with v_f, even when held at the roof"
-            if stokes else f"{sc.drag} drag: fixed-bed rise, then the bed-weight plateau")
+    note = (
+        "Stokes drag without voidage: a resting bed's ΔP grows with v_f, even when held at the roof"
+        if stokes
+        else f"{sc.drag} drag: fixed-bed rise, then the bed-weight plateau"
+    )
     ax.set_title(f"{res.fluid}: pressure drop vs fluid velocity\n({note})", fontsize=8.5)
     _velocity_axis(ax, v)
     ax.set_ylabel("ΔP (Pa)")

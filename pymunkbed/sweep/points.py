@@ -51,8 +51,17 @@ class _Job:
     options: tuple = ()  # engine options that leave the result as it is (threads), as (key, value) pairs
 
 
-def point_key(scenario: Scenario, fluid: str, velocity: float, t_end: float, dt: float, engine: str,
-              substeps: int = 1, unsafe: bool = False, dump: float | None = None) -> str:
+def point_key(
+    scenario: Scenario,
+    fluid: str,
+    velocity: float,
+    t_end: float,
+    dt: float,
+    engine: str,
+    substeps: int = 1,
+    unsafe: bool = False,
+    dump: float | None = None,
+) -> str:
     """A short hash of every input that changes one point's result.
 
     The scenario's ``[flow]`` section (default fluid, velocity and grid) does not
@@ -71,8 +80,14 @@ def point_key(scenario: Scenario, fluid: str, velocity: float, t_end: float, dt:
     for key in ("t_end", "dt", "engine"):
         raw.get("run", {}).pop(key, None)
     inputs = {
-        "scenario": raw, "fluid": fluid, "velocity": float(velocity), "t_end": float(t_end),
-        "dt": float(dt), "engine": engine, "substeps": int(substeps), "unsafe": bool(unsafe),
+        "scenario": raw,
+        "fluid": fluid,
+        "velocity": float(velocity),
+        "t_end": float(t_end),
+        "dt": float(dt),
+        "engine": engine,
+        "substeps": int(substeps),
+        "unsafe": bool(unsafe),
         "version": __version__,
     }
     if dump is not None:
@@ -102,12 +117,27 @@ def _run_in(job: _Job, folder: Path) -> tuple[dict, dict]:
     if job.checkpoint_every is not None and _tag(folder) == job.key:
         result = resume(folder, progress=progress)
     else:
-        prep = prepare(job.scenario, job.fluid, job.velocity, t_end=job.t_end, dt=job.dt, engine=job.engine,
-                       substeps=job.substeps, unsafe=job.unsafe,
-                       on_warning=lambda message: None,  # the parent warned once, before submitting
-                       **dict(job.options))
-        result = run_prepared(prep, out=folder, snapshot=False, progress=progress, dump=job.dump,
-                              checkpoint_every=job.checkpoint_every, tag=job.key)
+        prep = prepare(
+            job.scenario,
+            job.fluid,
+            job.velocity,
+            t_end=job.t_end,
+            dt=job.dt,
+            engine=job.engine,
+            substeps=job.substeps,
+            unsafe=job.unsafe,
+            on_warning=lambda message: None,  # the parent warned once, before submitting
+            **dict(job.options),
+        )
+        result = run_prepared(
+            prep,
+            out=folder,
+            snapshot=False,
+            progress=progress,
+            dump=job.dump,
+            checkpoint_every=job.checkpoint_every,
+            tag=job.key,
+        )
     s = result.summary
     if s["status"] == "interrupted":
         raise KeyboardInterrupt
@@ -119,8 +149,13 @@ def _run_in(job: _Job, folder: Path) -> tuple[dict, dict]:
     np.save(buf, result.positions)
     files["positions.npy"] = buf.getvalue()
     point = {
-        "key": job.key, "kind": job.kind, "fluid": job.fluid, "fluid_velocity": job.velocity,
-        "folder": Path(job.folder).name, "radius": float(result.scene.radius.max()), **_pick(s),
+        "key": job.key,
+        "kind": job.kind,
+        "fluid": job.fluid,
+        "fluid_velocity": job.velocity,
+        "folder": Path(job.folder).name,
+        "radius": float(result.scene.radius.max()),
+        **_pick(s),
     }
     return point, files
 
@@ -168,8 +203,28 @@ def _write_point(folder: Path, point: dict, files: dict) -> dict:
 
 def _pick(s: dict) -> dict:
     """The summary keys a point.json keeps."""
-    keys = ("status", "reason", "mean_height", "max_height", "pressure_drop", "wall_time_s", "t_end",
-            "t_reached", "dt", "substeps", "engine", "n_particles", "n_in_box", "stokes_terminal_velocity",
-            "bed_weight_pressure", "digest", "max_overlap", "pymunkbed_version", "stopped", "averaged_over",
-            "species", "segregation_index")
+    keys = (
+        "status",
+        "reason",
+        "mean_height",
+        "max_height",
+        "pressure_drop",
+        "wall_time_s",
+        "t_end",
+        "t_reached",
+        "dt",
+        "substeps",
+        "engine",
+        "n_particles",
+        "n_in_box",
+        "stokes_terminal_velocity",
+        "bed_weight_pressure",
+        "digest",
+        "max_overlap",
+        "pymunkbed_version",
+        "stopped",
+        "averaged_over",
+        "species",
+        "segregation_index",
+    )
     return {k: s.get(k) for k in keys if k in s or k not in ("species", "segregation_index")}

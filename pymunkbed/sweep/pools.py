@@ -57,8 +57,9 @@ class _LocalPool:
     def __init__(self, workers: int):
         context = _start_method()
         self.queue = context.Queue()
-        self.executor = ProcessPoolExecutor(max_workers=workers, initializer=_init_worker, initargs=(self.queue,),
-                                            mp_context=context)
+        self.executor = ProcessPoolExecutor(
+            max_workers=workers, initializer=_init_worker, initargs=(self.queue,), mp_context=context
+        )
 
     def submit(self, job: _Job):
         return self.executor.submit(run_point, job)
@@ -116,8 +117,10 @@ class _DaskPool:
             distributed.comm.resolve_address(str(scheduler))
             return distributed.Client(str(scheduler), timeout=timeout, set_as_default=False)
         except (OSError, TimeoutError, ValueError) as err:
-            raise SchedulerError(f"cannot connect to the Dask scheduler at {scheduler}: "
-                                 f"{str(err).splitlines()[0] if str(err) else type(err).__name__}") from None
+            raise SchedulerError(
+                f"cannot connect to the Dask scheduler at {scheduler}: "
+                f"{str(err).splitlines()[0] if str(err) else type(err).__name__}"
+            ) from None
 
     def _check_workers(self) -> None:
         """Every worker must run this pymunkbed: its points would differ otherwise."""
@@ -125,14 +128,17 @@ class _DaskPool:
             versions = self.client.run(_worker_version)
         except Exception as err:  # a worker that cannot import pymunkbed fails to unpickle the call
             self.close()
-            raise SchedulerError(f"the cluster's workers cannot run pymunkbed ({type(err).__name__}: {err}): "
-                                 f"install pymunkbed {__version__} on every worker") from None
+            raise SchedulerError(
+                f"the cluster's workers cannot run pymunkbed ({type(err).__name__}: {err}): "
+                f"install pymunkbed {__version__} on every worker"
+            ) from None
         other = {addr: v for addr, v in versions.items() if v != __version__}
         if other:
             self.close()
             addr, v = next(iter(other.items()))
-            raise SchedulerError(f"worker {addr} runs pymunkbed {v}, this is {__version__}: "
-                                 "install the same version on every worker")
+            raise SchedulerError(
+                f"worker {addr} runs pymunkbed {v}, this is {__version__}: install the same version on every worker"
+            )
 
     def threads(self) -> int:
         return sum(self.client.nthreads().values())

@@ -31,12 +31,30 @@ from .analysis import (
 )
 from .points import _Job, point_key
 
-CSV_COLUMNS = ("fluid_velocity", "mean_height", "max_height", "pressure_drop", "fluidized",
-               "wall_time_s", "status", "kind")
+CSV_COLUMNS = (
+    "fluid_velocity",
+    "mean_height",
+    "max_height",
+    "pressure_drop",
+    "fluidized",
+    "wall_time_s",
+    "status",
+    "kind",
+)
 
 #: What sweep.json keeps of each point.
-REPORT_POINT_KEYS = ("fluid_velocity", "kind", "mean_height", "max_height", "pressure_drop", "fluidized", "status",
-                     "reason", "wall_time_s", "folder")
+REPORT_POINT_KEYS = (
+    "fluid_velocity",
+    "kind",
+    "mean_height",
+    "max_height",
+    "pressure_drop",
+    "fluidized",
+    "status",
+    "reason",
+    "wall_time_s",
+    "folder",
+)
 #: … and, for a bed of several species, these.
 MIXED_POINT_KEYS = ("species_fluidized", "segregation_index")
 
@@ -81,9 +99,22 @@ class _Fluid:
     """Bookkeeping of one fluid's sweep in the parent process: its points by
     velocity (m/s), the jobs still to run, sweep.csv and sweep.json."""
 
-    def __init__(self, scenario, fluid, t_end, dt, engine, root: Path, substeps=None, unsafe=False,
-                 on_warning: Callable[[str], None] | None = None, dump=None, checkpoint_every=None,
-                 persist: bool = False, max_steps=MAX_STEPS):
+    def __init__(
+        self,
+        scenario,
+        fluid,
+        t_end,
+        dt,
+        engine,
+        root: Path,
+        substeps=None,
+        unsafe=False,
+        on_warning: Callable[[str], None] | None = None,
+        dump=None,
+        checkpoint_every=None,
+        persist: bool = False,
+        max_steps=MAX_STEPS,
+    ):
         self.scenario, self.fluid, self.t_end, self.dt, self.engine = scenario, fluid, t_end, dt, engine
         self.substeps, self.unsafe, self.on_warning, self.warned = substeps, bool(unsafe), on_warning, False
         self.dump, self.checkpoint_every, self.persist, self.max_steps = dump, checkpoint_every, persist, max_steps
@@ -114,15 +145,30 @@ class _Fluid:
         if velocity in self.points:
             return None
         n_sub = self.check(velocity)
-        key = point_key(self.scenario, self.fluid, velocity, self.t_end, self.step, self.engine, n_sub, self.unsafe,
-                        self.dump)
+        key = point_key(
+            self.scenario, self.fluid, velocity, self.t_end, self.step, self.engine, n_sub, self.unsafe, self.dump
+        )
         folder = self.points_dir / f"v{velocity:.10g}_{key}"
         if not force and self._reuse(folder, key, kind):
             return None
         (folder / "point.json").unlink(missing_ok=True)  # it is run again: not finished until rewritten
-        return _Job(self.scenario, self.fluid, velocity, self.t_end, self.step, self.engine, key,
-                    str(folder), kind, n_sub, self.unsafe, self.steps, self.dump, self.checkpoint_every,
-                    self.persist)
+        return _Job(
+            self.scenario,
+            self.fluid,
+            velocity,
+            self.t_end,
+            self.step,
+            self.engine,
+            key,
+            str(folder),
+            kind,
+            n_sub,
+            self.unsafe,
+            self.steps,
+            self.dump,
+            self.checkpoint_every,
+            self.persist,
+        )
 
     def _reuse(self, folder: Path, key: str, kind: str) -> bool:
         """Take the finished point in ``folder`` if its key is ``key``."""
@@ -139,8 +185,18 @@ class _Fluid:
 
     def _prepare(self, velocity: float):
         # unsafe=True: prepare returns the refusal rather than raising it; check() decides.
-        return prepare(self.scenario, self.fluid, velocity, t_end=self.t_end, dt=self.dt, engine=self.engine,
-                       substeps=self.substeps, unsafe=True, on_warning=_ignore, max_steps=self.max_steps)
+        return prepare(
+            self.scenario,
+            self.fluid,
+            velocity,
+            t_end=self.t_end,
+            dt=self.dt,
+            engine=self.engine,
+            substeps=self.substeps,
+            unsafe=True,
+            on_warning=_ignore,
+            max_steps=self.max_steps,
+        )
 
     def check(self, velocity: float) -> int:
         """The stability check of :func:`pymunkbed.runner.run`, here in the parent
@@ -163,8 +219,13 @@ class _Fluid:
         or [] when the bracket is closed to within :data:`REFINE_TOLERANCE`."""
         pts = self.sorted_points()
         brackets = [bracket(pts)] + [bracket(self._species_points(pts, name)) for name in self.species]
-        open_ = list(dict.fromkeys((lo, hi) for lo, hi in brackets
-                                   if lo is not None and hi is not None and hi - lo > REFINE_TOLERANCE * abs(hi)))
+        open_ = list(
+            dict.fromkeys(
+                (lo, hi)
+                for lo, hi in brackets
+                if lo is not None and hi is not None and hi - lo > REFINE_TOLERANCE * abs(hi)
+            )
+        )
         if not open_:
             return []
         # Each open bracket (the bed's, each species') gets its share of the round.
@@ -174,8 +235,10 @@ class _Fluid:
     @staticmethod
     def _species_points(pts: list[dict], name: str) -> list[dict]:
         """The points as :func:`bracket` reads them, fluidized meaning species ``name`` is."""
-        return [{"fluid_velocity": q["fluid_velocity"], "fluidized": (q.get("species_fluidized") or {}).get(name)}
-                for q in pts]
+        return [
+            {"fluid_velocity": q["fluid_velocity"], "fluidized": (q.get("species_fluidized") or {}).get(name)}
+            for q in pts
+        ]
 
     # --- points --------------------------------------------------------------------
 
@@ -184,8 +247,10 @@ class _Fluid:
         point["fluidized"] = bool(point["mean_height"] > self.threshold) if ok else None
         if self.species:
             per = point.get("species") or {}
-            point["species_fluidized"] = {name: (bool(per[name]["mean_height"] > self.species_threshold)
-                                                 if ok and name in per else None) for name in self.species}
+            point["species_fluidized"] = {
+                name: (bool(per[name]["mean_height"] > self.species_threshold) if ok and name in per else None)
+                for name in self.species
+            }
         point["positions_file"] = str(self.points_dir / point["folder"] / "positions.npy")
         self.points[float(point["fluid_velocity"])] = point
         if reused:
@@ -205,8 +270,18 @@ class _Fluid:
         w.writerow(CSV_COLUMNS)
         for p in self.sorted_points():
             fl = "" if p["fluidized"] is None else int(p["fluidized"])
-            w.writerow([f"{p['fluid_velocity']:.10g}", f"{p['mean_height']:.6g}", f"{p['max_height']:.6g}",
-                        f"{p['pressure_drop']:.6g}", fl, f"{p['wall_time_s']:.4f}", p["status"], p["kind"]])
+            w.writerow(
+                [
+                    f"{p['fluid_velocity']:.10g}",
+                    f"{p['mean_height']:.6g}",
+                    f"{p['max_height']:.6g}",
+                    f"{p['pressure_drop']:.6g}",
+                    fl,
+                    f"{p['wall_time_s']:.4f}",
+                    p["status"],
+                    p["kind"],
+                ]
+            )
         # Bytes, so the csv module's \r\n line ends are written as they are.
         write_atomic(self.folder / "sweep.csv", buf.getvalue().encode())
 
@@ -222,21 +297,29 @@ class _Fluid:
         lo, hi = bracket(pts)
         # A point whose run failed (a particle lost or non-finite) says nothing about
         # fluidization: name it, so the verdict is read with it in mind.
-        failed = [{"fluid_velocity": q["fluid_velocity"], "reason": q.get("reason")}
-                  for q in pts if q["status"] != "ok"]
+        failed = [
+            {"fluid_velocity": q["fluid_velocity"], "reason": q.get("reason")} for q in pts if q["status"] != "ok"
+        ]
         return {
             "fluid": self.fluid,
             "u_mf": hi,
             "u_mf_bracket": [lo, hi],
             "verdict": self._verdict(pts, lo, hi, failed),
             "criterion": criterion_text(self.packed, self.diameter, self.scenario.stop)
-                         + (f" Each species is fluidized when its own mean centre height is above "
-                            f"{self.species_threshold:.4g} m: the packed bed's top (twice its mean centre height) "
-                            "plus the same rise." if self.species else ""),
+            + (
+                f" Each species is fluidized when its own mean centre height is above "
+                f"{self.species_threshold:.4g} m: the packed bed's top (twice its mean centre height) "
+                "plus the same rise."
+                if self.species
+                else ""
+            ),
             "packed_mean_height": self.packed,
             "fluidized_mean_height": self.threshold,
-            "monotonic": all(q["fluidized"] == (hi is not None and q["fluid_velocity"] >= hi)
-                             for q in pts if q["fluidized"] is not None),
+            "monotonic": all(
+                q["fluidized"] == (hi is not None and q["fluid_velocity"] >= hi)
+                for q in pts
+                if q["fluidized"] is not None
+            ),
             "refined": refined,
             "complete": complete,
             "figures": figures or {"status": "not drawn: the sweep stopped before its figures", "files": []},
@@ -245,8 +328,10 @@ class _Fluid:
             **self._references(),
             **self._species_report(pts),
             "settings": self._settings(pts),
-            "points": [{k: q.get(k) for k in REPORT_POINT_KEYS + MIXED_POINT_KEYS if k in q or k in REPORT_POINT_KEYS}
-                       for q in pts],
+            "points": [
+                {k: q.get(k) for k in REPORT_POINT_KEYS + MIXED_POINT_KEYS if k in q or k in REPORT_POINT_KEYS}
+                for q in pts
+            ],
         }
 
     def _verdict(self, pts: list[dict], lo, hi, failed: list[dict]) -> str:
@@ -256,34 +341,44 @@ class _Fluid:
         if not vs:
             verdict = "no point finished: u_mf is null"
         elif hi is None:
-            verdict = (f"the bed did not fluidize anywhere in {min(vs):g}–{max(vs):g} m/s: u_mf is null"
-                       + (f" (under Stokes drag the bed lifts only above v_t = {v_t:.4g} m/s)"
-                          if v_t and self.scenario.drag == "stokes" else ""))
+            verdict = f"the bed did not fluidize anywhere in {min(vs):g}–{max(vs):g} m/s: u_mf is null" + (
+                f" (under Stokes drag the bed lifts only above v_t = {v_t:.4g} m/s)"
+                if v_t and self.scenario.drag == "stokes"
+                else ""
+            )
         elif lo is None:
             verdict = f"the bed was already fluidized at the lowest velocity, {hi:g} m/s: u_mf <= {hi:g} m/s"
         else:
             verdict = f"u_mf = {hi:.6g} m/s: fixed at {lo:.6g} m/s, fluidized at {hi:.6g} m/s"
         if failed:
-            verdict += (f"; {len(failed)} point(s) failed and are left out: "
-                        + ", ".join(f"{f['fluid_velocity']:g} m/s ({f['reason']})" for f in failed))
+            verdict += f"; {len(failed)} point(s) failed and are left out: " + ", ".join(
+                f"{f['fluid_velocity']:g} m/s ({f['reason']})" for f in failed
+            )
         return verdict
 
     def _pressure(self, pts: list[dict]) -> dict:
         """The pressure-drop u_mf (m/s) and its fit, from the points that finished."""
         ok = [q for q in pts if q["status"] == "ok" and q["pressure_drop"] is not None]
-        pf = pressure_fit([q["fluid_velocity"] for q in ok], [q["pressure_drop"] for q in ok],
-                          self.scene.bed_weight_pressure())
+        pf = pressure_fit(
+            [q["fluid_velocity"] for q in ok], [q["pressure_drop"] for q in ok], self.scene.bed_weight_pressure()
+        )
         return {
             "u_mf_pressure": pf.u_mf,
             "pressure_plateau_measured": pf.plateau_measured,
             "pressure_fit": {
                 "form": "dP = a*U + b*U^2 (fixed bed, Ergun), meeting the plateau at u_mf_pressure",
-                "a": pf.a, "b": pf.b, "plateau": pf.plateau, "rising_points": pf.rising,
-                "plateau_points": pf.plateau_points, "why_null": pf.why,
-                "criterion": (f"fixed bed: U > 0 and dP < {RISING_FRACTION:g} x bed weight over area; plateau: "
-                              f"dP within {PLATEAU_BAND:.0%} of it and over {OFF_LINE:.0%} below the fixed-bed "
-                              "fit (else the bed weight itself); u_mf_pressure is null when no point reaches "
-                              f"{1 - PLATEAU_BAND:g} x bed weight"),
+                "a": pf.a,
+                "b": pf.b,
+                "plateau": pf.plateau,
+                "rising_points": pf.rising,
+                "plateau_points": pf.plateau_points,
+                "why_null": pf.why,
+                "criterion": (
+                    f"fixed bed: U > 0 and dP < {RISING_FRACTION:g} x bed weight over area; plateau: "
+                    f"dP within {PLATEAU_BAND:.0%} of it and over {OFF_LINE:.0%} below the fixed-bed "
+                    "fit (else the bed weight itself); u_mf_pressure is null when no point reaches "
+                    f"{1 - PLATEAU_BAND:g} x bed weight"
+                ),
             },
         }
 
@@ -314,18 +409,29 @@ class _Fluid:
             lo, hi = bracket(self._species_points(pts, name))
             mine = self.scene.species == i
             d, rho = float(2 * self.scene.radius[mine].mean()), float(self.scene.density[mine].mean())
-            out[name] = {"u_mf": hi, "u_mf_bracket": [lo, hi], "diameter": d, "density": rho,
-                         "stokes_terminal_velocity": v_t.get(name),
-                         "wen_yu_u_mf": wen_yu_u_mf(d, rho, fl.density, fl.viscosity, g) if fl.density > 0 else None}
+            out[name] = {
+                "u_mf": hi,
+                "u_mf_bracket": [lo, hi],
+                "diameter": d,
+                "density": rho,
+                "stokes_terminal_velocity": v_t.get(name),
+                "wen_yu_u_mf": wen_yu_u_mf(d, rho, fl.density, fl.viscosity, g) if fl.density > 0 else None,
+            }
         return {"species": out}
 
     def _settings(self, pts: list[dict]) -> dict:
         """The inputs of the sweep, as given (``substeps`` may be "auto"); ``dt`` in s."""
         return {
-            "scenario": self.scenario.source, "digest": self.scenario.digest(), "engine": self.engine,
-            "t_end": self.t_end, "dt": self.step, "substeps": self.substeps, "unsafe": self.unsafe,
+            "scenario": self.scenario.source,
+            "digest": self.scenario.digest(),
+            "engine": self.engine,
+            "t_end": self.t_end,
+            "dt": self.step,
+            "substeps": self.substeps,
+            "unsafe": self.unsafe,
             "stop": self.scenario.stop,
-            "pymunkbed_version": __version__, "velocities": [q["fluid_velocity"] for q in pts if q["kind"] == "grid"],
+            "pymunkbed_version": __version__,
+            "velocities": [q["fluid_velocity"] for q in pts if q["kind"] == "grid"],
         }
 
 
@@ -336,22 +442,34 @@ def load_sweep(folder: str | Path) -> dict:
 
 def table(result: SweepResult) -> str:
     """The short table and the u_mf line ``pymunkbed sweep`` prints."""
-    lines = [f"{result.fluid}: {len(result.points)} points ({result.computed} run, {result.reused} reused)",
-             f"{'v_f m/s':>10} {'mean h m':>9} {'max h m':>9} {'dP Pa':>9}  fluidized  {'wall s':>6}"]
+    lines = [
+        f"{result.fluid}: {len(result.points)} points ({result.computed} run, {result.reused} reused)",
+        f"{'v_f m/s':>10} {'mean h m':>9} {'max h m':>9} {'dP Pa':>9}  fluidized  {'wall s':>6}",
+    ]
     for p in result.points:
         fl = "?" if p["fluidized"] is None else ("yes" if p["fluidized"] else "no")
         mark = "" if p["kind"] == "grid" else " (refine)"
-        lines.append(f"{p['fluid_velocity']:>10.6g} {p['mean_height']:>9.4f} {p['max_height']:>9.4f} "
-                     f"{p['pressure_drop']:>9.4g}  {fl:>9}  {p['wall_time_s']:>6.2f}{mark}")
+        lines.append(
+            f"{p['fluid_velocity']:>10.6g} {p['mean_height']:>9.4f} {p['max_height']:>9.4f} "
+            f"{p['pressure_drop']:>9.4g}  {fl:>9}  {p['wall_time_s']:>6.2f}{mark}"
+        )
     lines.append(u_mf_line(result.report))
     for name, sp in (result.report.get("species") or {}).items():
         lo, hi = sp["u_mf_bracket"]
-        where = "none in the range" if hi is None else (f"<= {hi:.6g} m/s" if lo is None
-                                                         else f"{hi:.6g} m/s, bracket [{lo:.6g}, {hi:.6g}]")
-        lines.append(f"  species {name} (d = {sp['diameter']:.3g} m, rho_p = {sp['density']:g} kg/m3): u_mf = {where}"
-                     + (f" | Stokes v_t = {sp['stokes_terminal_velocity']:.4g} m/s"
-                        if sp["stokes_terminal_velocity"] is not None else "")
-                     + (f" | Wen-Yu u_mf = {sp['wen_yu_u_mf']:.3g} m/s" if sp["wen_yu_u_mf"] is not None else ""))
+        where = (
+            "none in the range"
+            if hi is None
+            else (f"<= {hi:.6g} m/s" if lo is None else f"{hi:.6g} m/s, bracket [{lo:.6g}, {hi:.6g}]")
+        )
+        lines.append(
+            f"  species {name} (d = {sp['diameter']:.3g} m, rho_p = {sp['density']:g} kg/m3): u_mf = {where}"
+            + (
+                f" | Stokes v_t = {sp['stokes_terminal_velocity']:.4g} m/s"
+                if sp["stokes_terminal_velocity"] is not None
+                else ""
+            )
+            + (f" | Wen-Yu u_mf = {sp['wen_yu_u_mf']:.3g} m/s" if sp["wen_yu_u_mf"] is not None else "")
+        )
     return "\n".join(lines)
 
 
@@ -370,8 +488,11 @@ def u_mf_line(r: dict) -> str:
         head += f" | from dP: u_mf = none ({why})"
     else:
         measured = r.get("pressure_plateau_measured")
-        plateau = (f"measured plateau {measured:.4g} Pa" if measured is not None
-                   else f"bed weight {r['bed_weight_pressure']:.4g} Pa")
+        plateau = (
+            f"measured plateau {measured:.4g} Pa"
+            if measured is not None
+            else f"bed weight {r['bed_weight_pressure']:.4g} Pa"
+        )
         head += f" | from dP: u_mf = {up:.4g} m/s ({plateau})"
     vt = r["stokes_terminal_velocity"]
     paper = r["paper"]
@@ -395,15 +516,19 @@ def comparison_text(results: dict) -> str:
         if a is None or b is None:
             return "u_mf from ΔP: not reached for both fluids, so the paper's conclusion is not tested"
         verdict = "lower" if a < b else "not lower"
-        return (f"measured from ΔP: u_mf(liquid) = {a:.4g} m/s, u_mf(gas) = {b:.4g} m/s: liquid {verdict}"
-                + (", as the paper concludes" if verdict == "lower" else ", unlike the paper"))
+        return f"measured from ΔP: u_mf(liquid) = {a:.4g} m/s, u_mf(gas) = {b:.4g} m/s: liquid {verdict}" + (
+            ", as the paper concludes" if verdict == "lower" else ", unlike the paper"
+        )
     vmax = max(p["fluid_velocity"] for p in results["gas"].points)
     if lq["u_mf"] is None:
         return "liquid: not fluidized in the range, so the paper's conclusion is not tested"
     if gs["u_mf"] is None:
-        return (f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s < {vmax:g} m/s < u_mf(gas) "
-                f"(the gas bed never fluidized up to {vmax:g} m/s; its Stokes v_t = "
-                f"{gs['stokes_terminal_velocity']:.4g} m/s): liquid lower, as the paper concludes")
+        return (
+            f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s < {vmax:g} m/s < u_mf(gas) "
+            f"(the gas bed never fluidized up to {vmax:g} m/s; its Stokes v_t = "
+            f"{gs['stokes_terminal_velocity']:.4g} m/s): liquid lower, as the paper concludes"
+        )
     verdict = "lower" if lq["u_mf"] < gs["u_mf"] else "not lower"
-    return (f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s, u_mf(gas) = {gs['u_mf']:.4g} m/s: "
-            f"liquid {verdict}" + (", as the paper concludes" if verdict == "lower" else ", unlike the paper"))
+    return f"measured: u_mf(liquid) = {lq['u_mf']:.4g} m/s, u_mf(gas) = {gs['u_mf']:.4g} m/s: liquid {verdict}" + (
+        ", as the paper concludes" if verdict == "lower" else ", unlike the paper"
+    )

@@ -88,11 +88,28 @@ def sweep(
     if not persist and checkpoint_every is not None:
         (on_warning or (lambda m: warnings.warn(m, stacklevel=3)))(
             "--checkpoint-every: points on a Dask cluster run in scratch folders on their workers, so a "
-            "killed point restarts there instead of resuming")
+            "killed point restarts there instead of resuming"
+        )
         checkpoint_every = None
     # Every fluid and grid point is checked (and finished points reused) before a pool starts.
-    states = {name: _Fluid(scenario, name, t_end, dt, engine, root, substeps, unsafe, on_warning, dump,
-                           checkpoint_every, persist, max_steps) for name in names}
+    states = {
+        name: _Fluid(
+            scenario,
+            name,
+            t_end,
+            dt,
+            engine,
+            root,
+            substeps,
+            unsafe,
+            on_warning,
+            dump,
+            checkpoint_every,
+            persist,
+            max_steps,
+        )
+        for name in names
+    }
     jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
     pool, workers = _pool(scheduler, workers, refine, len(jobs))
     spare = _spare_threads(engine, pool, workers if refine else min(workers, max(1, len(jobs))), scenario)
@@ -132,8 +149,7 @@ def sweep(
 
     results = {}
     # sweep.json says which figures exist at every moment, a kill included.
-    status = {"status": "being drawn", "files": []} if figures else {"status": "not drawn (figures=False)",
-                                                                       "files": []}
+    status = {"status": "being drawn", "files": []} if figures else {"status": "not drawn (figures=False)", "files": []}
     for name, st in states.items():
         rep = st.write_report(refine, complete=True, figures=status)
         results[name] = SweepResult(name, st.folder, st.sorted_points(), rep, st.computed, st.reused, scenario)
@@ -145,13 +161,15 @@ def sweep(
         except KeyboardInterrupt:
             for st in states.values():
                 drawn = sorted(p.name for p in st.folder.glob("*.png"))
-                st.write_report(refine, complete=True, figures={
-                    "status": "interrupted while drawing: only these were written", "files": drawn})
+                st.write_report(
+                    refine,
+                    complete=True,
+                    figures={"status": "interrupted while drawing: only these were written", "files": drawn},
+                )
             raise
         for name, st in states.items():
             files = [p.name for p in paths if p.parent == st.folder]
-            results[name].report = st.write_report(refine, complete=True,
-                                                   figures={"status": "drawn", "files": files})
+            results[name].report = st.write_report(refine, complete=True, figures={"status": "drawn", "files": files})
     return results
 
 
@@ -215,8 +233,10 @@ def _finish(states: dict[str, _Fluid], job: _Job, fut) -> None:
     """Put a finished point's files in place and rewrite its fluid's sweep.csv."""
     point, files = fut.result()
     if point.get("pymunkbed_version") != __version__:
-        raise SchedulerError(f"a worker runs pymunkbed {point.get('pymunkbed_version')}, "
-                             f"this is {__version__}: install the same version on every worker")
+        raise SchedulerError(
+            f"a worker runs pymunkbed {point.get('pymunkbed_version')}, "
+            f"this is {__version__}: install the same version on every worker"
+        )
     st = states[job.fluid]
     st.add(_write_point(Path(job.folder), point, files))
     st.write_csv()

@@ -76,9 +76,14 @@ from .measure import (
 )
 
 
-def tradeoff(scenario: Scenario | str | Path | None = None, quick: bool = False, tolerance: float = 0.02,
-             out: str | Path | None = None, progress: Callable[[int, int], None] | None = None,
-             plan: Plan | None = None) -> dict:
+def tradeoff(
+    scenario: Scenario | str | Path | None = None,
+    quick: bool = False,
+    tolerance: float = 0.02,
+    out: str | Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    plan: Plan | None = None,
+) -> dict:
     """Measure every setting of the grid (:data:`QUICK` or :data:`FULL`, or ``plan``).
 
     ``scenario`` is a :class:`~pymunkbed.scenario.Scenario`, a path, or None for the
@@ -127,7 +132,36 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["tradeoff", "COLUMNS", "OBSERVABLES", "Plan", "QUICK", "FULL", "Setting", "grid", "measure",
-           "bounce_restitution", "floor_scene", "pair_scene", "bed_fluid", "references", "errors", "pareto_front",
-           "cheapest", "near_ties", "table", "markdown", "notes", "choice", "write", "tradeoff_figure", "columns",
-           "method_label", "BOUNCE_GAP", "RISE_FLOW", "RISE_SAMPLES", "NEAR_TIE", "ERROR_FLOOR"]
+__all__ = [
+    "tradeoff",
+    "COLUMNS",
+    "OBSERVABLES",
+    "Plan",
+    "QUICK",
+    "FULL",
+    "Setting",
+    "grid",
+    "measure",
+    "bounce_restitution",
+    "floor_scene",
+    "pair_scene",
+    "bed_fluid",
+    "references",
+    "errors",
+    "pareto_front",
+    "cheapest",
+    "near_ties",
+    "table",
+    "markdown",
+    "notes",
+    "choice",
+    "write",
+    "tradeoff_figure",
+    "columns",
+    "method_label",
+    "BOUNCE_GAP",
+    "RISE_FLOW",
+    "RISE_SAMPLES",
+    "NEAR_TIE",
+    "ERROR_FLOOR",
+]

@@ -28,8 +28,10 @@ def reference_setting(settings: list[Setting]) -> Setting:
     """The setting an engine flags as its converged reference, the finest if several."""
     flagged = [s for s in settings if s.reference]
     if not flagged:
-        raise ValueError("the grid needs a setting that an engine's fidelity_settings flags as the reference "
-                         "(\"reference\": True), for the bed height")
+        raise ValueError(
+            "the grid needs a setting that an engine's fidelity_settings flags as the reference "
+            '("reference": True), for the bed height'
+        )
     return min(flagged, key=lambda s: s.dt)
 
 
@@ -41,22 +43,33 @@ def references(scenario: Scenario, reference: Setting, reference_raw: dict, plan
     refs = {
         "floor_e": {"value": floor.restitution_wall(), "source": "analytic: e_wall from (k, gamma, m*=m)"},
         "pair_e": {"value": pair.restitution_pair(), "source": "analytic: e_pair from (k, gamma, m*=m/2)"},
-        "bed_height": {"value": reference_raw["bed_height"], "units": "m",
-                       "source": f"finest-dt {reference.name} run, {plan.settle_t_end} s at v_f=0"},
+        "bed_height": {
+            "value": reference_raw["bed_height"],
+            "units": "m",
+            "source": f"finest-dt {reference.name} run, {plan.settle_t_end} s at v_f=0",
+        },
     }
     if fluid is not None:
         scene = flow_rise_scene(scenario, fluid)
         v_t, tau = scene.terminal_velocity(), scene.relaxation_time()
         v_f, y0 = scene.fluid_velocity, float(scene.positions[0, 1])
         if stokes:
-            refs["rise"] = {"source": f"analytic: Stokes rise, v_f={v_f:.4g} m/s, v_t={v_t:.4g} m/s, tau={tau:.4g} s",
-                            "curve": lambda t: stokes_rise_exact(t, y0, v_f, v_t, tau)}
-            refs["u_mf"] = {"value": v_t, "units": "m/s", "source": "analytic: Stokes terminal velocity v_t",
-                            "resolution": 0.1 / 2**plan.bisect_steps}  # half the last of [0.9, 1.1] v_t, relative
+            refs["rise"] = {
+                "source": f"analytic: Stokes rise, v_f={v_f:.4g} m/s, v_t={v_t:.4g} m/s, tau={tau:.4g} s",
+                "curve": lambda t: stokes_rise_exact(t, y0, v_f, v_t, tau),
+            }
+            refs["u_mf"] = {
+                "value": v_t,
+                "units": "m/s",
+                "source": "analytic: Stokes terminal velocity v_t",
+                "resolution": 0.1 / 2**plan.bisect_steps,
+            }  # half the last of [0.9, 1.1] v_t, relative
         else:
             t_ref, y_ref = reference_raw["rise"]
-            refs["rise"] = {"source": f"finest-dt {reference.name} run ({scenario.drag} drag)",
-                            "curve": lambda t: np.interp(t, t_ref, y_ref)}
+            refs["rise"] = {
+                "source": f"finest-dt {reference.name} run ({scenario.drag} drag)",
+                "curve": lambda t: np.interp(t, t_ref, y_ref),
+            }
     return refs
 
 
@@ -81,8 +94,9 @@ def errors(raw: dict, refs: dict) -> dict:
     return out
 
 
-def rows(settings: list[Setting], raws: list[dict], refs: dict, reference: Setting, t_c: float,
-         tolerance: float) -> list[dict]:
+def rows(
+    settings: list[Setting], raws: list[dict], refs: dict, reference: Setting, t_c: float, tolerance: float
+) -> list[dict]:
     """One row per setting: the setting (engine, each option, dt), its wall time, raw
     values and errors, whether it is within ``tolerance``, and on the Pareto front.
     ``t_c`` (s) is the pair contact duration."""
@@ -91,21 +105,30 @@ def rows(settings: list[Setting], raws: list[dict], refs: dict, reference: Setti
     for s, raw in zip(settings, raws):
         err = errors(raw, refs)
         worst = max(err.values(), default=math.inf)
-        out.append({
-            "engine": s.engine, **{k: s.options.get(k, "") for k in keys},
-            "dt": s.dt, "steps_per_contact": t_c / s.dt,
-            "wall_time_s": sum(raw["wall"].values()), "bed_s_per_sim_s": raw["bed_s_per_sim_s"],
-            "floor_e": float(np.mean(raw["floor_e"])), "pair_e": float(np.mean(raw["pair_e"])),
-            "bed_height": raw["bed_height"], "u_mf": raw.get("u_mf", math.nan),
-            **{f"error_{o}": err.get(o, math.nan) for o in OBSERVABLES},
-            "max_error": worst,
-            "within_tolerance": bool(worst <= tolerance),
-            "refused": bool(raw["refused_for"]), "refused_for": ";".join(raw["refused_for"]),
-            "refusal": raw["refusal"] or "", "failures": "; ".join(raw["failures"]),
-            "reference": "bed_height" if s == reference else "",
-            "wall_by_observable": raw["wall"],
-            "options": dict(s.options),
-        })
+        out.append(
+            {
+                "engine": s.engine,
+                **{k: s.options.get(k, "") for k in keys},
+                "dt": s.dt,
+                "steps_per_contact": t_c / s.dt,
+                "wall_time_s": sum(raw["wall"].values()),
+                "bed_s_per_sim_s": raw["bed_s_per_sim_s"],
+                "floor_e": float(np.mean(raw["floor_e"])),
+                "pair_e": float(np.mean(raw["pair_e"])),
+                "bed_height": raw["bed_height"],
+                "u_mf": raw.get("u_mf", math.nan),
+                **{f"error_{o}": err.get(o, math.nan) for o in OBSERVABLES},
+                "max_error": worst,
+                "within_tolerance": bool(worst <= tolerance),
+                "refused": bool(raw["refused_for"]),
+                "refused_for": ";".join(raw["refused_for"]),
+                "refusal": raw["refusal"] or "",
+                "failures": "; ".join(raw["failures"]),
+                "reference": "bed_height" if s == reference else "",
+                "wall_by_observable": raw["wall"],
+                "options": dict(s.options),
+            }
+        )
     for row, on in zip(out, pareto_front([r["wall_time_s"] for r in out], [r["max_error"] for r in out])):
         row["pareto"] = on
     return out
@@ -136,5 +159,8 @@ def cheapest(rows: list[dict], include_refused: bool = False) -> dict | None:
 
 def near_ties(rows: list[dict], best: dict) -> list[dict]:
     """Other rows within the tolerance whose wall time is within :data:`NEAR_TIE` of ``best``'s."""
-    return [r for r in rows if r is not best and r["within_tolerance"]
-            and r["wall_time_s"] <= best["wall_time_s"] * (1 + NEAR_TIE)]
+    return [
+        r
+        for r in rows
+        if r is not best and r["within_tolerance"] and r["wall_time_s"] <= best["wall_time_s"] * (1 + NEAR_TIE)
+    ]

@@ -69,14 +69,19 @@ def _flags(r: dict) -> str:
 def table(result: dict) -> str:
     """The plain-text table ``pymunkbed tradeoff`` prints, and the choice."""
     obs = result["observables"]
-    head = f"{'engine':15s} {'integrator/iters':20s} {'dt (s)':>9s} {'wall (s)':>9s} " + " ".join(
-        f"{o:>10s}" for o in obs) + f" {'max':>8s}  flags"
+    head = (
+        f"{'engine':15s} {'integrator/iters':20s} {'dt (s)':>9s} {'wall (s)':>9s} "
+        + " ".join(f"{o:>10s}" for o in obs)
+        + f" {'max':>8s}  flags"
+    )
     lines = [head]
     for r in result["rows"]:
         eng, opt = _setting(r)
-        lines.append(f"{eng:15s} {opt:20s} {r['dt']:9.3g} {r['wall_time_s']:9.3f} "
-                     + " ".join(f"{_pct(r['error_' + o]):>10s}" for o in obs)
-                     + f" {_pct(r['max_error']):>8s}  {_flags(r)}")
+        lines.append(
+            f"{eng:15s} {opt:20s} {r['dt']:9.3g} {r['wall_time_s']:9.3f} "
+            + " ".join(f"{_pct(r['error_' + o]):>10s}" for o in obs)
+            + f" {_pct(r['max_error']):>8s}  {_flags(r)}"
+        )
     lines.append(notes(result))
     lines.append(choice(result))
     return "\n".join(lines)
@@ -87,11 +92,15 @@ def notes(result: dict) -> str:
     refs = result["references"]
     lines = ["errors are relative, against: " + "; ".join(f"{k} {v['source']}" for k, v in refs.items())]
     if "u_mf" in refs:
-        lines.append(f"u_mf's bisection resolves {100 * refs['u_mf']['resolution']:.3g}% of v_t: "
-                     "errors at that level are the bisection's, not the setting's")
-    lines.append("flags: ref = the bed-height reference (its bed error is 0 by construction); refused = "
-                 "stability.check refuses it for the named cases (measured anyway); failed = a particle "
-                 "was lost or a value went non-finite; front = on the Pareto front of wall time against max error")
+        lines.append(
+            f"u_mf's bisection resolves {100 * refs['u_mf']['resolution']:.3g}% of v_t: "
+            "errors at that level are the bisection's, not the setting's"
+        )
+    lines.append(
+        "flags: ref = the bed-height reference (its bed error is 0 by construction); refused = "
+        "stability.check refuses it for the named cases (measured anyway); failed = a particle "
+        "was lost or a value went non-finite; front = on the Pareto front of wall time against max error"
+    )
     return "\n".join(lines)
 
 
@@ -109,32 +118,41 @@ def choice(result: dict) -> str:
     if best is not None:
         close = [r for r in near_ties(result["rows"], best) if not r["refused"]]
         if close:
-            lines.append(f"  as cheap within timing noise ({100 * NEAR_TIE:g}% of its wall time): "
-                         + "; ".join(_describe(r) for r in close))
+            lines.append(
+                f"  as cheap within timing noise ({100 * NEAR_TIE:g}% of its wall time): "
+                + "; ".join(_describe(r) for r in close)
+            )
     if unsafe is not None and unsafe is not best:
         lines.append(f"cheaper, but refused by the stability check (run with --unsafe): {_describe(unsafe)}")
     return "\n".join(lines)
 
 
 def _describe(r: dict) -> str:
-    return (f"{method_label(r['engine'], r['options'])}, dt={r['dt']:.3g} s "
-            f"({r['steps_per_contact']:.3g} steps per contact): "
-            f"{r['wall_time_s']:.3g} s wall ({r['bed_s_per_sim_s']:.3g} s per simulated s of the bed), "
-            f"max error {_pct(r['max_error'])}")
+    return (
+        f"{method_label(r['engine'], r['options'])}, dt={r['dt']:.3g} s "
+        f"({r['steps_per_contact']:.3g} steps per contact): "
+        f"{r['wall_time_s']:.3g} s wall ({r['bed_s_per_sim_s']:.3g} s per simulated s of the bed), "
+        f"max error {_pct(r['max_error'])}"
+    )
 
 
 def markdown(result: dict) -> str:
     """The measured table as markdown, for the README."""
     obs = result["observables"]
-    lines = ["| engine | integrator / iterations | dt (s) | steps per t_c | wall (s) | bed s per sim s | "
-             + " | ".join(f"{o} error" for o in obs) + " | max | notes |",
-             "|" + "---|" * (8 + len(obs))]
+    lines = [
+        "| engine | integrator / iterations | dt (s) | steps per t_c | wall (s) | bed s per sim s | "
+        + " | ".join(f"{o} error" for o in obs)
+        + " | max | notes |",
+        "|" + "---|" * (8 + len(obs)),
+    ]
     for r in result["rows"]:
         eng, opt = _setting(r)
-        lines.append(f"| {eng} | {opt} | {r['dt']:.3g} | {r['steps_per_contact']:.3g} | {r['wall_time_s']:.3g} | "
-                     f"{r['bed_s_per_sim_s']:.3g} | "
-                     + " | ".join(_pct(r["error_" + o]) for o in obs)
-                     + f" | {_pct(r['max_error'])} | {_flags(r)} |")
+        lines.append(
+            f"| {eng} | {opt} | {r['dt']:.3g} | {r['steps_per_contact']:.3g} | {r['wall_time_s']:.3g} | "
+            f"{r['bed_s_per_sim_s']:.3g} | "
+            + " | ".join(_pct(r["error_" + o]) for o in obs)
+            + f" | {_pct(r['max_error'])} | {_flags(r)} |"
+        )
     return "\n".join(lines) + "\n\n" + notes(result).replace("\n", "\n\n") + "\n\n" + choice(result)
 
 
@@ -167,8 +185,15 @@ def tradeoff_figure(result: dict, path) -> None:
             color = cmap(k % 10)
             ax.plot(x, y, "-", color=color, lw=0.8, alpha=0.6)
             for xi, yi, r in zip(x, y, rs):
-                ax.plot(xi, yi, "o" if math.isfinite(r[key]) else "x", color=color, ms=6 if ax is main else 4,
-                        mfc="none" if r["refused"] else color, mew=1.2)
+                ax.plot(
+                    xi,
+                    yi,
+                    "o" if math.isfinite(r[key]) else "x",
+                    color=color,
+                    ms=6 if ax is main else 4,
+                    mfc="none" if r["refused"] else color,
+                    mew=1.2,
+                )
             if ax is main:
                 ax.plot([], [], "o", color=color, label=name)
         ax.set_xscale("log")
@@ -182,20 +207,37 @@ def tradeoff_figure(result: dict, path) -> None:
             ax.xaxis.set_minor_formatter(NullFormatter())
     front = sorted((r for r in rows if r["pareto"]), key=lambda r: r["wall_time_s"])
     if front:
-        main.step([r["wall_time_s"] for r in front], [max(r["max_error"], bottom) for r in front], where="post",
-                  color="k", lw=1.5, label="Pareto front")
+        main.step(
+            [r["wall_time_s"] for r in front],
+            [max(r["max_error"], bottom) for r in front],
+            where="post",
+            color="k",
+            lw=1.5,
+            label="Pareto front",
+        )
     tol = result["tolerance"]
     main.axhline(tol, color="0.4", ls="--", lw=1, label=f"tolerance {100 * tol:g}%")
     best = result["best"]
     if best is not None:
-        main.plot(best["wall_time_s"], max(best["max_error"], bottom), "*", color="gold", mec="k", ms=16,
-                  label="cheapest within tolerance", zorder=5)
+        main.plot(
+            best["wall_time_s"],
+            max(best["max_error"], bottom),
+            "*",
+            color="gold",
+            mec="k",
+            ms=16,
+            label="cheapest within tolerance",
+            zorder=5,
+        )
     main.plot([], [], "o", color="0.5", mfc="none", label="refused by stability.check")
     main.plot([], [], "x", color="0.5", label=f"failed (drawn at {top:.3g})")
     main.set_xlabel("wall time of the setting's measurements (s)")
     main.set_ylabel("max relative error over " + ", ".join(result["observables"]))
-    main.set_title(f"speed against accuracy ({'quick' if result['quick'] else 'full'} grid; "
-                   f"errors below {bottom:.2g} drawn at {bottom:.2g})", fontsize=9)
+    main.set_title(
+        f"speed against accuracy ({'quick' if result['quick'] else 'full'} grid; "
+        f"errors below {bottom:.2g} drawn at {bottom:.2g})",
+        fontsize=9,
+    )
     main.legend(fontsize=7, loc="upper right", ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

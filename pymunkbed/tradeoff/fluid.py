@@ -53,18 +53,40 @@ from ..runner import prepare, run
 from ..scenario import Scenario, ScenarioWarning, load_scenario
 
 #: The bed statistics, each over the run's second half: (row key, timeseries column, "mean" or "std").
-STATS = (("mean_height_mean", "mean_height", "mean"), ("mean_height_std", "mean_height", "std"),
-         ("pressure_drop_mean", "pressure_drop", "mean"), ("pressure_drop_std", "pressure_drop", "std"),
-         ("bubble_fraction_mean", "bubble_fraction", "mean"), ("bed_surface_mean", "bed_surface", "mean"))
+STATS = (
+    ("mean_height_mean", "mean_height", "mean"),
+    ("mean_height_std", "mean_height", "std"),
+    ("pressure_drop_mean", "pressure_drop", "mean"),
+    ("pressure_drop_std", "pressure_drop", "std"),
+    ("bubble_fraction_mean", "bubble_fraction", "mean"),
+    ("bed_surface_mean", "bed_surface", "mean"),
+)
 #: The statistics only the coupled fluid writes.
 COUPLED_ONLY = ("bubble_fraction_mean", "bed_surface_mean")
 #: A coupled setting "agrees" with the reference when these move less than :data:`AGREE`
 #: (or than the reference's own scatter between its window's halves, where larger).
 VERDICT_STATS = ("mean_height_mean", "mean_height_std", "pressure_drop_mean")
 AGREE = 0.10
-COLUMNS = ("label", "model", "cell_diameters", "cell_m", "every_steps", "every_s", "iterations", "reference",
-           "cpu_s", "wall_s", "cost", "coupling_s", "couplings", "solves", "status", "refusal",
-           *(k for k, _, _ in STATS), *(f"dev_{k}" for k, _, _ in STATS))
+COLUMNS = (
+    "label",
+    "model",
+    "cell_diameters",
+    "cell_m",
+    "every_steps",
+    "every_s",
+    "iterations",
+    "reference",
+    "cpu_s",
+    "wall_s",
+    "cost",
+    "coupling_s",
+    "couplings",
+    "solves",
+    "status",
+    "refusal",
+    *(k for k, _, _ in STATS),
+    *(f"dev_{k}" for k, _, _ in STATS),
+)
 
 
 @dataclass(frozen=True)
@@ -82,8 +104,12 @@ class Plan:
     picard: int = 3
     reference: tuple[float, float, int] = (3.0, 0.25, 3)
     base_cell: float = 4.0
-    overrides: tuple[str, ...] = ("particles.count=1200", "box.width=0.045", "box.height=0.3",
-                                  "run.sample_interval=0.02")
+    overrides: tuple[str, ...] = (
+        "particles.count=1200",
+        "box.width=0.045",
+        "box.height=0.3",
+        "run.sample_interval=0.02",
+    )
     gas_factor: float = 2.0
 
 
@@ -176,18 +202,29 @@ def measure(base: Scenario, s: FluidSetting, default: int) -> dict:
     res = run(sc, unsafe=True, on_warning=refusals.append, **_one_thread(sc))
     cpu, wall = time.process_time() - c0, time.perf_counter() - w0
     grid = res.summary.get("fluid_grid", {})
-    row = {"label": s.label, "model": "coupled" if s.coupled else "imposed",
-           "cell_diameters": s.cell, "cell_m": grid.get("cell_m"), "every_steps": grid.get("every_steps"),
-           "every_s": grid["every_steps"] * res.summary["dt"] if grid else None,
-           "iterations": s.iterations if s.coupled else None, "reference": s.reference,
-           "cpu_s": cpu, "wall_s": wall, "coupling_s": grid.get("seconds"), "couplings": grid.get("couplings"),
-           "solves": grid.get("solves"), "status": res.summary["status"],
-           "refusal": "; ".join(refusals) or None}
+    row = {
+        "label": s.label,
+        "model": "coupled" if s.coupled else "imposed",
+        "cell_diameters": s.cell,
+        "cell_m": grid.get("cell_m"),
+        "every_steps": grid.get("every_steps"),
+        "every_s": grid["every_steps"] * res.summary["dt"] if grid else None,
+        "iterations": s.iterations if s.coupled else None,
+        "reference": s.reference,
+        "cpu_s": cpu,
+        "wall_s": wall,
+        "coupling_s": grid.get("seconds"),
+        "couplings": grid.get("couplings"),
+        "solves": grid.get("solves"),
+        "status": res.summary["status"],
+        "refusal": "; ".join(refusals) or None,
+    }
     t_end = sc.t_end
     row.update(window_stats(res.timeseries, t_end / 2, t_end, s.coupled))
     # The statistics' own scatter: the window's two halves, for the reference's noise.
-    row["_halves"] = [window_stats(res.timeseries, a, b, s.coupled)
-                      for a, b in ((t_end / 2, 3 * t_end / 4), (3 * t_end / 4, t_end))]
+    row["_halves"] = [
+        window_stats(res.timeseries, a, b, s.coupled) for a, b in ((t_end / 2, 3 * t_end / 4), (3 * t_end / 4, t_end))
+    ]
     return row
 
 
@@ -211,8 +248,7 @@ def derive(rows: list[dict]) -> dict:
     noise = {}
     if ref:
         a, b = ref["_halves"]
-        noise = {k: abs(_rel(a[k], b[k])) if a[k] is not None and b[k] not in (None, 0) else None
-                 for k, _, _ in STATS}
+        noise = {k: abs(_rel(a[k], b[k])) if a[k] is not None and b[k] not in (None, 0) else None for k, _, _ in STATS}
     return noise
 
 
@@ -237,42 +273,60 @@ def verdict(result: dict) -> str:
     # A statistic agrees within AGREE, or within the reference's own scatter where that is larger.
     tol = {k: max(AGREE, result["noise"].get(k) or 0.0) for k in VERDICT_STATS}
 
-    text = [f"On this bed ({result['bed']['particles']} discs, gas at {result['bed']['velocity']:.3g} m/s = "
-            f"{result['plan']['gas_factor']:g} u_mf, statistics over the last {result['plan']['t_end'] / 2:g} s) "
-            f"the imposed flow's mean centre height is {_pct(imp['dev_mean_height_mean'])} and its mean pressure "
-            f"drop {_pct(imp['dev_pressure_drop_mean'])} from the coupled reference's. Its centre height "
-            f"fluctuates by {1e3 * imp['mean_height_std']:.3g} mm (std) against the reference's "
-            f"{1e3 * ref['mean_height_std']:.3g} mm, and it makes no bubbles (the reference's bubble fraction is "
-            f"{100 * ref['bubble_fraction_mean']:.3g} % of the bed)."]
+    text = [
+        f"On this bed ({result['bed']['particles']} discs, gas at {result['bed']['velocity']:.3g} m/s = "
+        f"{result['plan']['gas_factor']:g} u_mf, statistics over the last {result['plan']['t_end'] / 2:g} s) "
+        f"the imposed flow's mean centre height is {_pct(imp['dev_mean_height_mean'])} and its mean pressure "
+        f"drop {_pct(imp['dev_pressure_drop_mean'])} from the coupled reference's. Its centre height "
+        f"fluctuates by {1e3 * imp['mean_height_std']:.3g} mm (std) against the reference's "
+        f"{1e3 * ref['mean_height_std']:.3g} mm, and it makes no bubbles (the reference's bubble fraction is "
+        f"{100 * ref['bubble_fraction_mean']:.3g} % of the bed)."
+    ]
     if default is not None:
-        text.append(f"The default coupled setting ({b:g} d, every {default['every_steps']} steps) costs "
-                    f"{default['cost']:.2f}x the imposed flow's CPU time (the reference {ref['cost']:.2f}x); its "
-                    f"mean height is {_pct(default['dev_mean_height_mean'])}, its height std "
-                    f"{_pct(default['dev_mean_height_std'])} and its mean pressure drop "
-                    f"{_pct(default['dev_pressure_drop_mean'])} from the reference's.")
+        text.append(
+            f"The default coupled setting ({b:g} d, every {default['every_steps']} steps) costs "
+            f"{default['cost']:.2f}x the imposed flow's CPU time (the reference {ref['cost']:.2f}x); its "
+            f"mean height is {_pct(default['dev_mean_height_mean'])}, its height std "
+            f"{_pct(default['dev_mean_height_std'])} and its mean pressure drop "
+            f"{_pct(default['dev_pressure_drop_mean'])} from the reference's."
+        )
     within = ", ".join(f"{k} within {100 * tol[k]:.2g} %" for k in VERDICT_STATS)
-    ok = sorted((r for r in coupled if all(abs(r[f"dev_{k}"]) <= tol[k] for k in VERDICT_STATS)),
-                key=lambda r: r["cost"])
+    ok = sorted(
+        (r for r in coupled if all(abs(r[f"dev_{k}"]) <= tol[k] for k in VERDICT_STATS)), key=lambda r: r["cost"]
+    )
     if ok:
-        text.append(f"Coupled settings with {within} of the reference (10 %, or its own scatter where larger): "
-                    + ", ".join(f"{r['label']} ({r['cost']:.2f}x)" for r in ok) + ".")
+        text.append(
+            f"Coupled settings with {within} of the reference (10 %, or its own scatter where larger): "
+            + ", ".join(f"{r['label']} ({r['cost']:.2f}x)" for r in ok)
+            + "."
+        )
     else:
         text.append(f"No coupled setting other than the reference has {within} of the reference.")
     if coupled:
         far = max(coupled, key=lambda r: abs(r["dev_mean_height_mean"]))
         text.append(f"The setting furthest off is {far['label']}: mean height {_pct(far['dev_mean_height_mean'])}.")
     if noise is not None:
-        text.append(f"The reference's own height std moves by {100 * noise:.2g} % between the two halves of its "
-                    "window, so deviations of the std below that are not resolved by runs this short.")
+        text.append(
+            f"The reference's own height std moves by {100 * noise:.2g} % between the two halves of its "
+            "window, so deviations of the std below that are not resolved by runs this short."
+        )
     cheap = default is not None and default["cost"] < 1.25
     mean_ok = max(abs(imp["dev_mean_height_mean"]), abs(imp["dev_pressure_drop_mean"])) < AGREE
-    text.append("So: " + (f"the coupled model costs only {default['cost']:.2f}x the imposed flow here, so it is "
-                          "worth it wherever bubbles, the bed's fluctuations or the pressure signal matter"
-                          if cheap else "the coupled model is worth its cost only where bubbles, the bed's "
-                          "fluctuations or the pressure signal matter")
-                + (f"; for the mean pressure drop and the mean expansion alone the imposed flow is within "
-                   f"{100 * AGREE:g} %." if mean_ok else
-                   f"; and the imposed flow's mean bed is more than {100 * AGREE:g} % off as well."))
+    text.append(
+        "So: "
+        + (
+            f"the coupled model costs only {default['cost']:.2f}x the imposed flow here, so it is "
+            "worth it wherever bubbles, the bed's fluctuations or the pressure signal matter"
+            if cheap
+            else "the coupled model is worth its cost only where bubbles, the bed's "
+            "fluctuations or the pressure signal matter"
+        )
+        + (
+            f"; for the mean pressure drop and the mean expansion alone the imposed flow is within {100 * AGREE:g} %."
+            if mean_ok
+            else f"; and the imposed flow's mean bed is more than {100 * AGREE:g} % off as well."
+        )
+    )
     return " ".join(text)
 
 
@@ -291,8 +345,10 @@ def _fmt(x) -> str:
 
 def markdown(result: dict) -> str:
     """The table: one row per setting, deviations from the reference in parentheses."""
-    head = ("| setting | every (steps) | CPU s | cost | mean height mm | height std mm | ΔP mean Pa | ΔP std Pa "
-            "| bubble fraction | bed surface mm |")
+    head = (
+        "| setting | every (steps) | CPU s | cost | mean height mm | height std mm | ΔP mean Pa | ΔP std Pa "
+        "| bubble fraction | bed surface mm |"
+    )
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
 
     def cell(r, key, scale=1.0, fmt=".4g"):
@@ -306,18 +362,25 @@ def markdown(result: dict) -> str:
         flags += " †" if r["refusal"] else ""
         flags += f" [{r['status']}]" if r["status"] != "ok" else ""
         cost = "-" if r["cost"] is None else f"{r['cost']:.2f}x"
-        lines.append(f"| {r['label']}{flags} | {r['every_steps'] or '-'} | {r['cpu_s']:.3g} | {cost} | "
-                     f"{cell(r, 'mean_height_mean', 1e3)} | "
-                     f"{cell(r, 'mean_height_std', 1e3, '.3g')} | {cell(r, 'pressure_drop_mean', 1, '.4g')} | "
-                     f"{cell(r, 'pressure_drop_std', 1, '.3g')} | {cell(r, 'bubble_fraction_mean', 1, '.3g')} | "
-                     f"{cell(r, 'bed_surface_mean', 1e3)} |")
-    notes = [f"Reference: {result['reference']}. Cost: CPU time over the imposed flow's. Statistics over "
-             "the run's second half; deviations relative to the reference's."]
+        lines.append(
+            f"| {r['label']}{flags} | {r['every_steps'] or '-'} | {r['cpu_s']:.3g} | {cost} | "
+            f"{cell(r, 'mean_height_mean', 1e3)} | "
+            f"{cell(r, 'mean_height_std', 1e3, '.3g')} | {cell(r, 'pressure_drop_mean', 1, '.4g')} | "
+            f"{cell(r, 'pressure_drop_std', 1, '.3g')} | {cell(r, 'bubble_fraction_mean', 1, '.3g')} | "
+            f"{cell(r, 'bed_surface_mean', 1e3)} |"
+        )
+    notes = [
+        f"Reference: {result['reference']}. Cost: CPU time over the imposed flow's. Statistics over "
+        "the run's second half; deviations relative to the reference's."
+    ]
     if any(r["refusal"] for r in result["rows"]):
         notes.append("† refused by stability.check (its worst-case speed bound), run anyway.")
     if result["noise"]:
-        notes.append("The reference's own scatter (its window's two halves): " + ", ".join(
-            f"{k} {100 * v:.2g} %" for k, v in result["noise"].items() if v is not None) + ".")
+        notes.append(
+            "The reference's own scatter (its window's two halves): "
+            + ", ".join(f"{k} {100 * v:.2g} %" for k, v in result["noise"].items() if v is not None)
+            + "."
+        )
     return "\n".join(lines + [""] + notes + ["", result["verdict"]]) + "\n"
 
 
@@ -327,16 +390,23 @@ def figure(result: dict, path) -> None:
 
     floor = 1e-4  # the reference (deviation 0) is drawn here
     fig, axes = plt.subplots(1, 2, figsize=(12, 5))
-    for ax, key, title in ((axes[0], "mean_height_std", "std of mean_height"),
-                           (axes[1], "pressure_drop_mean", "mean of pressure_drop")):
+    for ax, key, title in (
+        (axes[0], "mean_height_std", "std of mean_height"),
+        (axes[1], "pressure_drop_mean", "mean of pressure_drop"),
+    ):
         for r in result["rows"]:
             dev = r[f"dev_{key}"]
             if r["cost"] is None or dev is None or not math.isfinite(dev):
                 continue
             y = max(abs(dev), floor)
-            ax.plot(r["cost"], y, "s" if r["model"] == "imposed" else ("*" if r["reference"] else "o"),
-                    ms=10 if r["reference"] else 7, color="C1" if r["model"] == "imposed" else "C0",
-                    mfc="none" if r["refusal"] else None)
+            ax.plot(
+                r["cost"],
+                y,
+                "s" if r["model"] == "imposed" else ("*" if r["reference"] else "o"),
+                ms=10 if r["reference"] else 7,
+                color="C1" if r["model"] == "imposed" else "C0",
+                mfc="none" if r["refusal"] else None,
+            )
             ax.annotate(r["label"], (r["cost"], y), textcoords="offset points", xytext=(5, 4), fontsize=8)
         noise = result["noise"].get(key)
         if noise:
@@ -376,9 +446,13 @@ def write(result: dict, out: str | Path, final: bool = True) -> None:
         figure(result, out / FILES[3])
 
 
-def fluid_tradeoff(scenario: Scenario | str | Path | None = "bubbling", quick: bool = False,
-                   out: str | Path | None = None, progress: Callable[[int, int], None] | None = None,
-                   plan: Plan | None = None) -> dict:
+def fluid_tradeoff(
+    scenario: Scenario | str | Path | None = "bubbling",
+    quick: bool = False,
+    out: str | Path | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    plan: Plan | None = None,
+) -> dict:
     """Measure every setting of :data:`QUICK` or :data:`FULL` (or ``plan``) on the small
     bubbling bed made from ``scenario`` (a Scenario, a path or a name). With ``out``,
     writes fluid_tradeoff.json and .csv after each setting and the .md and .png at the
@@ -391,17 +465,32 @@ def fluid_tradeoff(scenario: Scenario | str | Path | None = "bubbling", quick: b
     default = default_every(setting_scenario(base, FluidSetting("base", plan.base_cell)))
     # Compile numba's kernels (or load them) before anything is timed.
     for s in plan_settings[:2]:
-        run(setting_scenario(base, s), t_end=2 * base.sample_interval, unsafe=True,
-            on_warning=lambda _: None, **_one_thread(base))
+        run(
+            setting_scenario(base, s),
+            t_end=2 * base.sample_interval,
+            unsafe=True,
+            on_warning=lambda _: None,
+            **_one_thread(base),
+        )
     c, f, n = plan.reference
     result = {
-        "scenario": base.source, "quick": plan is QUICK, "plan": dict(plan.__dict__),
-        "bed": {"particles": base.particles.count, "box_m": [base.box.width, base.box.height],
-                "diameter_m": base.particles.diameter, "velocity": base.default_velocity,
-                "u_mf": base.default_velocity / plan.gas_factor, "t_end": base.t_end, "engine": base.engine},
+        "scenario": base.source,
+        "quick": plan is QUICK,
+        "plan": dict(plan.__dict__),
+        "bed": {
+            "particles": base.particles.count,
+            "box_m": [base.box.width, base.box.height],
+            "diameter_m": base.particles.diameter,
+            "velocity": base.default_velocity,
+            "u_mf": base.default_velocity / plan.gas_factor,
+            "t_end": base.t_end,
+            "engine": base.engine,
+        },
         "default_every_steps": default,
         "reference": f"the finest setting: cell {c:g} d, every {f:g} x the default interval, {n} solves per coupling",
-        "rows": [], "noise": {}, "verdict": "",
+        "rows": [],
+        "noise": {},
+        "verdict": "",
     }
     for i, s in enumerate(plan_settings):
         result["rows"].append(measure(base, s, default))

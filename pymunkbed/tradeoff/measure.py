@@ -31,10 +31,20 @@ from ..simulation import Simulation
 
 OBSERVABLES = ("floor_e", "pair_e", "rise", "bed_height", "u_mf")
 RESULT_COLUMNS = (
-    "wall_time_s", "bed_s_per_sim_s",
-    "floor_e", "pair_e", "bed_height", "u_mf",
-    *(f"error_{o}" for o in OBSERVABLES), "max_error",
-    "within_tolerance", "refused", "refused_for", "refusal", "failures", "reference",
+    "wall_time_s",
+    "bed_s_per_sim_s",
+    "floor_e",
+    "pair_e",
+    "bed_height",
+    "u_mf",
+    *(f"error_{o}" for o in OBSERVABLES),
+    "max_error",
+    "within_tolerance",
+    "refused",
+    "refused_for",
+    "refusal",
+    "failures",
+    "reference",
 )
 
 RISE_FLOW = 1.1  # the rise case's fluid velocity, in units of v_t
@@ -88,8 +98,11 @@ def grid(scenario: Scenario, plan: Plan) -> list[Setting]:
     """Every registered engine's fidelity settings for ``scenario``. The engine that
     holds the reference comes first: the table starts from its yardstick."""
     scene = build_scene(scenario, "none")
-    out = [Setting(name, s["dt"], dict(s["options"]), bool(s.get("reference", False)))
-           for name in engines.available() for s in engines.get(name).fidelity_settings(scene, plan.quick_grid)]
+    out = [
+        Setting(name, s["dt"], dict(s["options"]), bool(s.get("reference", False)))
+        for name in engines.available()
+        for s in engines.get(name).fidelity_settings(scene, plan.quick_grid)
+    ]
     lead = {s.engine for s in out if s.reference}
     return sorted(out, key=lambda s: s.engine not in lead)
 
@@ -137,8 +150,9 @@ def bounce_restitution(setting: Setting, scenario: Scenario, kind: str = "floor"
             e = floor_bounce(setting.build(scenario, scene), float(scene.radius[0]), _max_steps(setting.dt))
         else:
             scene = pair_scene(scenario, BOUNCE_GAP + (j + 0.5) / phases * 1.5 * setting.dt)
-            e, _ = pair_bounce(setting.build(scenario, scene), float(scene.radius[0]), scene.mass,
-                               _max_steps(setting.dt))
+            e, _ = pair_bounce(
+                setting.build(scenario, scene), float(scene.radius[0]), scene.mass, _max_steps(setting.dt)
+            )
         out.append(e)
     return np.array(out, dtype=float)
 
@@ -195,8 +209,12 @@ def measure(setting: Setting, scenario: Scenario, plan: Plan) -> dict:
     scenes["bed_height"] = bed_scene(scenario, fluid, 0.0)
     if fluid is not None and stokes:
         v_t = scenes["rise"].terminal_velocity()
-        u, fails = timed("u_mf", lambda: minimum_fluidization(scenario, fluid, v_t, plan.bisect_t_end,
-                                                               plan.bisect_steps, setting, clock=clock))
+        u, fails = timed(
+            "u_mf",
+            lambda: minimum_fluidization(
+                scenario, fluid, v_t, plan.bisect_t_end, plan.bisect_steps, setting, clock=clock
+            ),
+        )
         raw["u_mf"] = u
         raw["failures"].extend(fails)
         scenes["u_mf"] = build_scene(scenario, fluid, 1.1 * v_t)  # the fastest bed of the bracket

@@ -68,14 +68,18 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
         # Species and friction; the runs of whole beds only in the full suite.
         ("unequal pair", lambda: species.case_unequal_pair(quick)),
         ("rolling", lambda: species.case_rolling(quick)),
-        *(() if quick else (
-            ("friction packing", lambda: species.case_friction_packing(quick)),
-            ("two densities", lambda: species.case_two_densities(quick)),
-            ("two sizes", lambda: species.case_two_sizes(quick)),
-            ("segregation", lambda: species.case_segregation(quick)),
-            # The coupled fluid's whole beds.
-            *((label, lambda f=f: f(quick)) for label, f in fluid.cases()),
-        )),
+        *(
+            ()
+            if quick
+            else (
+                ("friction packing", lambda: species.case_friction_packing(quick)),
+                ("two densities", lambda: species.case_two_densities(quick)),
+                ("two sizes", lambda: species.case_two_sizes(quick)),
+                ("segregation", lambda: species.case_segregation(quick)),
+                # The coupled fluid's whole beds.
+                *((label, lambda f=f: f(quick)) for label, f in fluid.cases()),
+            )
+        ),
     )
     for label, fn in cases:
         t0 = time.perf_counter()
@@ -91,8 +95,32 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
     return records
 
 
-__all__ = ["validate", "TOLERANCES", "EULER_TABLE", "BED_LAWS", "FLUIDIZED_RISE", "record", "markdown", "figure",
-           "bed_figure", "floor_bounce", "pair_bounce", "one_particle", "place", "stokes_rise_exact",
-           "bisect_fluidization", "minimum_fluidization", "euler_gain", "fluidization_curve",
-           "case_floor_bounce", "case_pair", "case_resting_overlap", "case_stokes_rise", "case_bed_height",
-           "case_u_mf", "case_euler", "case_bed_drag", "case_expansion"]
+__all__ = [
+    "validate",
+    "TOLERANCES",
+    "EULER_TABLE",
+    "BED_LAWS",
+    "FLUIDIZED_RISE",
+    "record",
+    "markdown",
+    "figure",
+    "bed_figure",
+    "floor_bounce",
+    "pair_bounce",
+    "one_particle",
+    "place",
+    "stokes_rise_exact",
+    "bisect_fluidization",
+    "minimum_fluidization",
+    "euler_gain",
+    "fluidization_curve",
+    "case_floor_bounce",
+    "case_pair",
+    "case_resting_overlap",
+    "case_stokes_rise",
+    "case_bed_height",
+    "case_u_mf",
+    "case_euler",
+    "case_bed_drag",
+    "case_expansion",
+]

@@ -51,9 +51,15 @@ BED_LAWS = ("gidaspow", "di-felice")
 
 # PHYSICS.md: effective e of one floor bounce under explicit Euler, e set to 0.9.
 EULER_TABLE = {
-    (100.0, 1e-3): 1.46, (100.0, 1e-4): 0.94, (100.0, 1e-5): 0.90,
-    (1000.0, 1e-3): 3.52, (1000.0, 1e-4): 1.05, (1000.0, 1e-5): 0.91,
-    (10000.0, 1e-3): 21.0, (10000.0, 1e-4): 1.46, (10000.0, 1e-5): 0.94,
+    (100.0, 1e-3): 1.46,
+    (100.0, 1e-4): 0.94,
+    (100.0, 1e-5): 0.90,
+    (1000.0, 1e-3): 3.52,
+    (1000.0, 1e-4): 1.05,
+    (1000.0, 1e-5): 0.91,
+    (10000.0, 1e-3): 21.0,
+    (10000.0, 1e-4): 1.46,
+    (10000.0, 1e-5): 0.94,
 }
 EULER = "euler"  # the explicit integrator's option value (paper Eq. 12)
 
@@ -72,9 +78,17 @@ def record(case, engine, measured, expected, tolerance, units="", mode="relative
             passed = abs(measured - expected) <= tolerance
         else:
             raise ValueError(mode)
-    return {"case": case, "engine": engine, "measured": float(measured), "expected": float(expected),
-            "tolerance": float(tolerance), "mode": mode, "passed": None if passed is None else bool(passed),
-            "units": units, "note": note}
+    return {
+        "case": case,
+        "engine": engine,
+        "measured": float(measured),
+        "expected": float(expected),
+        "tolerance": float(tolerance),
+        "mode": mode,
+        "passed": None if passed is None else bool(passed),
+        "units": units,
+        "note": note,
+    }
 
 
 # --- engines by capability ------------------------------------------------------------
@@ -108,8 +122,16 @@ def case_floor_bounce(quick: bool) -> list[dict]:
     for name in engines.available():
         eng = Method(name).build(sc, scene)
         note = f"1 m/s onto the floor, no gravity, dt={eng.dt:.3g} s; expected e_wall from (k, γ, m*=m)"
-        out.append(record("floor_bounce_e", name, floor_bounce(eng, r), scene.restitution_wall(),
-                          TOLERANCES["floor_bounce_e"], note=note))
+        out.append(
+            record(
+                "floor_bounce_e",
+                name,
+                floor_bounce(eng, r),
+                scene.restitution_wall(),
+                TOLERANCES["floor_bounce_e"],
+                note=note,
+            )
+        )
     return out
 
 
@@ -123,8 +145,17 @@ def case_pair(quick: bool) -> list[dict]:
         e, dp = pair_bounce(eng, r, scene.mass)
         note = f"1 and −0.5 m/s head-on, no gravity, dt={eng.dt:.3g} s"
         out.append(record("pair_e", name, e, scene.restitution_pair(), TOLERANCES["pair_e"], note=note))
-        out.append(record("pair_momentum", name, dp, 0.0, TOLERANCES["pair_momentum"], mode="absolute",
-                          note="|ΔP|/|P| across the collision"))
+        out.append(
+            record(
+                "pair_momentum",
+                name,
+                dp,
+                0.0,
+                TOLERANCES["pair_momentum"],
+                mode="absolute",
+                note="|ΔP|/|P| across the collision",
+            )
+        )
     return out
 
 
@@ -140,9 +171,17 @@ def case_resting_overlap(quick: bool) -> list[dict]:
         sim = Simulation(scene, Method(name).build(sc, scene))
         sim.run(int(round(t_end / sim.engine.dt)))
         overlap = r - float(sim.positions()[0, 1])
-        out.append(record("resting_overlap", name, overlap, expected, TOLERANCES["resting_overlap"], units="m",
-                          note=f"one particle on the floor in liquid after {t_end} s; "
-                               "expected m g (1 − ρ_f/ρ_p) / k"))
+        out.append(
+            record(
+                "resting_overlap",
+                name,
+                overlap,
+                expected,
+                TOLERANCES["resting_overlap"],
+                units="m",
+                note=f"one particle on the floor in liquid after {t_end} s; expected m g (1 − ρ_f/ρ_p) / k",
+            )
+        )
     return out
 
 
@@ -159,10 +198,19 @@ def case_stokes_rise(quick: bool, curves: dict) -> list[dict]:
     for name in engines.available():
         _, y, reason = rise_curve(Method(name, dt).build(sc, scene), every, len(t) - 1)
         err = math.inf if reason else float(np.abs(y - exact).max()) / displacement
-        curves[name] = (t[:len(y)], y)
-        out.append(record("stokes_rise", name, err, 0.0, TOLERANCES["stokes_rise"], mode="absolute",
-                          note=f"max |y − y_exact| over 0–1 s / {displacement:.4g} m; v_f=60 m/s, "
-                               f"v_t={v_t:.2f} m/s, τ={tau:.2f} s, dt=1e-4 s"))
+        curves[name] = (t[: len(y)], y)
+        out.append(
+            record(
+                "stokes_rise",
+                name,
+                err,
+                0.0,
+                TOLERANCES["stokes_rise"],
+                mode="absolute",
+                note=f"max |y − y_exact| over 0–1 s / {displacement:.4g} m; v_f=60 m/s, "
+                f"v_t={v_t:.2f} m/s, τ={tau:.2f} s, dt=1e-4 s",
+            )
+        )
     curves["exact"] = (t, exact)
     return out
 
@@ -178,9 +226,18 @@ def case_bed_height(quick: bool) -> list[dict]:
     heights = {name: bed_height(sc, "liquid", t_end, Method(name))[0] for name in names}
     out = []
     for name, other in zip(names, names[1:] + names[:1]):
-        out.append(record("bed_height", name, heights[name], heights[other], TOLERANCES["bed_height"], units="m",
-                          note=f"90-particle liquid bed, v_f=0, after {t_end} s; expected = {other}'s "
-                               f"(starting lattice {lattice:.4g} m)"))
+        out.append(
+            record(
+                "bed_height",
+                name,
+                heights[name],
+                heights[other],
+                TOLERANCES["bed_height"],
+                units="m",
+                note=f"90-particle liquid bed, v_f=0, after {t_end} s; expected = {other}'s "
+                f"(starting lattice {lattice:.4g} m)",
+            )
+        )
     return out
 
 
@@ -193,14 +250,22 @@ def case_u_mf(quick: bool, traces: dict) -> list[dict]:
     for name in engines.available():
         traces[name] = []
         u, _ = minimum_fluidization(sc, "liquid", v_t, t_end, iterations, Method(name), trace=traces[name])
-        out.append(record("u_mf", name, u, v_t, TOLERANCES["u_mf"], units="m/s",
-                          note=f"bisection, {iterations} steps in [{lo}, {hi}] v_t; fluidized = centroid risen "
-                               f"> {FLUIDIZED_RISE} d after {t_end} s"))
+        out.append(
+            record(
+                "u_mf",
+                name,
+                u,
+                v_t,
+                TOLERANCES["u_mf"],
+                units="m/s",
+                note=f"bisection, {iterations} steps in [{lo}, {hi}] v_t; fluidized = centroid risen "
+                f"> {FLUIDIZED_RISE} d after {t_end} s",
+            )
+        )
     return out
 
 
-def euler_gain(name: str, k: float, dt: float, integrator: str = EULER, e: float = 0.9,
-               phases: int = 8) -> np.ndarray:
+def euler_gain(name: str, k: float, dt: float, integrator: str = EULER, e: float = 0.9, phases: int = 8) -> np.ndarray:
     """Effective restitution of one floor bounce (1 m/s, no gravity) on engine ``name``
     with stiffness ``k`` (N/m), the wall e set to ``e``, at step ``dt`` (s), for
     ``phases`` starting heights spread over one step's travel: when a contact lasts
@@ -240,24 +305,45 @@ def _euler_records(name: str, k: float, m: float, gains: list, tol: float) -> li
     for dt, e_eff in gains:
         table = EULER_TABLE[(k, dt)]
         w_dt = math.sqrt(k / m) * dt
-        note = (f"explicit Euler, k={k:g} N/m, dt={dt:g} s (ω₀dt={w_dt:.3g}), e set to 0.9; mean over "
-                f"{len(e_eff)} landing phases (range {e_eff.min():.3g}–{e_eff.max():.3g}); expected = PHYSICS.md")
+        note = (
+            f"explicit Euler, k={k:g} N/m, dt={dt:g} s (ω₀dt={w_dt:.3g}), e set to 0.9; mean over "
+            f"{len(e_eff)} landing phases (range {e_eff.min():.3g}–{e_eff.max():.3g}); expected = PHYSICS.md"
+        )
         case = f"euler_energy_gain k={k:g} dt={dt:g}"
         if w_dt < 2:
             out.append(record(case, name, e_eff.mean(), table, tol, note=note))
         else:  # a contact of one or two steps: only the phase range is meaningful
-            out.append(record(case, name, e_eff.mean(), table, tol, passed=e_eff.min() <= table <= e_eff.max(),
-                              note=note + "; passes if in range"))
+            out.append(
+                record(
+                    case,
+                    name,
+                    e_eff.mean(),
+                    table,
+                    tol,
+                    passed=e_eff.min() <= table <= e_eff.max(),
+                    note=note + "; passes if in range",
+                )
+            )
     # The paper's step gains energy at every bounce.
     e_paper = dict(gains)[1e-3]
-    out.append(record(f"euler_gains_energy k={k:g} dt=0.001", name, e_paper.min(), 1.0, 0.0, mode="above",
-                      passed=bool(e_paper.min() > 1.0),
-                      note="smallest e_eff over the landing phases; passes when > 1 (energy gained)"))
+    out.append(
+        record(
+            f"euler_gains_energy k={k:g} dt=0.001",
+            name,
+            e_paper.min(),
+            1.0,
+            0.0,
+            mode="above",
+            passed=bool(e_paper.min() > 1.0),
+            note="smallest e_eff over the landing phases; passes when > 1 (energy gained)",
+        )
+    )
     return out
 
 
-def fluidization_curve(law: str, fluid: str, engine: str, factors, t_end: float, replica: int = 0,
-                       settle: float | None = None) -> list[dict]:
+def fluidization_curve(
+    law: str, fluid: str, engine: str, factors, t_end: float, replica: int = 0, settle: float | None = None
+) -> list[dict]:
     """Runs of the paper's bed under a bed drag law at velocities factors × Wen–Yu u_mf.
     A ``replica`` k > 0 moves each particle's start by up to PLATEAU_JITTER_M (seeded
     by k), another realization of the same chaotic bed. Each row's
@@ -274,8 +360,9 @@ def fluidization_curve(law: str, fluid: str, engine: str, factors, t_end: float,
     u_wy = wen_yu_u_mf(p.diameter, p.density, f.density, f.viscosity, sc.gravity)
     rows = []
     for x in factors:
-        prep = prepare(sc, fluid, x * u_wy, t_end=t_end, engine=engine, substeps="auto", unsafe=True,
-                       on_warning=lambda *a: None)
+        prep = prepare(
+            sc, fluid, x * u_wy, t_end=t_end, engine=engine, substeps="auto", unsafe=True, on_warning=lambda *a: None
+        )
         if replica:
             pos = prep.scene.positions
             pos += np.random.default_rng(replica).uniform(-PLATEAU_JITTER_M, PLATEAU_JITTER_M, pos.shape)
@@ -283,10 +370,20 @@ def fluidization_curve(law: str, fluid: str, engine: str, factors, t_end: float,
         s = r.summary
         t, dp = r.timeseries["t"], r.timeseries["pressure_drop"]
         settled_dp = s["pressure_drop"] if settle is None else float(np.mean(dp[t >= settle - 1e-9]))
-        rows.append({"u": x * u_wy, "pressure_drop": s["pressure_drop"], "mean_height": s["mean_height"],
-                     "settled_pressure_drop": settled_dp,
-                     "max_overlap": s["max_overlap"], "bed_weight_pressure": s["bed_weight_pressure"],
-                     "wen_yu": u_wy, "positions": r.positions, "radius": r.scene.radius, "width": r.scene.width})
+        rows.append(
+            {
+                "u": x * u_wy,
+                "pressure_drop": s["pressure_drop"],
+                "mean_height": s["mean_height"],
+                "settled_pressure_drop": settled_dp,
+                "max_overlap": s["max_overlap"],
+                "bed_weight_pressure": s["bed_weight_pressure"],
+                "wen_yu": u_wy,
+                "positions": r.positions,
+                "radius": r.scene.radius,
+                "width": r.scene.width,
+            }
+        )
     return rows
 
 
@@ -325,14 +422,26 @@ def case_bed_drag(quick: bool, curves: dict) -> list[dict]:
             for name in _bed_engines(quick):
                 rows = fluidization_curve(law, fluid, name, factors, t_end, settle=settle)
                 curves[(law, fluid, name)] = rows
-                more = [r for x, n in ({} if quick else PLATEAU_REPLICAS[fluid]).items() for k in range(n)
-                        for r in fluidization_curve(law, fluid, name, (x,), t_end, replica=1 + k, settle=settle)]
+                more = [
+                    r
+                    for x, n in ({} if quick else PLATEAU_REPLICAS[fluid]).items()
+                    for k in range(n)
+                    for r in fluidization_curve(law, fluid, name, (x,), t_end, replica=1 + k, settle=settle)
+                ]
                 out += _bed_drag_records(law, fluid, name, rows, factors, t_end, more, settle)
     return out
 
 
-def _bed_drag_records(law: str, fluid: str, name: str, rows: list[dict], factors, t_end: float,
-                      more: list[dict] = (), settle: float | None = None) -> list[dict]:
+def _bed_drag_records(
+    law: str,
+    fluid: str,
+    name: str,
+    rows: list[dict],
+    factors,
+    t_end: float,
+    more: list[dict] = (),
+    settle: float | None = None,
+) -> list[dict]:
     """u_mf from the curve ``rows`` alone; the plateau from its rows at ≥ 1.5 × Wen–Yu
     and the replicas ``more``, each row's ``settled_pressure_drop`` (ΔP over t ≥ ``settle``)."""
     from ..sweep import pressure_u_mf
@@ -357,16 +466,34 @@ def _bed_drag_records(law: str, fluid: str, name: str, rows: list[dict], factors
     spread = "; ".join(f"per-run sd at {x:g} × {100 * sds[x] / plateau:.2f} %" for x in at if x in sds)
     across = "" if len(at) < 2 else f"sd across velocities {100 * float(np.std(means, ddof=1)) / plateau:.2f} %; "
     return [
-        record(f"u_mf, {law}, {fluid}", name, math.nan if u_mf is None else u_mf, u_wy,
-               TOLERANCES["bed_drag_u_mf"], units="m/s", passed=None if u_mf is not None else False,
-               note=f"where the fixed-bed ΔP meets the plateau; {t_end} s runs at "
-                    f"{', '.join(f'{x:g}' for x in factors)} × Wen–Yu; max overlap {100 * worst:.2f} % d"),
-        record(f"ΔP plateau, {law}, {fluid}", name, float(means.mean()), plateau, TOLERANCES["bed_drag_plateau"],
-               units="Pa", note=f"mean over {', '.join(f'{x:g}' for x in at)} × Wen–Yu u_mf of the mean ΔP of "
-                    f"{n_runs} runs ({runs}{'; replicas: starts moved by ≤ %g m' % PLATEAU_JITTER_M if more else ''}"
-                    f"), each over {window}, vs N m (1 − ρ_f/ρ_p) g / (w t); {spread + '; ' if spread else ''}"
-                    f"{across}" + ("sd of the plateau ≈ %.2f %% of the weight" % (100 * sd_mean / plateau)
-                                   if sd_mean is not None else "no replicas")),
+        record(
+            f"u_mf, {law}, {fluid}",
+            name,
+            math.nan if u_mf is None else u_mf,
+            u_wy,
+            TOLERANCES["bed_drag_u_mf"],
+            units="m/s",
+            passed=None if u_mf is not None else False,
+            note=f"where the fixed-bed ΔP meets the plateau; {t_end} s runs at "
+            f"{', '.join(f'{x:g}' for x in factors)} × Wen–Yu; max overlap {100 * worst:.2f} % d",
+        ),
+        record(
+            f"ΔP plateau, {law}, {fluid}",
+            name,
+            float(means.mean()),
+            plateau,
+            TOLERANCES["bed_drag_plateau"],
+            units="Pa",
+            note=f"mean over {', '.join(f'{x:g}' for x in at)} × Wen–Yu u_mf of the mean ΔP of "
+            f"{n_runs} runs ({runs}{'; replicas: starts moved by ≤ %g m' % PLATEAU_JITTER_M if more else ''}"
+            f"), each over {window}, vs N m (1 − ρ_f/ρ_p) g / (w t); {spread + '; ' if spread else ''}"
+            f"{across}"
+            + (
+                "sd of the plateau ≈ %.2f %% of the weight" % (100 * sd_mean / plateau)
+                if sd_mean is not None
+                else "no replicas"
+            ),
+        ),
     ]
 
 
@@ -386,11 +513,31 @@ def case_expansion(quick: bool, curves: dict) -> list[dict]:
         eps = [bed_voidage(r["positions"], r["radius"], r["width"]) for r in rows]
         curves[("expansion", name)] = [(r["u"], e, richardson_zaki_voidage(r["u"], u_t, n)) for r, e in zip(rows, eps)]
         rising = all(b > a for a, b in zip(eps, eps[1:]))
-        out.append(record("expansion: ε rises with u", name, eps[-1] - eps[0], 0.0, 0.0, mode="above",
-                          passed=rising, note="gidaspow, liquid: ε at " + ", ".join(f"{r['u']:.3g}" for r in rows)
-                          + " m/s = " + ", ".join(f"{e:.3f}" for e in eps)))
+        out.append(
+            record(
+                "expansion: ε rises with u",
+                name,
+                eps[-1] - eps[0],
+                0.0,
+                0.0,
+                mode="above",
+                passed=rising,
+                note="gidaspow, liquid: ε at "
+                + ", ".join(f"{r['u']:.3g}" for r in rows)
+                + " m/s = "
+                + ", ".join(f"{e:.3f}" for e in eps),
+            )
+        )
         for r, e in zip(rows, eps):
-            out.append(record(f"ε vs Richardson–Zaki at {r['u']:.3g} m/s", name, e,
-                              richardson_zaki_voidage(r["u"], u_t, n), 0.0, mode="compare",
-                              note=f"u_t = {u_t:.3g} m/s, n = {n:.2f}; ε from twice the mean centre height"))
+            out.append(
+                record(
+                    f"ε vs Richardson–Zaki at {r['u']:.3g} m/s",
+                    name,
+                    e,
+                    richardson_zaki_voidage(r["u"], u_t, n),
+                    0.0,
+                    mode="compare",
+                    note=f"u_t = {u_t:.3g} m/s, n = {n:.2f}; ε from twice the mean centre height",
+                )
+            )
     return out

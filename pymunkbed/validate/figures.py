@@ -21,17 +21,24 @@ def _style(name: str) -> tuple[str, str]:
 
 
 def markdown(records: list[dict], quick: bool) -> str:
-    lines = [f"# pymunkbed validate{' --quick' if quick else ''}", "",
-             f"{sum(r['passed'] is True for r in records)}/{sum(r['passed'] is not None for r in records)} "
-             "checks passed (rows marked 'compare' are comparisons with no tolerance of their own).", "",
-             "| case | engine | measured | expected | tolerance | passed | note |",
-             "|---|---|---|---|---|---|---|"]
+    lines = [
+        f"# pymunkbed validate{' --quick' if quick else ''}",
+        "",
+        f"{sum(r['passed'] is True for r in records)}/{sum(r['passed'] is not None for r in records)} "
+        "checks passed (rows marked 'compare' are comparisons with no tolerance of their own).",
+        "",
+        "| case | engine | measured | expected | tolerance | passed | note |",
+        "|---|---|---|---|---|---|---|",
+    ]
     for r in records:
         tol = {"compare": "—", "above": "must exceed"}.get(
-            r["mode"], f"{r['tolerance']:.3g}" + (" rel" if r["mode"] == "relative" else " abs"))
+            r["mode"], f"{r['tolerance']:.3g}" + (" rel" if r["mode"] == "relative" else " abs")
+        )
         verdict = "compare" if r["passed"] is None else ("yes" if r["passed"] else "**NO**")
-        lines.append(f"| {r['case']} | {r['engine']} | {r['measured']:.6g} {r['units']} | {r['expected']:.6g} "
-                     f"{r['units']} | {tol} | {verdict} | {r['note']} |")
+        lines.append(
+            f"| {r['case']} | {r['engine']} | {r['measured']:.6g} {r['units']} | {r['expected']:.6g} "
+            f"{r['units']} | {tol} | {verdict} | {r['note']} |"
+        )
     return "\n".join(lines) + "\n"
 
 
@@ -45,7 +52,7 @@ def figure(curves: dict, traces: dict, sweep: dict, path: Path) -> None:
     fig, ax = plt.subplots(1, 3, figsize=(15, 4.5))
     t, exact = curves["exact"]
     for name, (t_e, y) in ((k, v) for k, v in curves.items() if k != "exact"):
-        ax[0].plot(t_e, (y - exact[:len(y)]) * 1e6, label=name)
+        ax[0].plot(t_e, (y - exact[: len(y)]) * 1e6, label=name)
     ax[0].set(xlabel="t (s)", ylabel="y − y_exact (µm)", title="Stokes rise at v_f = 60 m/s (dt = 1e-4 s)")
     ax[0].legend()
     for name, trace in traces.items():
@@ -54,8 +61,12 @@ def figure(curves: dict, traces: dict, sweep: dict, path: Path) -> None:
     v_t = build_scene(load_scenario(), "liquid", 0.0).terminal_velocity()
     ax[1].axvline(v_t, color="k", lw=0.8, label=f"Stokes v_t = {v_t:.2f} m/s")
     ax[1].axhline(FLUIDIZED_RISE, color="gray", ls="--", lw=0.8, label="fluidized threshold")
-    ax[1].set(xlabel="fluid velocity (m/s)", ylabel="centroid rise (d)", yscale="symlog",
-              title="Minimum fluidization: bisection")
+    ax[1].set(
+        xlabel="fluid velocity (m/s)",
+        ylabel="centroid rise (d)",
+        yscale="symlog",
+        title="Minimum fluidization: bisection",
+    )
     ax[1].legend(fontsize=8)
     several = len({name for name, _, _ in sweep}) > 1
     for (name, k, integrator), pts in sweep.items():
@@ -65,8 +76,13 @@ def figure(curves: dict, traces: dict, sweep: dict, path: Path) -> None:
         ax[2].plot(dt, e, "o-" if integrator == EULER else "s--", label=label)
     ax[2].axhline(0.9, color="k", lw=0.8, label="e set = 0.9")
     ax[2].axhline(1.0, color="r", lw=0.8, ls=":", label="energy gain above")
-    ax[2].set(xscale="log", yscale="log", xlabel="dt (s)", ylabel="effective e, one floor bounce",
-              title="Explicit Euler (paper Eq. 12) gains energy")
+    ax[2].set(
+        xscale="log",
+        yscale="log",
+        xlabel="dt (s)",
+        ylabel="effective e, one floor bounce",
+        title="Explicit Euler (paper Eq. 12) gains energy",
+    )
     ax[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)

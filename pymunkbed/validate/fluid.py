@@ -39,10 +39,12 @@ def _u_mf(scenario, fluid: str) -> float:
 def _late(res, skip: float = T_END / 2) -> dict:
     ts = res.timeseries
     late = ts["t"] >= skip
-    return {"pressure_drop_grid": float(np.mean(ts["pressure_drop_grid"][late])),
-            "bed_surface": float(np.mean(ts["bed_surface"][late])),
-            "bubble_share": float(np.mean(ts["bubble_count"][late] > 0)),
-            "bubble_fraction": float(np.mean(ts["bubble_fraction"][late]))}
+    return {
+        "pressure_drop_grid": float(np.mean(ts["pressure_drop_grid"][late])),
+        "bed_surface": float(np.mean(ts["bed_surface"][late])),
+        "bubble_share": float(np.mean(ts["bubble_count"][late] > 0)),
+        "bubble_fraction": float(np.mean(ts["bubble_fraction"][late])),
+    }
 
 
 #: Where an engine declares them: one thread, and Chipmunk's spatial hash of 2 d cells,
@@ -71,8 +73,12 @@ def _whole(engine: str, cell_diameters: float) -> dict:
 
 def cases() -> tuple:
     """(label, function) of each case, for :func:`pymunkbed.validate.validate`."""
-    return (("fluid contrast", case_contrast), ("fluid jet", case_jet), ("fluid engines", case_engines),
-            ("fluid grid", case_grid))
+    return (
+        ("fluid contrast", case_contrast),
+        ("fluid jet", case_jet),
+        ("fluid engines", case_engines),
+        ("fluid grid", case_grid),
+    )
 
 
 def case_contrast(quick: bool = False) -> list[dict]:
@@ -80,12 +86,28 @@ def case_contrast(quick: bool = False) -> list[dict]:
     sc = _scenario()
     gas = _late(_run(sc, fluid="gas", velocity=2 * _u_mf(sc, "gas")))
     liquid = _late(_run(sc, fluid="liquid", velocity=2 * _u_mf(sc, "liquid")))
-    return [record("fluid: gas bubbles at 2 u_mf", sc.engine, gas["bubble_share"], BUBBLE_SHARE, 0,
-                   mode="absolute", passed=gas["bubble_share"] >= BUBBLE_SHARE,
-                   note="share of the late samples with a bubble, at least 0.5"),
-            record("fluid: liquid homogeneous at 2 u_mf", sc.engine, liquid["bubble_fraction"], HOMOGENEOUS,
-                   0, mode="absolute", passed=liquid["bubble_fraction"] < HOMOGENEOUS,
-                   note="time-averaged bubble fraction, below 1 %")]
+    return [
+        record(
+            "fluid: gas bubbles at 2 u_mf",
+            sc.engine,
+            gas["bubble_share"],
+            BUBBLE_SHARE,
+            0,
+            mode="absolute",
+            passed=gas["bubble_share"] >= BUBBLE_SHARE,
+            note="share of the late samples with a bubble, at least 0.5",
+        ),
+        record(
+            "fluid: liquid homogeneous at 2 u_mf",
+            sc.engine,
+            liquid["bubble_fraction"],
+            HOMOGENEOUS,
+            0,
+            mode="absolute",
+            passed=liquid["bubble_fraction"] < HOMOGENEOUS,
+            note="time-averaged bubble fraction, below 1 %",
+        ),
+    ]
 
 
 def spout_share(folder, half_width: float) -> float:
@@ -115,16 +137,29 @@ def case_jet(quick: bool = False) -> list[dict]:
     sc0 = _scenario()
     u = _u_mf(sc0, "gas")
     width = sc0.box.width / 6
-    sc = _scenario("flow.inlet.profile=jet", f"flow.inlet.jet_width={width!r}",
-                   f"flow.inlet.jet_velocity={3 * u!r}", f"flow.inlet.background_velocity={0.8 * u!r}")
+    sc = _scenario(
+        "flow.inlet.profile=jet",
+        f"flow.inlet.jet_width={width!r}",
+        f"flow.inlet.jet_velocity={3 * u!r}",
+        f"flow.inlet.background_velocity={0.8 * u!r}",
+    )
     with tempfile.TemporaryDirectory() as folder:
         _run(sc, fluid="gas", out=folder)
         share = spout_share(folder, width / 2)
     # Reported, not passed or failed: with no fluid inertia the jet spreads into the bed and
     # dilates a channel above it, but no spout of eps > 0.8 reaches the surface (README).
-    return [record("fluid: a jet opens a spout", sc.engine, share, BUBBLE_SHARE, 0, mode="compare",
-                   note="share of the late samples with a channel eps > 0.8 from the floor to the surface above "
-                        "the jet; the issue asks for a spout, and this Darcy model (no fluid inertia) makes none")]
+    return [
+        record(
+            "fluid: a jet opens a spout",
+            sc.engine,
+            share,
+            BUBBLE_SHARE,
+            0,
+            mode="compare",
+            note="share of the late samples with a channel eps > 0.8 from the floor to the surface above "
+            "the jet; the issue asks for a spout, and this Darcy model (no fluid inertia) makes none",
+        )
+    ]
 
 
 def case_engines(quick: bool = False) -> list[dict]:
@@ -137,9 +172,18 @@ def case_engines(quick: bool = False) -> list[dict]:
     out = []
     for name in impulse_engines(build_scene(sc)):
         b = _whole(name, 4.0)
-        out += [record(f"fluid: engines agree on {k}", name, b[k], a[k], AGREE, units=u,
-                       note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s, against {ref}")
-                for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))]
+        out += [
+            record(
+                f"fluid: engines agree on {k}",
+                name,
+                b[k],
+                a[k],
+                AGREE,
+                units=u,
+                note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s, against {ref}",
+            )
+            for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))
+        ]
     return out
 
 
@@ -147,6 +191,15 @@ def case_grid(quick: bool = False) -> list[dict]:
     """Refining the grid from 4 d to 3 d moves the time-averaged ΔP and surface by < 5 %."""
     ref = load_scenario("bubbling").engine
     coarse, fine = _whole(ref, 4.0), _whole(ref, 3.0)
-    return [record(f"fluid: grid 3 d against 4 d, {k}", ref, fine[k], coarse[k], AGREE, units=u,
-                   note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s")
-            for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))]
+    return [
+        record(
+            f"fluid: grid 3 d against 4 d, {k}",
+            ref,
+            fine[k],
+            coarse[k],
+            AGREE,
+            units=u,
+            note=f"the bubbling bed, averaged over {SKIP_WHOLE:g}-{T_WHOLE:g} s",
+        )
+        for k, u in (("pressure_drop_grid", "Pa"), ("bed_surface", "m"))
+    ]

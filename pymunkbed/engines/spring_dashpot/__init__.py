@@ -51,9 +51,22 @@ from .contacts import (
 from .engine import PARALLEL_FROM, SORT_EVERY, SpringDashpotEngine
 from .integrators import DEFAULT_INTEGRATOR, INTEGRATORS, step_matrix
 
-__all__ = ["SpringDashpotEngine", "step_matrix", "INTEGRATORS", "DEFAULT_INTEGRATOR", "PARALLEL_FROM", "SORT_EVERY",
-           "cell_work", "share_work", "contact_forces", "contact_forces_reference", "contact_forces_rule",
-           "contact_forces_friction", "contact_forces_full", "overlapping_pairs"]
+__all__ = [
+    "SpringDashpotEngine",
+    "step_matrix",
+    "INTEGRATORS",
+    "DEFAULT_INTEGRATOR",
+    "PARALLEL_FROM",
+    "SORT_EVERY",
+    "cell_work",
+    "share_work",
+    "contact_forces",
+    "contact_forces_reference",
+    "contact_forces_rule",
+    "contact_forces_friction",
+    "contact_forces_full",
+    "overlapping_pairs",
+]
 
 
 def _drop_stale_kernels() -> None:

@@ -21,8 +21,13 @@ def cell_work(nx: int, ny: int, n: int) -> tuple[np.ndarray, ...]:
     clears only those."""
     head = np.full(nx * ny + 1, -1, np.int64)
     head[-1] = ny
-    return (head, np.empty(n, np.int64), np.empty(n, np.int64), np.arange(n, dtype=np.int64),
-            np.arange(n, dtype=np.int64))
+    return (
+        head,
+        np.empty(n, np.int64),
+        np.empty(n, np.int64),
+        np.arange(n, dtype=np.int64),
+        np.arange(n, dtype=np.int64),
+    )
 
 
 @njit(inline="always")
@@ -73,7 +78,7 @@ def _link(nx, head, nxt, cells, number, reordered):
     particle's sums, depend neither on the threads nor on the order the rows hold the
     particles in. ``reordered``: the rows may hold the particles in another order than
     their own; a serial kernel's rows are in the particles' order, and need no test."""
-    head[:head[-1] * nx] = -1  # only the rows the last build filled hold particles
+    head[: head[-1] * nx] = -1  # only the rows the last build filled hold particles
     top = -1
     for i in range(cells.shape[0]):
         c = cells[i]
@@ -99,8 +104,9 @@ def share_work(n: int, threads: int, nx: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @njit(inline="always")
-def _walls_and_cells(first, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells, lo, hi, crossed,
-                     head, nxt, number):
+def _walls_and_cells(
+    first, pos, vel, radius, k, gamma, width, height, cell, nx, ny, f, cells, lo, hi, crossed, head, nxt, number
+):
     """One share of :func:`_cells_in_shares`, on slices of the per-row arrays that start
     at its first row, ``first``: each row's wall force and cell, and its place in the
     cell list if its column is lo … hi − 1, else its row into ``crossed``. Returns (the
@@ -140,11 +146,29 @@ def _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, he
     for t in prange(bounds.shape[1] - 1):
         lo, hi = bounds[1, t], bounds[1, t + 1]
         for cy in range(filled):
-            head[cy * nx + lo:cy * nx + hi] = -1
+            head[cy * nx + lo : cy * nx + hi] = -1
         a, b = bounds[0, t], bounds[0, t + 1]
-        bounds[3, t], bounds[2, t] = _walls_and_cells(a, pos[a:b], vel[a:b], radius[a:b], k, gamma, width, height, cell,
-                                                      nx, ny, f[a:b], cells[a:b], lo, hi, crossed[a:b], head, nxt,
-                                                      number)
+        bounds[3, t], bounds[2, t] = _walls_and_cells(
+            a,
+            pos[a:b],
+            vel[a:b],
+            radius[a:b],
+            k,
+            gamma,
+            width,
+            height,
+            cell,
+            nx,
+            ny,
+            f[a:b],
+            cells[a:b],
+            lo,
+            hi,
+            crossed[a:b],
+            head,
+            nxt,
+            number,
+        )
     top = -1
     for t in range(bounds.shape[1] - 1):
         a = bounds[0, t]

@@ -65,10 +65,10 @@ def contact_forces_reference(pos, vel, radius, mass, k, gamma, width, height):
 # the thread count (bit for bit).
 
 
-
 @njit(inline="always")
-def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         reordered):
+def _contact_forces_body(
+    pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, reordered
+):
     """Contact forces into ``f`` on one core: the walls' force and each particle's
     cell, the cell list, then the pairs. ``reordered``: see :func:`_link`."""
     for i in range(pos.shape[0]):
@@ -79,16 +79,19 @@ def _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny
 
 
 @njit(inline="always")
-def _contact_one_core(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                      shares):
+def _contact_one_core(
+    pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, shares
+):
     """A step's contact force on one core, whose rows keep the particles' order."""
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         False)
+    _contact_forces_body(
+        pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, False
+    )
 
 
 @njit(inline="always")
-def _contact_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                       shares):
+def _contact_in_shares(
+    pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, shares
+):
     """A step's contact force on several threads, whose rows are sorted by cell: the
     walls, cells and cell list in one parallel region (:func:`_cells_in_shares`), then
     the pairs' two passes."""
@@ -102,8 +105,9 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     from a cell list of ``nx`` × ``ny`` cells of side ``cell`` ≥ 2 R_max (m). ``head``,
     ``nxt`` and ``cells`` are work arrays from :func:`cell_work`."""
     # Rows in any order: an engine on several threads asks for its forces between steps.
-    _contact_forces_body(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f,
-                         True)
+    _contact_forces_body(
+        pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, True
+    )
 
 
 @njit(inline="always")
@@ -149,7 +153,6 @@ def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, cells, place, number
 # pair with the history arrays cost seven times the force.
 
 
-
 @njit(inline="always")
 def _rule_pair(i, j, pos, vel, radius, mass, k, gcoef, f):
     """Pair (i, j) under the unequal-pair rule, γ_ij = gcoef √m*_ij: its force into ``f``; 1 where they overlap."""
@@ -175,8 +178,9 @@ _, _rule_pairs, _ = pair_walk(_rule_pair, "pos, vel, radius, mass, k, gcoef, f")
 
 
 @njit(cache=True, error_model="numpy")
-def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, place,
-                        number, f):
+def contact_forces_rule(
+    pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, place, number, f
+):
     """Frictionless contact forces into ``f`` (N, 2), N, under the unequal-pair rule:
     γ_ij = gcoef √m*_ij, and ``gwall`` (N,) kg/s against the walls. Returns the
     number of overlapping pairs."""
@@ -189,8 +193,9 @@ def contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, 
 
 
 @njit(inline="always")
-def _friction_pair(i, j, pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j, slot_d, new_j, new_d, overflow, f,
-                   torque):
+def _friction_pair(
+    i, j, pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j, slot_d, new_j, new_d, overflow, f, torque
+):
     """Pair (i, j) with Cundall–Strack friction (see :func:`contact_forces_friction`):
     its force into ``f``, its torques into ``torque``, its slip δ into the new
     history; 1 where they overlap."""
@@ -243,13 +248,43 @@ def _friction_pair(i, j, pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slo
     return 1
 
 
-_, _friction_pairs, _ = pair_walk(_friction_pair, "pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j, slot_d, "
-                                                  "new_j, new_d, overflow, f, torque")
+_, _friction_pairs, _ = pair_walk(
+    _friction_pair,
+    "pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j, slot_d, new_j, new_d, overflow, f, torque",
+)
 
 
 @njit(cache=True, error_model="numpy")
-def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                            head, nxt, cells, place, number, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+def contact_forces_friction(
+    pos,
+    vel,
+    spin,
+    radius,
+    mass,
+    k,
+    gcoef,
+    gwall,
+    mu,
+    dt,
+    width,
+    height,
+    cell,
+    nx,
+    ny,
+    head,
+    nxt,
+    cells,
+    place,
+    number,
+    f,
+    torque,
+    slot_j,
+    slot_d,
+    new_j,
+    new_d,
+    wall_d,
+    overflow,
+):
     """:func:`contact_forces_rule` with Cundall–Strack friction: a tangential spring
     k_t = (2/7) k and dashpot γ_t = (2/7) γ on each contact's slip δ (m), capped at
     μ max(F_n, 0); when it slides, δ is cut back to the spring that gives the capped
@@ -262,8 +297,30 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
     new_j[:, :] = -1
     rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
     kt = TANGENTIAL * k
-    count = _friction_pairs(rows, nx, ny, head, nxt, pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, slot_j,
-                            slot_d, new_j, new_d, overflow, f, torque)
+    count = _friction_pairs(
+        rows,
+        nx,
+        ny,
+        head,
+        nxt,
+        pos,
+        vel,
+        spin,
+        radius,
+        mass,
+        k,
+        kt,
+        gcoef,
+        mu,
+        dt,
+        slot_j,
+        slot_d,
+        new_j,
+        new_d,
+        overflow,
+        f,
+        torque,
+    )
     slot_j[:, :] = new_j
     slot_d[:, :] = new_d
     for i in range(n):
@@ -294,13 +351,69 @@ def contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, d
 
 
 @njit(cache=True, error_model="numpy")
-def contact_forces_full(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny,
-                        head, nxt, cells, place, number, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow):
+def contact_forces_full(
+    pos,
+    vel,
+    spin,
+    radius,
+    mass,
+    k,
+    gcoef,
+    gwall,
+    mu,
+    dt,
+    width,
+    height,
+    cell,
+    nx,
+    ny,
+    head,
+    nxt,
+    cells,
+    place,
+    number,
+    f,
+    torque,
+    slot_j,
+    slot_d,
+    new_j,
+    new_d,
+    wall_d,
+    overflow,
+):
     """The contact forces (N, 2) and torques (N,) of the unequal-pair rule, with
     friction where μ > 0 (see the two kernels). Returns the overlapping pairs."""
     if mu > 0.0:
-        return contact_forces_friction(pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell,
-                                       nx, ny, head, nxt, cells, place, number, f, torque, slot_j, slot_d, new_j, new_d,
-                                       wall_d, overflow)
-    return contact_forces_rule(pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells,
-                               place, number, f)
+        return contact_forces_friction(
+            pos,
+            vel,
+            spin,
+            radius,
+            mass,
+            k,
+            gcoef,
+            gwall,
+            mu,
+            dt,
+            width,
+            height,
+            cell,
+            nx,
+            ny,
+            head,
+            nxt,
+            cells,
+            place,
+            number,
+            f,
+            torque,
+            slot_j,
+            slot_d,
+            new_j,
+            new_d,
+            wall_d,
+            overflow,
+        )
+    return contact_forces_rule(
+        pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, place, number, f
+    )

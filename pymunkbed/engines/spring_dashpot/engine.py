@@ -66,14 +66,31 @@ class SpringDashpotEngine(Engine):
     section = "spring_dashpot"
     capabilities = frozenset({CHECKPOINT, SPECIES, FRICTION, THREADS, FUSED_DRAG, EXPLICIT_EULER})
     options = (
-        Option("dt", "dt_or_auto", "auto", "time step, s, or \"auto\": t_c / steps_per_contact", init=False),
-        Option("integrator", INTEGRATORS, DEFAULT_INTEGRATOR,
-               "spring-dashpot integrator (default: [spring_dashpot] integrator)", flag="--integrator"),
-        Option("steps_per_contact", "pos", 50.0, "steps per pair contact duration t_c, for dt = \"auto\"",
-               init=False, bounds=Bounds(10.0, 1e4)),
-        Option("threads", "nonnegint", 0, "threads of the force loop (0: every core from "
-               f"{PARALLEL_FROM} particles, else 1); results do not depend on it", flag="--threads",
-               added_later=True),
+        Option("dt", "dt_or_auto", "auto", 'time step, s, or "auto": t_c / steps_per_contact', init=False),
+        Option(
+            "integrator",
+            INTEGRATORS,
+            DEFAULT_INTEGRATOR,
+            "spring-dashpot integrator (default: [spring_dashpot] integrator)",
+            flag="--integrator",
+        ),
+        Option(
+            "steps_per_contact",
+            "pos",
+            50.0,
+            'steps per pair contact duration t_c, for dt = "auto"',
+            init=False,
+            bounds=Bounds(10.0, 1e4),
+        ),
+        Option(
+            "threads",
+            "nonnegint",
+            0,
+            "threads of the force loop (0: every core from "
+            f"{PARALLEL_FROM} particles, else 1); results do not depend on it",
+            flag="--threads",
+            added_later=True,
+        ),
     )
 
     @classmethod
@@ -92,10 +109,15 @@ class SpringDashpotEngine(Engine):
         if integrator not in INTEGRATOR_CODES:
             raise ValueError(f"unknown integrator {integrator!r}; known: {', '.join(INTEGRATORS)}")
         return Limits(
-            engine=cls.name, integrator=integrator, wall_thickness=0.0, wall_reach=float(scene.radius.min()),
-            wall_label="wall plane (centre lost past R)", resolves_contacts=True,
+            engine=cls.name,
+            integrator=integrator,
+            wall_thickness=0.0,
+            wall_reach=float(scene.radius.min()),
+            wall_label="wall plane (centre lost past R)",
+            resolves_contacts=True,
             contact_step=lambda omega, zeta, dt: step_matrix(omega, zeta, dt, integrator),
-            explicit_drag=integrator == "euler")
+            explicit_drag=integrator == "euler",
+        )
 
     @classmethod
     def fidelity_settings(cls, scene, quick: bool) -> list[dict]:
@@ -103,9 +125,15 @@ class SpringDashpotEngine(Engine):
         semi-implicit Euler setting is the converged reference."""
         per_contact = (10.0, 20.0, 50.0) if quick else (2.0, 5.0, 10.0, 20.0, 50.0, 100.0, 200.0)
         t_c = scene.contact_duration()
-        return [{"options": {"integrator": i}, "dt": t_c / n,
-                 "reference": i == DEFAULT_INTEGRATOR and n == max(per_contact)}
-                for i in INTEGRATORS for n in per_contact]
+        return [
+            {
+                "options": {"integrator": i},
+                "dt": t_c / n,
+                "reference": i == DEFAULT_INTEGRATOR and n == max(per_contact),
+            }
+            for i in INTEGRATORS
+            for n in per_contact
+        ]
 
     @classmethod
     def label(cls, options: dict) -> str:
@@ -114,8 +142,7 @@ class SpringDashpotEngine(Engine):
     @classmethod
     def summary_note(cls, summary: dict) -> str:
         # This engine resolves each contact in time: say how finely.
-        return (f", t_c {summary['contact_duration']:.3g} s = {summary['steps_per_contact']:.3g} "
-                "steps per contact")
+        return f", t_c {summary['contact_duration']:.3g} s = {summary['steps_per_contact']:.3g} steps per contact"
 
     def __init__(self, scene, dt: float, integrator: str = DEFAULT_INTEGRATOR, threads: int = 0):
         if integrator not in INTEGRATOR_CODES:
@@ -180,13 +207,47 @@ class SpringDashpotEngine(Engine):
     def _refresh_contact(self) -> None:
         if self._full is not None:
             u = self._full  # on copies of the history: looking at the forces moves no contact on
-            contact_forces_full(self._pos, self._vel, u.spin, self._radius, self._mass, self._k, u.gcoef, u.gwall,
-                                u.mu, self.dt, self.scene.width, self.scene.height, self._cell, self._nx, self._ny,
-                                *self._cells, self._fc, u.torque, u.slot_j.copy(), u.slot_d.copy(),
-                                u.new_j, u.new_d, u.wall_d.copy(), u.overflow.copy())
+            contact_forces_full(
+                self._pos,
+                self._vel,
+                u.spin,
+                self._radius,
+                self._mass,
+                self._k,
+                u.gcoef,
+                u.gwall,
+                u.mu,
+                self.dt,
+                self.scene.width,
+                self.scene.height,
+                self._cell,
+                self._nx,
+                self._ny,
+                *self._cells,
+                self._fc,
+                u.torque,
+                u.slot_j.copy(),
+                u.slot_d.copy(),
+                u.new_j,
+                u.new_d,
+                u.wall_d.copy(),
+                u.overflow.copy(),
+            )
             return
-        contact_forces(self._pos, self._vel, self._radius, self._k, self._gamma, self.scene.width,
-                       self.scene.height, self._cell, self._nx, self._ny, *self._cells, self._fc)
+        contact_forces(
+            self._pos,
+            self._vel,
+            self._radius,
+            self._k,
+            self._gamma,
+            self.scene.width,
+            self.scene.height,
+            self._cell,
+            self._nx,
+            self._ny,
+            *self._cells,
+            self._fc,
+        )
 
     def _kernel(self, serial, parallel):
         """The serial kernel, or the parallel one on this engine's threads."""
@@ -215,35 +276,149 @@ class SpringDashpotEngine(Engine):
         if self._full is not None:
             u = self._full
             bad, self.steps_taken = _advance_bed_full(
-                self._pos, self._vel, u.spin, self._fc, u.torque, int(steps), self.dt,
-                INTEGRATOR_CODES[self.integrator], self._radius, self._mass, u.inertia, self._f0_body, self._k,
-                u.gcoef, u.gwall, u.mu, s.width, s.height, self._cell, self._nx, self._ny, *self._cells,
-                u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow,
-                self._diameter, law, rho, mu, ux, uy, nx, ny, model, refresh)
+                self._pos,
+                self._vel,
+                u.spin,
+                self._fc,
+                u.torque,
+                int(steps),
+                self.dt,
+                INTEGRATOR_CODES[self.integrator],
+                self._radius,
+                self._mass,
+                u.inertia,
+                self._f0_body,
+                self._k,
+                u.gcoef,
+                u.gwall,
+                u.mu,
+                s.width,
+                s.height,
+                self._cell,
+                self._nx,
+                self._ny,
+                *self._cells,
+                u.slot_j,
+                u.slot_d,
+                u.new_j,
+                u.new_d,
+                u.wall_d,
+                u.overflow,
+                self._diameter,
+                law,
+                rho,
+                mu,
+                ux,
+                uy,
+                nx,
+                ny,
+                model,
+                refresh,
+            )
             return self._reason(bad)
         kernel = self._kernel(_advance_bed, _advance_bed_parallel)
         # Chunks of whole refresh periods: the re-linearisations fall on the same steps.
-        return self._in_chunks(lambda steps: kernel(
-            self._pos, self._vel, self._fc, steps, self.dt, INTEGRATOR_CODES[self.integrator], self._radius,
-            self._mass, self._f0_body, self._k, self._gamma, s.width, s.height, self._cell, self._nx, self._ny,
-            *self._cells, self._shares, self._diameter, law, rho, mu, ux, uy, nx, ny, model, refresh), int(steps),
-            refresh)
+        return self._in_chunks(
+            lambda steps: kernel(
+                self._pos,
+                self._vel,
+                self._fc,
+                steps,
+                self.dt,
+                INTEGRATOR_CODES[self.integrator],
+                self._radius,
+                self._mass,
+                self._f0_body,
+                self._k,
+                self._gamma,
+                s.width,
+                s.height,
+                self._cell,
+                self._nx,
+                self._ny,
+                *self._cells,
+                self._shares,
+                self._diameter,
+                law,
+                rho,
+                mu,
+                ux,
+                uy,
+                nx,
+                ny,
+                model,
+                refresh,
+            ),
+            int(steps),
+            refresh,
+        )
 
     def _advance(self, steps: int) -> str | None:
         s = self.scene
         if self._full is not None:
             u = self._full
             bad, self.steps_taken = _advance_full(
-                self._pos, self._vel, u.spin, self._fc, u.torque, int(steps), self.dt,
-                INTEGRATOR_CODES[self.integrator], self._radius, self._mass, u.inertia, self._f0, self._drag, self._uf,
-                self._k, u.gcoef, u.gwall, u.mu, s.width, s.height, self._cell, self._nx, self._ny,
-                *self._cells, u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow)
+                self._pos,
+                self._vel,
+                u.spin,
+                self._fc,
+                u.torque,
+                int(steps),
+                self.dt,
+                INTEGRATOR_CODES[self.integrator],
+                self._radius,
+                self._mass,
+                u.inertia,
+                self._f0,
+                self._drag,
+                self._uf,
+                self._k,
+                u.gcoef,
+                u.gwall,
+                u.mu,
+                s.width,
+                s.height,
+                self._cell,
+                self._nx,
+                self._ny,
+                *self._cells,
+                u.slot_j,
+                u.slot_d,
+                u.new_j,
+                u.new_d,
+                u.wall_d,
+                u.overflow,
+            )
             return self._reason(bad)
         kernel = self._kernel(_advance, _advance_parallel)
-        return self._in_chunks(lambda steps: kernel(
-            self._pos, self._vel, self._fc, steps, self.dt, INTEGRATOR_CODES[self.integrator], self._radius,
-            self._mass, self._f0, self._drag, self._uf, self._kick, self._drift, self._k, self._gamma,
-            s.width, s.height, self._cell, self._nx, self._ny, *self._cells, self._shares), int(steps), 1)
+        return self._in_chunks(
+            lambda steps: kernel(
+                self._pos,
+                self._vel,
+                self._fc,
+                steps,
+                self.dt,
+                INTEGRATOR_CODES[self.integrator],
+                self._radius,
+                self._mass,
+                self._f0,
+                self._drag,
+                self._uf,
+                self._kick,
+                self._drift,
+                self._k,
+                self._gamma,
+                s.width,
+                s.height,
+                self._cell,
+                self._nx,
+                self._ny,
+                *self._cells,
+                self._shares,
+            ),
+            int(steps),
+            1,
+        )
 
     def _in_chunks(self, kernel, steps: int, period: int) -> str | None:
         """Take ``steps`` steps with ``kernel(steps)`` → (bad, taken). On more than one
@@ -294,8 +469,20 @@ class SpringDashpotEngine(Engine):
 
     def _reorder(self, order: np.ndarray) -> None:
         """Row r of every per-particle array becomes its row order[r]."""
-        for name in ("_pos", "_vel", "_fc", "_radius", "_mass", "_f0", "_f0_body", "_drag", "_uf", "_kick",
-                     "_drift", "_diameter"):
+        for name in (
+            "_pos",
+            "_vel",
+            "_fc",
+            "_radius",
+            "_mass",
+            "_f0",
+            "_f0_body",
+            "_drag",
+            "_uf",
+            "_kick",
+            "_drift",
+            "_diameter",
+        ):
             rows = getattr(self, name)
             if rows is not None:
                 setattr(self, name, np.ascontiguousarray(rows[order]))
@@ -327,15 +514,21 @@ class SpringDashpotEngine(Engine):
     def angular_velocities(self) -> np.ndarray:
         """Spin ω (N,), rad/s, counter-clockwise: zero unless the scene has friction."""
         return np.zeros(self.scene.n) if self._full is None else self._full.spin.copy()
+
     def state(self) -> dict:
         """Positions (m), velocities (m/s), the contact force (N) velocity Verlet starts
         a step from, and the drag K (kg/s) and u (m/s): with them the next step is
         the one an uninterrupted run takes, bit for bit (the cell list is rebuilt
         every step anyway). With unequal pairs or friction, the second set of
         kernels' state too (:meth:`_Full.state`): spin, torque and contact history."""
-        out = {"positions": self.positions(), "velocities": self.velocities(),
-               "contact_force": self._by_particle(self._fc), "drag": self._by_particle(self._drag),
-               "fluid_velocity": self._by_particle(self._uf), "bed": np.array(self._bed is not None)}
+        out = {
+            "positions": self.positions(),
+            "velocities": self.velocities(),
+            "contact_force": self._by_particle(self._fc),
+            "drag": self._by_particle(self._drag),
+            "fluid_velocity": self._by_particle(self._uf),
+            "bed": np.array(self._bed is not None),
+        }
         if self._full is not None:
             out.update(self._full.state(*self._cells[3:5]))
         return out
@@ -343,8 +536,13 @@ class SpringDashpotEngine(Engine):
     def restore(self, state: dict) -> None:
         self._unsort()
         new = {}
-        for name, now in (("positions", self._pos), ("velocities", self._vel), ("contact_force", self._fc),
-                          ("drag", self._drag), ("fluid_velocity", self._uf)):
+        for name, now in (
+            ("positions", self._pos),
+            ("velocities", self._vel),
+            ("contact_force", self._fc),
+            ("drag", self._drag),
+            ("fluid_velocity", self._uf),
+        ):
             value = np.ascontiguousarray(state[name], dtype=float).copy()
             if value.shape != now.shape:
                 raise ValueError(f"checkpoint {name} has shape {value.shape}, this engine {now.shape}")
@@ -377,8 +575,11 @@ class SpringDashpotEngine(Engine):
             "omega0_dt_wall": math.sqrt(s.stiffness / m) * self.dt,
             "dashpot_clipped": False,
             "drag": ("explicit" if self.integrator == "euler" else "exact")
-                    + (f", {self._bed.law} re-linearised every {getattr(self, 'drag_refresh', 1)} steps"
-                       if self._bed is not None else ""),
+            + (
+                f", {self._bed.law} re-linearised every {getattr(self, 'drag_refresh', 1)} steps"
+                if self._bed is not None
+                else ""
+            ),
             "cell_size_m": self._cell,
             "cells": [self._nx, self._ny],
             "threads": self.threads,
@@ -443,8 +644,9 @@ class _Full:
                 out[name] = now.copy()
                 continue
             if name not in state:
-                raise ValueError(f"checkpoint has no {name} (the spin and contact history of friction "
-                                 "and unequal pairs)")
+                raise ValueError(
+                    f"checkpoint has no {name} (the spin and contact history of friction and unequal pairs)"
+                )
             value = np.asarray(state[name])
             if value.shape != now.shape:
                 raise ValueError(f"checkpoint {name} has shape {value.shape}, this engine {now.shape}")
@@ -460,9 +662,13 @@ class _Full:
             now[...] = value[number] if now.ndim and len(now) == len(number) else value
 
     def info(self) -> dict:
-        return {"damping_rule": "e fixed per pair kind, gamma from each pair's m*", "friction": self.mu,
-                "rotation": self.mu > 0, "history_slots": self.slot_j.shape[1],
-                "history_overflows": int(self.overflow[0])}
+        return {
+            "damping_rule": "e fixed per pair kind, gamma from each pair's m*",
+            "friction": self.mu,
+            "rotation": self.mu > 0,
+            "history_slots": self.slot_j.shape[1],
+            "history_overflows": int(self.overflow[0]),
+        }
 
 
 register("spring-dashpot", SpringDashpotEngine)

@@ -1,12 +1,15 @@
 """The walk over the pairs of neighbouring particles, written once: :func:`pair_walk`
-wraps it around a pair function, and every contact kernel (equal frictionless
-particles, the unequal-pair rule, friction, the overlap search) is such a walk.
+wraps it around a pair function. The force loop of equal, frictionless particles
+and the overlap search are such walks. The unequal-pair rule's and friction's
+kernels are not: around their pair functions (the history arrays among the
+arguments) the walk stepped a bed 4-10 times slower (see :mod:`.contacts`).
 
 Each particle i meets the particles after it in its own cell's list, then those
-in the E, NW, N and NE cells, so every pair once. The five cells are written out,
-not looped over with their offsets in tuples: the same pairs in the same order,
-and a step on one core took 20-27 % less time (10,000 particles, packed and
-lifting).
+in the E, NW, N and NE cells, so every pair once. In the force loop of equal,
+frictionless particles the five cells are written out, not looped over with their
+offsets in tuples: the same pairs in the same order, and a step on one core took
+20-27 % less time (10,000 particles, packed and lifting). The walk by rows loops
+over the five, its pair function inlined once.
 """
 
 from __future__ import annotations
@@ -20,31 +23,6 @@ from numba import njit, prange
 # arguments: passed through in a tuple (a closure cannot take *args), a packed
 # bed of 10,000 on one core stepped 30-55 % slower.
 _WALK = '''
-@njit(inline="always")
-def partners(i, j, nxt, ARGS):
-    """Particle i's pairs with j and the particles after j in j's cell list."""
-    found = 0
-    while j >= 0:
-        found += pair(i, j, ARGS)
-        j = nxt[j]
-    return found
-
-
-@njit(inline="always")
-def particle(i, c, east, west, up, nx, head, nxt, ARGS):
-    """Particle i of cell c with its own cell's later particles and the E, NW, N, NE cells."""
-    found = partners(i, nxt[i], nxt, ARGS)
-    if east:
-        found += partners(i, head[c + 1], nxt, ARGS)
-    if up:
-        if west:
-            found += partners(i, head[c + nx - 1], nxt, ARGS)
-        found += partners(i, head[c + nx], nxt, ARGS)
-        if east:
-            found += partners(i, head[c + nx + 1], nxt, ARGS)
-    return found
-
-
 @njit(inline="always")
 def passing(i, j, nxt, ARGS):
     """partners, where no count is wanted: the force loop's walk does not add up a
@@ -95,9 +73,27 @@ def by_rows(rows, nx, ny, head, nxt, ARGS):
         up = cy + 1 < ny
         for cx in range(nx):
             c = cy * nx + cx
+            east = cx + 1 < nx
+            west = cx > 0
             i = head[c]
             while i >= 0:
-                found += particle(i, c, cx + 1 < nx, cx > 0, up, nx, head, nxt, ARGS)
+                # One call of the pair function in a loop over the five cells, not five: a
+                # friction kernel's pair is long, and five inlined copies of it took numba 27 s
+                # to compile against 12 s.
+                for o in range(5):
+                    if o == 0:
+                        j = nxt[i]
+                    elif o == 1:
+                        j = head[c + 1] if east else -1
+                    elif o == 2:
+                        j = head[c + nx - 1] if up and west else -1
+                    elif o == 3:
+                        j = head[c + nx] if up else -1
+                    else:
+                        j = head[c + nx + 1] if up and east else -1
+                    while j >= 0:
+                        found += pair(i, j, ARGS)
+                        j = nxt[j]
                 i = nxt[i]
     return found
 '''

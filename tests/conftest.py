@@ -1,4 +1,8 @@
 import os
+import shutil
+import subprocess
+import sys
+import tempfile
 from pathlib import Path
 
 import pytest
@@ -10,6 +14,23 @@ SCENARIOS = ROOT / "scenarios"
 @pytest.fixture
 def scenario_dir():
     return SCENARIOS
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _warm_kernels():
+    """numba's kernels compiled on the other core while the first tests run (warm_kernels.py);
+    stopped at the session's end if still at it."""
+    cache = tempfile.mkdtemp(prefix="pymunkbed-warm-")  # a poured bed's, not the user's
+    proc = subprocess.Popen(
+        [sys.executable, str(Path(__file__).with_name("warm_kernels.py"))],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=dict(os.environ, PYMUNKBED_CACHE=cache),
+    )
+    yield
+    proc.kill()
+    proc.wait()
+    shutil.rmtree(cache, ignore_errors=True)
 
 
 @pytest.fixture(autouse=True, scope="session")

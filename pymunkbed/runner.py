@@ -145,15 +145,16 @@ def run(
 
 def run_files() -> tuple[str, ...]:
     """What a fresh run into a folder replaces, every fluid model's files included:
-    none of it may outlive the run it came from."""
+    none of it may outlive the run it came from (``timeseries.csv`` is rewritten from
+    its first row). In the order ``pymunkbed run`` lists what it wrote."""
     return (
         "summary.json",
         "snapshot.png",
         *fluids.files(),
-        checkpoint.CHECKPOINT,
         trajectory.EXTXYZ,
         trajectory.XDMF,
         trajectory.HDF5,
+        checkpoint.CHECKPOINT,
     )
 
 

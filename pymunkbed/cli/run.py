@@ -8,11 +8,9 @@ import sys
 import click
 from click.core import ParameterSource
 
-from .. import fluids, trajectory
-from ..checkpoint import CHECKPOINT
+from .. import trajectory
 from ..preparation import estimate, prepare
-from ..runner import resume, run_prepared
-from ..trajectory import EXTXYZ, HDF5, XDMF
+from ..runner import resume, run_files, run_prepared
 from .lines import cost_line, one_line
 from .options import (
     BadInput,
@@ -178,12 +176,8 @@ def _report(result, out) -> None:
     if not result.writer:  # under MPI, one rank speaks for all
         sys.exit(0 if result.ok else 1)
     click.echo(one_line(result.summary))
-    names = ["summary.json", "timeseries.csv"]
-    names += [
-        n
-        for n in ("snapshot.png", *fluids.files(), EXTXYZ, XDMF, HDF5, CHECKPOINT)
-        if os.path.exists(os.path.join(out, n))
-    ]
+    first, *rest = run_files()
+    names = [first, "timeseries.csv", *(n for n in rest if os.path.exists(os.path.join(out, n)))]
     click.echo(f"wrote {shown(out, *names)}")
     if result.summary["status"] == "interrupted":
         sys.exit(130)

@@ -20,8 +20,7 @@ with that reason.
 
 from __future__ import annotations
 
-from importlib import import_module, metadata
-
+from .. import plugins
 from .base import CAPABILITIES, CHECKPOINT, EXPLICIT_EULER, FRICTION, FUSED_DRAG, SPECIES, THREADS, Engine, Option
 
 ENTRY_POINT_GROUP = "pymunkbed.engines"
@@ -69,11 +68,7 @@ def _load() -> None:
     if _loaded:
         return
     _loaded = True
-    for module in _BUILTIN:
-        import_module(module)  # each registers itself
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name not in _REGISTRY:
-            register(ep.name, ep.load())
+    plugins.load(_BUILTIN, ENTRY_POINT_GROUP, _REGISTRY, register)
 
 
 def available() -> tuple[str, ...]:

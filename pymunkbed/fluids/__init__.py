@@ -15,8 +15,7 @@ what it is.
 
 from __future__ import annotations
 
-from importlib import import_module, metadata
-
+from .. import plugins
 from .base import FluidModel
 
 ENTRY_POINT_GROUP = "pymunkbed.fluids"
@@ -46,15 +45,12 @@ def unregister(name: str) -> None:
 
 
 def _load() -> None:
+    """Import the built-in models and the entry points, once."""
     global _loaded
     if _loaded:
         return
     _loaded = True
-    for module in _BUILTIN:
-        import_module(module)  # each registers itself
-    for ep in metadata.entry_points(group=ENTRY_POINT_GROUP):
-        if ep.name not in _REGISTRY:
-            register(ep.name, ep.load())
+    plugins.load(_BUILTIN, ENTRY_POINT_GROUP, _REGISTRY, register)
 
 
 def available() -> tuple[str, ...]:

@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import math
 
+import beds
 import numpy as np
 import pytest
 
@@ -61,14 +62,8 @@ def none():
     return np.zeros((0, 2))
 
 
-def hex_bed(columns, rows, d=D):
-    """Densest-packed rows, alternately of ``columns`` and ``columns`` − 1 discs."""
-    s = math.sqrt(3) / 2 * d
-    out = []
-    for r in range(rows):
-        k, x0 = (columns, d / 2) if r % 2 == 0 else (columns - 1, d)
-        out += [[x0 + i * d, d / 2 + r * s] for i in range(k)]
-    return np.array(out)
+def hex_bed(columns: int, rows: int, d: float = D) -> np.ndarray:
+    return beds.hex_bed(columns, rows, d)
 
 
 def bed(u=0.3, law="gidaspow", rows=40, **kw):

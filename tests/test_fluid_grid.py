@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 
+import beds
 import numpy as np
 import pytest
 from click.testing import CliRunner
@@ -21,14 +22,7 @@ D = 1e-3  # m
 
 
 def hex_bed(columns: int, rows: int, d: float = D) -> np.ndarray:
-    """A densest-packed bed, rows alternately of ``columns`` and ``columns`` − 1
-    discs, centred, so that its two walls see the same bed."""
-    s = math.sqrt(3) / 2 * d
-    out = []
-    for r in range(rows):
-        k, x0 = (columns, d / 2) if r % 2 == 0 else (columns - 1, d)
-        out += [[x0 + i * d, d / 2 + r * s] for i in range(k)]
-    return np.array(out)
+    return beds.hex_bed(columns, rows, d)
 
 
 def column(columns=6, rows=60, cell=5 * D, law="gidaspow", velocity=0.1, fill=True):

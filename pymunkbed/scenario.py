@@ -390,9 +390,9 @@ def apply_assignment(raw: dict, text: str) -> None:
             raise ScenarioError(f"--set {text}: [fluids.{name}] has no key {key!r}")
         raw.setdefault("fluids", {}).setdefault(name, {})[key] = parse_value(value)
         return
-    table = ".".join(parts[:-1])
-    if len(parts) == 3 and table in fluid_models.tables():  # a fluid model's subtable, [flow.inlet]
-        if parts[2] not in fluid_models.tables()[table][1]:
+    table, tables = ".".join(parts[:-1]), fluid_models.tables()
+    if len(parts) == 3 and table in tables:  # a fluid model's subtable, [flow.inlet]
+        if parts[2] not in tables[table][1]:
             raise ScenarioError(f"--set {text}: [{table}] has no key {parts[2]!r}")
         outer = raw.setdefault(parts[0], {})
         if not isinstance(outer.get(parts[1], {}), dict):

@@ -1,6 +1,7 @@
 """Particle-steps per second of the spring-dashpot engine, by thread count.
 
     .venv/bin/python benchmarks/bench_spring_dashpot.py [--rounds 20] [--threads 1,2] [--n 90,10000]
+        [--set contact.friction=0.5] [--velocities 0,60]
 
 N = 90 is the paper's bed; larger N widen the box in proportion
 (box.width = 0.15 m × N/90) so the bed keeps its ~7 rows. Each case runs the
@@ -24,12 +25,13 @@ from pymunkbed import build_scene, load_scenario
 from pymunkbed.engines.spring_dashpot import SpringDashpotEngine
 
 
-def engines(n: int, velocity: float, integrator: str, threads: list[int]) -> tuple[dict, float]:
-    """One warmed-up engine per thread count on the same bed, and the first call's time (s)."""
+def engines(n: int, velocity: float, integrator: str, threads: list[int], sets=()) -> tuple[dict, float]:
+    """One warmed-up engine per thread count on the same bed, and the first call's time (s).
+    ``sets``: more ``--set`` overrides of the scenario (friction, for example)."""
     width = 0.15 * n / 90
     with warnings.catch_warnings():  # a 100,000-particle box is wider than the physical range
         warnings.simplefilter("ignore")
-        sc = load_scenario(overrides=[f"particles.count={n}", f"box.width={width!r}"])
+        sc = load_scenario(overrides=[f"particles.count={n}", f"box.width={width!r}", *sets])
     scene = build_scene(sc, "liquid", velocity)
     dt = scene.contact_duration() / sc.engine_options("spring-dashpot")["steps_per_contact"]
     out, first = {}, 0.0
@@ -42,9 +44,9 @@ def engines(n: int, velocity: float, integrator: str, threads: list[int]) -> tup
     return out, first
 
 
-def bench(n: int, velocity: float, integrator: str, threads: list[int], rounds: int) -> tuple[float, dict]:
+def bench(n: int, velocity: float, integrator: str, threads: list[int], rounds: int, sets=()) -> tuple[float, dict]:
     """(first-call time s, {threads: (best, median) particle-steps per wall s})."""
-    engs, first = engines(n, velocity, integrator, threads)
+    engs, first = engines(n, velocity, integrator, threads, sets)
     steps = max(10, 1_000_000 // n)  # a burst of about 0.03-0.1 s
     rates = {t: [] for t in threads}
     for _ in range(rounds):
@@ -64,6 +66,8 @@ def main() -> None:
     ap.add_argument("--integrators", default="semi-implicit-euler,velocity-verlet,euler")
     ap.add_argument("--threads", default="1", help="comma-separated thread counts")
     ap.add_argument("--n", default="90,10000", help="comma-separated bed sizes")
+    ap.add_argument("--velocities", default="0,60", help="comma-separated fluid velocities, m/s")
+    ap.add_argument("--set", action="append", default=[], help="a scenario override, as pymunkbed run's --set")
     args = ap.parse_args()
     threads = [int(x) for x in args.threads.split(",")]
     print(
@@ -71,9 +75,9 @@ def main() -> None:
         f"{'best per s':>11} {'median per s':>12} {'speed-up':>8}"
     )
     for n in (int(x) for x in args.n.split(",")):
-        for velocity in (0.0, 60.0):
+        for velocity in (float(v) for v in args.velocities.split(",")):
             for integrator in args.integrators.split(","):
-                first, rates = bench(n, velocity, integrator, threads, args.rounds)
+                first, rates = bench(n, velocity, integrator, threads, args.rounds, args.set)
                 for t, (best, median) in rates.items():
                     print(
                         f"{n:>7} {velocity:>8g} {integrator:<20} {t:>7} {first:>12.3f} {best:11.3e} "

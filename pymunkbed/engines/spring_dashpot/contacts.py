@@ -1,7 +1,8 @@
-"""Contact forces (Eq. 3–5, N): the kernels around the pair walk for equal,
-frictionless particles; the unequal-pair rule (γ per pair from its m*) and
-Cundall–Strack friction with history; and the numpy reference they are checked
-against."""
+"""Contact forces (Eq. 3–5, N): the pair functions and the kernels made from them
+with the one pair walk (:func:`.pairs.pair_walk`), for equal, frictionless
+particles, the unequal-pair rule (γ per pair from its m*) and Cundall–Strack
+friction with history; the contact models the integrators step; and the numpy
+reference they are checked against."""
 
 from __future__ import annotations
 
@@ -79,22 +80,23 @@ def _contact_forces_body(
 
 
 @njit(inline="always")
-def _contact_one_core(
-    pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, shares
-):
-    """A step's contact force on one core, whose rows keep the particles' order."""
+def _contact_one_core(pos, vel, spin, f, torque, model):
+    """A step's contact force on one core, whose rows keep the particles' order.
+    ``model`` = (radius, k, γ, width, height, cell, nx, ny, head, nxt, cells, place,
+    number, shares); equal, frictionless particles turn nothing (``spin`` and
+    ``torque`` are not used)."""
+    radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, _ = model
     _contact_forces_body(
         pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, False
     )
 
 
 @njit(inline="always")
-def _contact_in_shares(
-    pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, f, shares
-):
+def _contact_in_shares(pos, vel, spin, f, torque, model):
     """A step's contact force on several threads, whose rows are sorted by cell: the
     walls, cells and cell list in one parallel region (:func:`_cells_in_shares`), then
-    the pairs' two passes."""
+    the pairs' two passes. ``model`` as :func:`_contact_one_core`'s."""
+    radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, place, number, shares = model
     _cells_in_shares(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head, nxt, cells, number, f, shares)
     _pair_forces(pos, vel, radius, k, gamma, nx, ny, head, nxt, f)
 
@@ -110,7 +112,6 @@ def contact_forces(pos, vel, radius, k, gamma, width, height, cell, nx, ny, head
     )
 
 
-@njit(inline="always", error_model="numpy")
 def _overlap(i, j, pos, radius, pairs, count):
     """Pair (i, j) into ``pairs`` at row count[0] where the two overlap; 1 then, else 0."""
     dx = pos[i, 0] - pos[j, 0]
@@ -125,7 +126,7 @@ def _overlap(i, j, pos, radius, pairs, count):
     return 0
 
 
-_, _overlaps, _ = pair_walk(_overlap, "pos, radius, pairs, count")
+_, _overlaps, _ = pair_walk(_overlap)
 
 
 @njit(cache=True)
@@ -149,11 +150,87 @@ def overlapping_pairs(pos, radius, cell, nx, ny, head, nxt, cells, place, number
 #
 # error_model="numpy": Python's check for a zero divisor made a pair's m* cost
 # five times its force (no divisor here can be zero: masses and k are positive).
-# Each kernel writes its pair force out in the cell loop: calling a function per
-# pair with the history arrays cost seven times the force. The pair walk
-# (pairs.pair_walk) around such a function, inlined, was no better: friction at
-# 10,000 packed particles stepped at 1.6e6-4e6 particle-steps/s against 1.4e7-2e7,
-# and compiled in 27 s against 12 s.
+
+
+def _rule_pair(i, j, pos, vel, radius, mass, k, gcoef, f):
+    """The frictionless pair (i, j) under the unequal-pair rule, γ_ij = gcoef √m*_ij:
+    its force into ``f``; 1 when the two overlap."""
+    dx = pos[i, 0] - pos[j, 0]
+    dy = pos[i, 1] - pos[j, 1]
+    r2 = dx * dx + dy * dy
+    reach = radius[i] + radius[j]
+    if r2 < reach * reach and r2 > 0.0:
+        r = math.sqrt(r2)
+        nx_ = dx / r
+        ny_ = dy / r
+        gamma = gcoef * math.sqrt(mass[i] * mass[j] / (mass[i] + mass[j]))
+        fn = k * (reach - r) - gamma * ((vel[i, 0] - vel[j, 0]) * nx_ + (vel[i, 1] - vel[j, 1]) * ny_)
+        f[i, 0] += fn * nx_
+        f[i, 1] += fn * ny_
+        f[j, 0] -= fn * nx_
+        f[j, 1] -= fn * ny_
+        return 1
+    return 0
+
+
+_, _rule_pairs, _ = pair_walk(_rule_pair)
+
+
+def _friction_pair(
+    i, j, pos, vel, spin, radius, mass, k, kt, gcoef, mu, dt, f, torque, slot_j, slot_d, new_j, new_d, overflow
+):
+    """The pair (i, j) with Cundall–Strack friction: its force into ``f`` and torques
+    into ``torque``, its slip δ into the new history (``new_j``, ``new_d``) from the
+    old (``slot_j``, ``slot_d``); 1 when the two overlap."""
+    a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair (lower, higher)
+    dx = pos[a, 0] - pos[b, 0]
+    dy = pos[a, 1] - pos[b, 1]
+    r2 = dx * dx + dy * dy
+    reach = radius[a] + radius[b]
+    if r2 < reach * reach and r2 > 0.0:
+        r = math.sqrt(r2)
+        nx_ = dx / r
+        ny_ = dy / r
+        gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
+        rvx = vel[a, 0] - vel[b, 0]
+        rvy = vel[a, 1] - vel[b, 1]
+        fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
+        # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
+        vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
+        delta = 0.0
+        for s in range(slot_j.shape[1]):
+            if slot_j[a, s] == b:
+                delta = slot_d[a, s]
+                break
+        delta += vt * dt
+        gt = TANGENTIAL * gamma
+        ft = -(kt * delta + gt * vt)
+        cap = mu * max(fn, 0.0)
+        if abs(ft) > cap:
+            ft = cap if ft > 0.0 else -cap
+            delta = -(ft + gt * vt) / kt
+        stored = False
+        for s in range(slot_j.shape[1]):
+            if new_j[a, s] < 0:
+                new_j[a, s] = b
+                new_d[a, s] = delta
+                stored = True
+                break
+        if not stored:
+            overflow[0] += 1  # more contacts than slots: this one's history is lost
+        fx = fn * nx_ - ft * ny_
+        fy = fn * ny_ + ft * nx_
+        f[a, 0] += fx
+        f[a, 1] += fy
+        f[b, 0] -= fx
+        f[b, 1] -= fy
+        torque[a] -= radius[a] * ft
+        torque[b] -= radius[b] * ft
+        return 1
+    return 0
+
+
+_, _friction_pairs, _ = pair_walk(_friction_pair)
 
 
 @njit(cache=True, error_model="numpy")
@@ -162,44 +239,10 @@ def contact_forces_rule(
 ):
     """Frictionless contact forces into ``f`` (N, 2), N, under the unequal-pair rule:
     γ_ij = gcoef √m*_ij, and ``gwall`` (N,) kg/s against the walls. Returns the
-    number of overlapping pairs. The pair force is written out in the loop, as in
-    :func:`contact_forces_friction`: a call per pair costs more than the force."""
+    number of overlapping pairs."""
     f[:, :] = 0.0
     rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
-    count = 0
-    for cy in range(rows):  # the rows above are empty
-        for cx in range(nx):
-            i = head[cy * nx + cx]
-            while i >= 0:
-                for o in range(5):  # as contact_forces: the same cell, then E, NW, N, NE
-                    if o == 0:
-                        j = nxt[i]
-                    else:
-                        ex = cx + (1, -1, 0, 1)[o - 1]
-                        ey = cy + (0, 1, 1, 1)[o - 1]
-                        if ex < 0 or ex >= nx or ey >= ny:
-                            continue
-                        j = head[ey * nx + ex]
-                    while j >= 0:
-                        dx = pos[i, 0] - pos[j, 0]
-                        dy = pos[i, 1] - pos[j, 1]
-                        r2 = dx * dx + dy * dy
-                        reach = radius[i] + radius[j]
-                        if r2 < reach * reach and r2 > 0.0:
-                            count += 1
-                            r = math.sqrt(r2)
-                            nx_ = dx / r
-                            ny_ = dy / r
-                            gamma = gcoef * math.sqrt(mass[i] * mass[j] / (mass[i] + mass[j]))
-                            fn = k * (reach - r) - gamma * (
-                                (vel[i, 0] - vel[j, 0]) * nx_ + (vel[i, 1] - vel[j, 1]) * ny_
-                            )
-                            f[i, 0] += fn * nx_
-                            f[i, 1] += fn * ny_
-                            f[j, 0] -= fn * nx_
-                            f[j, 1] -= fn * ny_
-                        j = nxt[j]
-                i = nxt[i]
+    count = _rule_pairs(rows, nx, ny, head, nxt, pos, vel, radius, mass, k, gcoef, f)
     for i in range(pos.shape[0]):
         _walls_into(i, pos, vel, radius, k, gwall[i], width, height, f)
     return count
@@ -247,70 +290,31 @@ def contact_forces_friction(
     torque[:] = 0.0
     new_j[:, :] = -1
     rows = _build_cells(pos, cell, nx, ny, head, nxt, cells, place, number)
-    count = 0
     kt = TANGENTIAL * k
-    slots = slot_j.shape[1]
-    for cy in range(rows):  # the rows above are empty
-        for cx in range(nx):
-            i = head[cy * nx + cx]
-            while i >= 0:
-                for o in range(5):
-                    if o == 0:
-                        j = nxt[i]
-                    else:
-                        ex = cx + (1, -1, 0, 1)[o - 1]
-                        ey = cy + (0, 1, 1, 1)[o - 1]
-                        if ex < 0 or ex >= nx or ey >= ny:
-                            continue
-                        j = head[ey * nx + ex]
-                    while j >= 0:
-                        a, b = (i, j) if i < j else (j, i)  # δ belongs to the pair (lower, higher)
-                        dx = pos[a, 0] - pos[b, 0]
-                        dy = pos[a, 1] - pos[b, 1]
-                        r2 = dx * dx + dy * dy
-                        reach = radius[a] + radius[b]
-                        if r2 < reach * reach and r2 > 0.0:
-                            count += 1
-                            r = math.sqrt(r2)
-                            nx_ = dx / r
-                            ny_ = dy / r
-                            gamma = gcoef * math.sqrt(mass[a] * mass[b] / (mass[a] + mass[b]))
-                            rvx = vel[a, 0] - vel[b, 0]
-                            rvy = vel[a, 1] - vel[b, 1]
-                            fn = k * (reach - r) - gamma * (rvx * nx_ + rvy * ny_)
-                            # Slip of a's surface over b's along t̂ = (−n_y, n_x), rotation included.
-                            vt = -rvx * ny_ + rvy * nx_ - (spin[a] * radius[a] + spin[b] * radius[b])
-                            delta = 0.0
-                            for s in range(slots):
-                                if slot_j[a, s] == b:
-                                    delta = slot_d[a, s]
-                                    break
-                            delta += vt * dt
-                            gt = TANGENTIAL * gamma
-                            ft = -(kt * delta + gt * vt)
-                            cap = mu * max(fn, 0.0)
-                            if abs(ft) > cap:
-                                ft = cap if ft > 0.0 else -cap
-                                delta = -(ft + gt * vt) / kt
-                            stored = False
-                            for s in range(slots):
-                                if new_j[a, s] < 0:
-                                    new_j[a, s] = b
-                                    new_d[a, s] = delta
-                                    stored = True
-                                    break
-                            if not stored:
-                                overflow[0] += 1  # more contacts than slots: this one's history is lost
-                            fx = fn * nx_ - ft * ny_
-                            fy = fn * ny_ + ft * nx_
-                            f[a, 0] += fx
-                            f[a, 1] += fy
-                            f[b, 0] -= fx
-                            f[b, 1] -= fy
-                            torque[a] -= radius[a] * ft
-                            torque[b] -= radius[b] * ft
-                        j = nxt[j]
-                i = nxt[i]
+    count = _friction_pairs(
+        rows,
+        nx,
+        ny,
+        head,
+        nxt,
+        pos,
+        vel,
+        spin,
+        radius,
+        mass,
+        k,
+        kt,
+        gcoef,
+        mu,
+        dt,
+        f,
+        torque,
+        slot_j,
+        slot_d,
+        new_j,
+        new_d,
+        overflow,
+    )
     slot_j[:, :] = new_j
     slot_d[:, :] = new_d
     for i in range(n):
@@ -407,3 +411,19 @@ def contact_forces_full(
     return contact_forces_rule(
         pos, vel, radius, mass, k, gcoef, gwall, width, height, cell, nx, ny, head, nxt, cells, place, number, f
     )
+
+
+@njit(inline="always")
+def _contact_full(pos, vel, spin, f, torque, model):
+    """A step's contact force and torque under the unequal-pair rule, with friction
+    where μ > 0: :func:`contact_forces_full` with ``model`` = (radius, mass, k, gcoef,
+    gwall, μ, dt, width, height, cell, nx, ny, head, nxt, cells, place, number,
+    slot_j, slot_d, new_j, new_d, wall_d, overflow)."""
+    (
+        radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny, head, nxt, cells, place, number,
+        slot_j, slot_d, new_j, new_d, wall_d, overflow,
+    ) = model  # fmt: skip
+    contact_forces_full(
+        pos, vel, spin, radius, mass, k, gcoef, gwall, mu, dt, width, height, cell, nx, ny, head, nxt, cells,
+        place, number, f, torque, slot_j, slot_d, new_j, new_d, wall_d, overflow,
+    )  # fmt: skip

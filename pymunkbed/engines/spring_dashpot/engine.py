@@ -55,6 +55,10 @@ PARALLEL_FROM = 20_000
 SORT_EVERY = 500
 
 
+# Spin and torque of particles that do not turn (equal and frictionless): no rows.
+_NO_SPIN = np.zeros(0)
+
+
 class SpringDashpotEngine(Engine):
     """The paper's spring-dashpot DEM with a choice of integrator.
 
@@ -263,8 +267,11 @@ class SpringDashpotEngine(Engine):
 
     def advance(self, steps: int) -> str | None:
         if self._bed is None:
-            return self._advance(steps)
-        b, s = self._bed, self.scene
+            kernel = _advance_full if self._full is not None else self._kernel(_advance, _advance_parallel)
+            return self._in_chunks(
+                lambda steps: kernel(self._state(), steps, self._motion(self._f0), self._model()), int(steps), 1
+            )
+        b = self._bed
         # Re-linearise the drag every n steps, n·dt ≤ τ_p/100 (at most 10): K and u_t
         # change on the particles' relaxation time, which is far longer than a contact
         # step, and a refresh every step would cost this engine +66 % a step.
@@ -272,153 +279,62 @@ class SpringDashpotEngine(Engine):
         tau = float((self.scene.mass / k_now).min())
         refresh = int(min(10, max(1, 0.01 * tau // self.dt)))
         self.drag_refresh = refresh
-        law, rho, mu, ux, uy, nx, ny, model = b.kernel_args()
         if self._full is not None:
-            u = self._full
-            bad, self.steps_taken = _advance_bed_full(
-                self._pos,
-                self._vel,
-                u.spin,
-                self._fc,
-                u.torque,
-                int(steps),
-                self.dt,
-                INTEGRATOR_CODES[self.integrator],
-                self._radius,
-                self._mass,
-                u.inertia,
-                self._f0_body,
-                self._k,
-                u.gcoef,
-                u.gwall,
-                u.mu,
-                s.width,
-                s.height,
-                self._cell,
-                self._nx,
-                self._ny,
-                *self._cells,
-                u.slot_j,
-                u.slot_d,
-                u.new_j,
-                u.new_d,
-                u.wall_d,
-                u.overflow,
-                self._diameter,
-                law,
-                rho,
-                mu,
-                ux,
-                uy,
-                nx,
-                ny,
-                model,
-                refresh,
-            )
-            return self._reason(bad)
-        kernel = self._kernel(_advance_bed, _advance_bed_parallel)
+            kernel = _advance_bed_full
+        else:
+            kernel = self._kernel(_advance_bed, _advance_bed_parallel)
+        law = b.kernel_args()
         # Chunks of whole refresh periods: the re-linearisations fall on the same steps.
         return self._in_chunks(
             lambda steps: kernel(
-                self._pos,
-                self._vel,
-                self._fc,
-                steps,
-                self.dt,
-                INTEGRATOR_CODES[self.integrator],
-                self._radius,
-                self._mass,
-                self._f0_body,
-                self._k,
-                self._gamma,
-                s.width,
-                s.height,
-                self._cell,
-                self._nx,
-                self._ny,
-                *self._cells,
-                self._shares,
-                self._diameter,
-                law,
-                rho,
-                mu,
-                ux,
-                uy,
-                nx,
-                ny,
-                model,
-                refresh,
+                self._state(), steps, self._motion(self._f0_body), self._model(), self._bed_args(law), refresh
             ),
             int(steps),
             refresh,
         )
 
-    def _advance(self, steps: int) -> str | None:
-        s = self.scene
-        if self._full is not None:
-            u = self._full
-            bad, self.steps_taken = _advance_full(
-                self._pos,
-                self._vel,
-                u.spin,
-                self._fc,
-                u.torque,
-                int(steps),
-                self.dt,
-                INTEGRATOR_CODES[self.integrator],
-                self._radius,
-                self._mass,
-                u.inertia,
-                self._f0,
-                self._drag,
-                self._uf,
-                self._k,
-                u.gcoef,
-                u.gwall,
-                u.mu,
-                s.width,
-                s.height,
-                self._cell,
-                self._nx,
-                self._ny,
-                *self._cells,
-                u.slot_j,
-                u.slot_d,
-                u.new_j,
-                u.new_d,
-                u.wall_d,
-                u.overflow,
-            )
-            return self._reason(bad)
-        kernel = self._kernel(_advance, _advance_parallel)
-        return self._in_chunks(
-            lambda steps: kernel(
-                self._pos,
-                self._vel,
-                self._fc,
-                steps,
-                self.dt,
-                INTEGRATOR_CODES[self.integrator],
-                self._radius,
-                self._mass,
-                self._f0,
-                self._drag,
-                self._uf,
-                self._kick,
-                self._drift,
-                self._k,
-                self._gamma,
-                s.width,
-                s.height,
-                self._cell,
-                self._nx,
-                self._ny,
-                *self._cells,
-                self._shares,
-            ),
-            int(steps),
-            1,
+    def _state(self) -> tuple:
+        """What a step changes: (pos, vel, spin, contact force, torque); rows in the
+        cell list's order. Read anew for each call: a sort or a restore replaces them."""
+        u = self._full
+        if u is None:
+            return self._pos, self._vel, _NO_SPIN, self._fc, _NO_SPIN
+        return self._pos, self._vel, u.spin, self._fc, u.torque
+
+    def _motion(self, f0) -> tuple:
+        """The integrator's arguments (see :func:`.integrators._steppers`), under the
+        constant force ``f0``: under a bed law the kernel puts its own drag in."""
+        u, s = self._full, self.scene
+        inertia, turn = (_NO_SPIN, False) if u is None else (u.inertia, u.mu > 0.0)
+        code = INTEGRATOR_CODES[self.integrator]
+        return (
+            self.dt,
+            code,
+            self._mass,
+            inertia,
+            f0,
+            self._drag,
+            self._uf,
+            self._kick,
+            self._drift,
+            s.width,
+            s.height,
+            turn,
         )
+
+    def _bed_args(self, law: tuple) -> tuple:
+        """The bed law's arguments: the diameters (m), the law's own numbers, and each
+        particle's row."""
+        return (self._diameter, *law, self._cells[3])
+
+    def _model(self) -> tuple:
+        """The contact model's arguments, as its kernel takes them (see :mod:`.contacts`)."""
+        s, u = self.scene, self._full
+        where = (s.width, s.height, self._cell, self._nx, self._ny, *self._cells)
+        if u is None:
+            return (self._radius, self._k, self._gamma, *where, self._shares)
+        history = (u.slot_j, u.slot_d, u.new_j, u.new_d, u.wall_d, u.overflow)
+        return (self._radius, self._mass, self._k, u.gcoef, u.gwall, u.mu, self.dt, *where, *history)
 
     def _in_chunks(self, kernel, steps: int, period: int) -> str | None:
         """Take ``steps`` steps with ``kernel(steps)`` → (bad, taken). On more than one

@@ -39,3 +39,17 @@ def test_ruff_lint_is_clean():
 def test_ruff_format_is_kept():
     p = _run(_tool("ruff"), "format", "--check", "--no-cache", "pymunkbed", "tests", "benchmarks")
     assert p.returncode == 0, p.stdout[-3000:] + p.stderr[-2000:]
+
+
+def test_every_subpackage_is_installed():
+    """pyproject.toml lists its packages: one left out is missing from a real (not
+    editable) install, which CI's editable one would not show."""
+    import tomllib
+
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {
+        ".".join(p.parent.relative_to(ROOT).parts)
+        for p in (ROOT / "pymunkbed").rglob("__init__.py")
+        if "__pycache__" not in p.parts
+    }
+    assert found <= listed, sorted(found - listed)

@@ -51,8 +51,9 @@ from .analysis import (
 )
 from .points import point_key, run_point
 from .pools import DASK_EXTRA, SchedulerError
-from .report import CSV_COLUMNS, SweepResult, comparison_text, load_sweep, table, u_mf_line
+from .report import CSV_COLUMNS, SweepResult, load_sweep
 from .run import sweep
+from .text import comparison_text, table, u_mf_line
 
 __all__ = [
     "sweep",

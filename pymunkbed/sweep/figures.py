@@ -6,7 +6,7 @@ final positions saved per point). matplotlib, Agg.
 - ``pressure_drop.png``: ΔP against velocity with the bed-weight plateau, the fixed-bed
   fit and the pressure-drop u_mf where they meet
 - ``fluids.png``: several fluids' bed-height curves on one axis, titled with
-  :func:`~pymunkbed.sweep.report.comparison_text`
+  :func:`~pymunkbed.sweep.text.comparison_text`
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ import numpy as np
 
 from ..plotting import SPECIES_COLORS, draw_bed, plt
 from ..scene import build_scene
-from .report import comparison_text
+from .text import comparison_text
 
 _COLORS = {"liquid": "#1f5fa8", "gas": "#c23b22"}
 

@@ -30,21 +30,18 @@ from ..cases import (
 )
 from ..results import jsonable, write_atomic, write_json
 from . import fluid, species
+from .bed_laws import BED_LAWS, case_bed_drag, case_expansion, fluidization_curve
 from .checks import (
-    BED_LAWS,
     EULER_TABLE,
     TOLERANCES,
-    case_bed_drag,
     case_bed_height,
     case_euler,
-    case_expansion,
     case_floor_bounce,
     case_pair,
     case_resting_overlap,
     case_stokes_rise,
     case_u_mf,
     euler_gain,
-    fluidization_curve,
     record,
 )
 from .figures import bed_figure, figure, markdown

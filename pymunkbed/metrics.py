@@ -6,6 +6,7 @@ Heights are particle-centre heights above the floor (y = 0), in m.
 from __future__ import annotations
 
 import numpy as np
+from scipy.spatial import cKDTree
 
 
 def in_box(positions: np.ndarray, width: float, height: float) -> np.ndarray:
@@ -30,18 +31,15 @@ def kinetic_energy(mass: np.ndarray, velocities: np.ndarray) -> float:
 
 
 def contact_pairs(positions: np.ndarray, radius: np.ndarray, skin: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
-    """Index pairs (i < j) whose gap is below ``skin`` (m), found by a sweep along x."""
-    n = len(radius)
-    if n < 2:
+    """Index pairs (i < j) whose gap is below ``skin`` (m), from a k-d tree of the
+    centres (scipy's): O(N log N) time and O(N + pairs) memory. (A sweep along x,
+    as this was, held every pair within one reach in x: N² d/W of them, 373 GiB for
+    2e7 discs in a 60 m box.)"""
+    if len(radius) < 2:
         return np.empty(0, int), np.empty(0, int)
-    order = np.argsort(positions[:, 0], kind="stable")
-    xs = positions[order, 0]
-    reach = 2 * radius.max() + skin
-    end = np.searchsorted(xs, xs + reach, side="right")
-    counts = end - np.arange(n) - 1
-    first = np.repeat(np.arange(n), counts)
-    step = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    a, b = order[first], order[first + 1 + step]
+    reach = 2 * float(radius.max()) + skin
+    pairs = cKDTree(positions).query_pairs(reach, output_type="ndarray")
+    a, b = pairs[:, 0], pairs[:, 1]
     gap = np.linalg.norm(positions[a] - positions[b], axis=1) - radius[a] - radius[b]
     keep = gap < skin
     a, b = a[keep], b[keep]

@@ -25,23 +25,35 @@ def species_colors(species) -> tuple:
     return [SPECIES_COLORS[i][0] for i in pick], [SPECIES_COLORS[i][1] for i in pick]
 
 
+#: From this many particles a bed is drawn as its area fraction on a raster, not as
+#: discs: a million discs as patches took matplotlib minutes and gigabytes, and at
+#: a figure's resolution a disc of a wide bed is under a pixel anyway.
+RASTER_FROM = 50_000
+
+
 def draw_bed(ax, positions, radius, width, height, title=None, species=None, names=None):
     """Particles as discs in the box, to scale (axes in m); coloured by ``species``
-    (N,) when given, with a legend of ``names``."""
-    face, edge = ("#c9742c", "#5a2e0c") if species is None else species_colors(species)
-    ax.add_collection(
-        EllipseCollection(
-            2 * radius,
-            2 * radius,
-            0,
-            units="xy",
-            offsets=positions,
-            offset_transform=ax.transData,
-            facecolors=face,
-            edgecolors=edge,
-            linewidths=0.3,
+    (N,) when given, with a legend of ``names``. From :data:`RASTER_FROM`
+    particles, the solids' area fraction on a raster instead (see
+    :func:`draw_area_fraction`)."""
+    if len(radius) >= RASTER_FROM:
+        draw_area_fraction(ax, positions, radius, width, height)
+        names = None  # one density, not a colour per species
+    else:
+        face, edge = ("#c9742c", "#5a2e0c") if species is None else species_colors(species)
+        ax.add_collection(
+            EllipseCollection(
+                2 * radius,
+                2 * radius,
+                0,
+                units="xy",
+                offsets=positions,
+                offset_transform=ax.transData,
+                facecolors=face,
+                edgecolors=edge,
+                linewidths=0.3,
+            )
         )
-    )
     if species is not None and names:
         from matplotlib.patches import Patch
 
@@ -57,6 +69,33 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
     ax.set_yticks([])
     if title:
         ax.set_title(title, fontsize=8)
+
+
+def draw_area_fraction(ax, positions, radius, width, height, pixels: int = 400):
+    """The solids' area fraction (0–1) in square pixels about ``pixels`` across the
+    box's longer side: each disc's area put into the pixel of its centre, over the
+    pixel's area. Memory and time O(N + pixels²); particles outside the box or not
+    finite are left out."""
+    side = max(width, height) / pixels
+    nx, ny = max(1, round(width / side)), max(1, round(height / side))
+    ok = np.isfinite(positions).all(axis=1)
+    frac, _, _ = np.histogram2d(
+        positions[ok, 1],
+        positions[ok, 0],
+        bins=(ny, nx),
+        range=((0.0, height), (0.0, width)),
+        weights=np.pi * radius[ok] ** 2,
+    )
+    frac /= (width / nx) * (height / ny)
+    ax.imshow(
+        np.minimum(frac, 1.0),
+        origin="lower",
+        extent=(0.0, width, 0.0, height),
+        cmap="Oranges",
+        vmin=0.0,
+        vmax=1.0,
+        interpolation="nearest",
+    )
 
 
 #: The voidage colour scale: from about a dense bed's ε to empty fluid.

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import threading
 from pathlib import Path
 
 import numpy as np
@@ -49,7 +50,9 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     reader (or a run killed half-way) sees the old file or the new one, never a
     part of it."""
     path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
+    # A name of this process's and thread's own: two writers of one file (two sweeps
+    # in one folder) each rename their own whole file into place, the last one wins.
+    tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
     if isinstance(data, str):
         tmp.write_text(data)
     else:

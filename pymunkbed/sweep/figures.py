@@ -12,6 +12,7 @@ final positions saved per point). matplotlib, Agg.
 from __future__ import annotations
 
 import math
+import os
 import textwrap
 from pathlib import Path
 
@@ -43,10 +44,15 @@ def _xy(points, key):
 
 
 def _save(fig, path) -> Path:
+    """The figure at ``path``, whole: drawn beside it and renamed into place, so that a
+    reader, or another sweep drawing the same figure, never meets half a PNG."""
+    path = Path(path)
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(tmp, dpi=110)
     plt.close(fig)
-    return Path(path)
+    os.replace(tmp, path)
+    return path
 
 
 def _velocity_axis(ax, v) -> None:

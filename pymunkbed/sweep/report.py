@@ -151,7 +151,8 @@ class _Fluid:
         folder = self.points_dir / f"v{velocity:.10g}_{key}"
         if not force and self._reuse(folder, key, kind):
             return None
-        (folder / "point.json").unlink(missing_ok=True)  # it is run again: not finished until rewritten
+        if force:  # it is run again: not finished until rewritten
+            (folder / "point.json").unlink(missing_ok=True)
         return _Job(
             self.scenario,
             self.fluid,
@@ -169,6 +170,10 @@ class _Fluid:
             self.checkpoint_every,
             self.persist,
         )
+
+    def reuse_finished(self, job: _Job) -> bool:
+        """Take ``job``'s point if another sweep in this folder has finished it."""
+        return self._reuse(Path(job.folder), job.key, job.kind)
 
     def _reuse(self, folder: Path, key: str, kind: str) -> bool:
         """Take the finished point in ``folder`` if its key is ``key``."""

@@ -4,6 +4,7 @@ pool of workers, every point written as it finishes."""
 from __future__ import annotations
 
 import os
+import time
 import warnings
 from concurrent.futures import FIRST_COMPLETED, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -14,6 +15,7 @@ from typing import Callable
 from .. import __version__, engines, trajectory
 from ..preparation import MAX_STEPS
 from ..scenario import Scenario, ScenarioError
+from . import claims
 from .analysis import REFINE_MAX_ROUNDS
 from .points import _Job, _write_point
 from .pools import SchedulerError, _DaskPool, _LocalPool
@@ -118,31 +120,26 @@ def sweep(
         st.points_dir.mkdir(parents=True, exist_ok=True)
     total = sum(st.steps for st in states.values()) * len(grid)
     count = _Progress(progress, total - sum(j.steps for j in jobs), total)
+    queue = _Queue(pool, spare, states, count)
     try:
         for st in states.values():
             st.write_csv()
-        pending = {pool.submit(replace(j, options=spare)): j for j in jobs}
-        while pending or refine:
-            if not pending:
+        queue.add(jobs)
+        while queue.busy() or refine:
+            if not queue.busy():
                 new = _refine_round(states, workers, force)
                 if not new:
                     break
-                pending = {pool.submit(replace(j, options=spare)): j for j in new}
                 count.more(sum(j.steps for j in new))
-            # Wake every half second to pass on the running points' steps.
-            finished, _ = wait(pending, timeout=0.5, return_when=FIRST_COMPLETED)
-            for key, done in pool.progress():
-                count.running(key, done)
-            for fut in finished:
-                job = pending.pop(fut)
-                _finish(states, job, fut)
-                count.finished(job)
+                queue.add(new)
+            queue.step()
     except BaseException as err:
         if _stopped(err):
             # What finished is on disk; say so in the report.
             for st in states.values():
                 st.write_csv()
                 st.write_report(refine, complete=False)
+        queue.release()
         pool.stop()
         raise
     pool.close()
@@ -160,7 +157,7 @@ def sweep(
             paths = write_figures(results, root)
         except KeyboardInterrupt:
             for st in states.values():
-                drawn = sorted(p.name for p in st.folder.glob("*.png"))
+                drawn = sorted(p.name for p in st.folder.glob("*.png") if not p.name.startswith("."))
                 st.write_report(
                     refine,
                     complete=True,
@@ -240,6 +237,60 @@ def _finish(states: dict[str, _Fluid], job: _Job, fut) -> None:
     st = states[job.fluid]
     st.add(_write_point(Path(job.folder), point, files))
     st.write_csv()
+
+
+class _Queue:
+    """The points this sweep runs and those it waits for: each point is claimed
+    (:mod:`.claims`) before it is submitted, and one that another sweep in the same
+    folder has claimed is waited for and read from its point.json when it is
+    finished (or run here, if that sweep stops without finishing it)."""
+
+    def __init__(self, pool, spare: tuple, states: dict[str, _Fluid], count: _Progress):
+        self.pool, self.spare, self.states, self.count = pool, spare, states, count
+        self.pending: dict = {}  # future → job
+        self.waiting: list[_Job] = []  # claimed by another sweep
+        self.refreshed = time.monotonic()
+
+    def busy(self) -> bool:
+        return bool(self.pending or self.waiting)
+
+    def add(self, jobs) -> None:
+        for job in jobs:
+            if claims.take(Path(job.folder)):
+                self.pending[self.pool.submit(replace(job, options=self.spare))] = job
+            else:
+                self.waiting.append(job)
+
+    def step(self) -> None:
+        """Wait up to half a second for a point, pass on the running points' steps,
+        and look again at the points other sweeps run."""
+        if self.pending:
+            finished, _ = wait(self.pending, timeout=0.5, return_when=FIRST_COMPLETED)
+        else:
+            finished = ()
+            time.sleep(0.5)
+        for key, done in self.pool.progress():
+            self.count.running(key, done)
+        for fut in finished:
+            job = self.pending.pop(fut)
+            _finish(self.states, job, fut)
+            claims.release(Path(job.folder))
+            self.count.finished(job)
+        waiting, self.waiting = self.waiting, []
+        for job in waiting:
+            st = self.states[job.fluid]
+            if st.reuse_finished(job):
+                st.write_csv()
+                self.count.finished(job)
+            else:
+                self.add([job])  # run here once the other sweep's claim is gone
+        if time.monotonic() - self.refreshed > claims.REFRESH_S:
+            claims.refresh(job.folder for job in self.pending.values())
+            self.refreshed = time.monotonic()
+
+    def release(self) -> None:
+        for job in self.pending.values():
+            claims.release(Path(job.folder))
 
 
 def _stopped(err: BaseException) -> bool:

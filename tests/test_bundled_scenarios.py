@@ -58,3 +58,18 @@ def test_an_unknown_name_is_one_line_naming_the_bundled_ones(tmp_path, monkeypat
     (tmp_path / "folder").mkdir()
     res = CliRunner().invoke(main, ["check", "folder"])
     assert res.exit_code == 2 and "folder: is a folder, not a scenario file" in res.output
+
+
+def test_a_source_tree_finds_its_scenarios_folder(monkeypatch):
+    """``python -m pymunkbed`` in the repository imports the package from the tree,
+    which has no pymunkbed/scenarios (the install maps the top-level scenarios/ to
+    it): the tree's own folder is read."""
+    import pymunkbed.scenario as scenario_module
+
+    def missing(name):
+        raise ModuleNotFoundError(f"No module named {name!r}")
+
+    monkeypatch.setattr(scenario_module.resources, "files", missing)
+    found = bundled_scenarios()
+    assert "paper" in found and found["paper"].parent.name == "scenarios"
+    assert scenario_module.default_scenario_path() == found["paper"]

@@ -227,15 +227,25 @@ def scenario_from_raw(raw: dict, source: str, assignments=()) -> Scenario:
 # --- loading ----------------------------------------------------------------
 
 
+def _bundled_folder() -> Path:
+    """The bundled scenarios: the package's ``pymunkbed.scenarios``, or, where this
+    package is imported from a source tree (``python -m pymunkbed`` in the
+    repository, whatever is installed), the tree's top-level ``scenarios/``, which
+    the install maps to it."""
+    try:
+        return Path(str(resources.files("pymunkbed.scenarios")))
+    except ModuleNotFoundError:
+        return Path(__file__).resolve().parent.parent.parent / "scenarios"
+
+
 def default_scenario_path() -> Path:
     """The embedded default: the paper's Table 1."""
-    return Path(str(resources.files("pymunkbed.scenarios").joinpath("paper.toml")))
+    return _bundled_folder() / "paper.toml"
 
 
 def bundled_scenarios() -> dict[str, Path]:
     """Scenario files shipped with the package, by stem."""
-    folder = resources.files("pymunkbed.scenarios")
-    return {Path(str(p)).stem: Path(str(p)) for p in folder.iterdir() if str(p).endswith(".toml")}
+    return {p.stem: p for p in sorted(_bundled_folder().iterdir()) if p.suffix == ".toml"}
 
 
 def load_scenario(path: str | Path | None = None, overrides: tuple[str, ...] | list[str] = ()) -> Scenario:

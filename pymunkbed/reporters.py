@@ -19,7 +19,7 @@ from typing import Callable
 import numpy as np
 
 from . import metrics
-from .results import write_json
+from .results import naming, write_json
 from .simulation import Reporter
 
 COLUMNS = ("t", "mean_height", "max_height", "kinetic_energy", "n_in_box", "pressure_drop", "max_overlap")
@@ -78,9 +78,10 @@ class Timeseries(Reporter):
             row += tuple(v for triple in per for v in triple)
             row += (metrics.segregation_index(p, s.species[finite]) if len(p) else math.nan,)
         row += tuple(s.fluid_model.observe(sim))
-        self._write(row)
-        if self._file:
-            self._file.flush()  # written as it is produced: a killed run keeps its rows
+        with naming(self.path):
+            self._write(row)
+            if self._file:
+                self._file.flush()  # written as it is produced: a killed run keeps its rows
 
     def _write(self, row: tuple) -> None:
         self.rows.append(row)
@@ -109,8 +110,9 @@ class Timeseries(Reporter):
 
     def close(self) -> None:
         if self._file:
-            self._file.close()
-            self._file = None
+            file, self._file = self._file, None
+            with naming(self.path):
+                file.close()
 
     def arrays(self) -> dict[str, np.ndarray]:
         data = np.array(self.rows, dtype=float).reshape(-1, len(self.columns))
@@ -164,5 +166,12 @@ class Snapshot(Reporter):
         from .plotting import snapshot_figure
 
         tmp = self.path.with_name(self.path.name + ".tmp.png")
-        snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp, velocities=sim.velocities(), sim=sim)
+        try:
+            with naming(self.path):
+                snapshot_figure(
+                    self.summary.summary, sim.scene, sim.positions(), tmp, velocities=sim.velocities(), sim=sim
+                )
+        except OSError:
+            tmp.unlink(missing_ok=True)
+            raise
         os.replace(tmp, self.path)

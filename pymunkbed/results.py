@@ -6,10 +6,12 @@ that was not measured, or a run that failed), never as the invalid ``NaN``.
 
 from __future__ import annotations
 
+import errno
 import json
 import math
 import os
 import threading
+from contextlib import contextmanager
 from pathlib import Path
 
 import numpy as np
@@ -45,6 +47,22 @@ def dumps(obj) -> str:
     return json.dumps(jsonable(obj), indent=2, default=json_default, allow_nan=False) + "\n"
 
 
+#: errno values of a disk that has no room left: full, over quota, a file past its size limit.
+NO_ROOM = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG})
+
+
+@contextmanager
+def naming(path: str | Path):
+    """An OSError raised inside that names no file (a write() that meets a full disk
+    names none) is raised again naming ``path``, so the one-line error says which."""
+    try:
+        yield
+    except OSError as err:
+        if err.filename is not None:
+            raise
+        raise OSError(err.errno, err.strerror or str(err), str(path)) from err
+
+
 def write_atomic(path: str | Path, data: str | bytes) -> Path:
     """Write ``data`` to ``path`` through a temporary file and a rename, so a
     reader (or a run killed half-way) sees the old file or the new one, never a
@@ -53,10 +71,15 @@ def write_atomic(path: str | Path, data: str | bytes) -> Path:
     # A name of this process's and thread's own: two writers of one file (two sweeps
     # in one folder) each rename their own whole file into place, the last one wins.
     tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
-    if isinstance(data, str):
-        tmp.write_text(data)
-    else:
-        tmp.write_bytes(data)
+    try:
+        with naming(path):
+            if isinstance(data, str):
+                tmp.write_text(data)
+            else:
+                tmp.write_bytes(data)
+    except OSError:
+        tmp.unlink(missing_ok=True)  # the old file stays, whole; no part of the new one
+        raise
     os.replace(tmp, path)
     return path
 

@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -196,6 +197,7 @@ def run_prepared(
         for name in run_files():  # a fresh run's outputs, or a resumed one's that it rewrites
             if resume_state is None or name in ("summary.json", "snapshot.png"):
                 (out_dir / name).unlink(missing_ok=True)
+        _drop_half_written(out_dir)
     series = Timeseries(prep.scene, per_sample, out_dir / "timeseries.csv" if out_dir else None)
     resumed = (
         {"step": int(resume_state["done"]), "t": resume_state["taken"] * prep.dt / prep.substeps}
@@ -242,26 +244,66 @@ def run_prepared(
             series.close()
             raise ScenarioError(f"--resume {out_dir}: the checkpoint does not fit this run ({err})") from None
     try:
-        sim.run(steps - sim.done)
-    finally:
-        series.close()
-    try:
-        sim.finish()  # trajectories closed, the summary made, the snapshot drawn
-    except KeyboardInterrupt:
-        if summary.summary is not None:  # say what is there, then stop
-            summary.summary.update(
-                status="interrupted", reason="interrupted while drawing snapshot.png, which was not written"
-            )
-            summary.write()
+        try:
+            sim.run(steps - sim.done)
+        finally:
+            series.close()
+        try:
+            sim.finish()  # trajectories closed, the summary made, the snapshot drawn
+        except KeyboardInterrupt:
+            if summary.summary is not None:  # say what is there, then stop
+                summary.summary.update(
+                    status="interrupted", reason="interrupted while drawing snapshot.png, which was not written"
+                )
+                summary.write()
+            raise
+        if drawn and sim.reason != "interrupted":
+            model.figures(out_dir, sim.t)
+        summary.write()  # last: a summary on disk is of a run whose files are all there
+    except OSError as err:
+        _record_write_failure(sim, summary, err)
         raise
-    if drawn and sim.reason != "interrupted":
-        model.figures(out_dir, sim.t)
-    summary.write()  # last: a summary on disk is of a run whose files are all there
     if out_dir is not None and sim.reason != "interrupted":
         (out_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)  # finished: nothing left to resume
+        _drop_half_written(out_dir)
     return RunResult(
         summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene, engine.writes_output
     )
+
+
+def _drop_half_written(folder: Path) -> None:
+    """Remove what a killed run left half written: the temporary files of
+    :func:`~pymunkbed.results.write_atomic` (``NAME.PID.THREAD.tmp``) of this
+    run's files and its checkpoint."""
+    for name in (*run_files(), checkpoint.CHECKPOINT):
+        for left in folder.glob(f"{name}.*.tmp"):
+            if not _alive(left.name[len(name) + 1 :].split(".")[0]):  # not another run's, being written
+                left.unlink(missing_ok=True)
+
+
+def _alive(pid: str) -> bool:
+    """Whether process ``pid`` (as text) runs on this host."""
+    try:
+        os.kill(int(pid), 0)
+    except (ValueError, ProcessLookupError):
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _record_write_failure(sim, summary, err: OSError) -> None:
+    """A file could not be written (a full disk): the summary says so, with status
+    "failed", where there is room for it. What was written stays as it was, and the
+    last checkpoint is kept for ``--resume``."""
+    sim.reason = f"{err.filename or 'a file'}: cannot write ({err.strerror or err})"
+    try:
+        if summary.summary is None:
+            summary.finish(sim)
+        summary.summary.update(status="failed", reason=sim.reason)
+        summary.write()
+    except Exception:  # no room even for the summary: the error line says what happened
+        pass
 
 
 def resume(

@@ -43,7 +43,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .results import write_atomic
+from .results import naming, write_atomic
 from .scenario import ScenarioError
 from .simulation import Reporter
 
@@ -171,9 +171,13 @@ class _Remote:
         return value
 
     def _stopped(self, why) -> OSError:
+        """The writer's own OSError (``why`` = (errno, text, file)), which names the file
+        it could not write, or one that says how the writer stopped."""
         self.proc.join(timeout=5)
-        why = why or f"it exited with status {self.proc.exitcode}"
-        return OSError(0, f"the trajectory writer stopped: {why}", str(self.folder / XDMF))
+        if why is not None and why[0] is not None:
+            return OSError(why[0], why[1], why[2] or str(self.folder / XDMF))
+        text = why[1] if why is not None else f"it exited with status {self.proc.exitcode}"
+        return OSError(0, f"the trajectory writer stopped: {text}", str(self.folder / XDMF))
 
 
 def _serve(conn, scene, folder: Path, theirs=None) -> None:
@@ -195,8 +199,10 @@ def _serve(conn, scene, folder: Path, theirs=None) -> None:
             if error is None:
                 try:
                     out = getattr(files, name)(*args)
-                except Exception as err:  # a full disk, say: reported at the next question
-                    error = f"{type(err).__name__}: {err}"
+                except OSError as err:  # a full disk, say: reported at the next question, as it was
+                    error = (err.errno, err.strerror or str(err), err.filename)
+                except Exception as err:
+                    error = (None, f"{type(err).__name__}: {err}", None)
             if name != "add":
                 conn.send(("error", error) if error else ("ok", out))
             if name == "close" or (error and name != "add"):  # done, or the run has been told
@@ -249,7 +255,8 @@ class _Files:
         if self._xyz is None:
             self._xyz = _locked(open(self.folder / EXTXYZ, "wb"))
         text = "".join(self._head % t + self._rows % tuple(d.ravel().tolist()) for t, d in zip(times, data))
-        self._xyz.write(text.encode())
+        with naming(self.folder / EXTXYZ):
+            self._xyz.write(text.encode())
         for t, d, g in zip(times, data, grids if grids is not None else [None] * len(times)):
             self._pending.append((len(self.times), _xyz(d[:, :2]), _xyz(d[:, 2:]), g))
             self.times.append(float(t))
@@ -260,7 +267,8 @@ class _Files:
         """Everything received is on disk: the extxyz length and the frame times."""
         self._flush(xml=True)
         if self._xyz is not None:
-            self._xyz.flush()
+            with naming(self.folder / EXTXYZ):
+                self._xyz.flush()
         return {"bytes": self._xyz.tell() if self._xyz else 0, "times": np.array(self.times, dtype=float)}
 
     def close(self) -> dict:
@@ -304,7 +312,7 @@ class _Files:
         if self._pending:
             import h5py
 
-            with h5py.File(self.folder / HDF5, "a" if self._written else "w") as f:
+            with naming(self.folder / HDF5), h5py.File(self.folder / HDF5, "a" if self._written else "w") as f:
                 if not self._written:
                     self._constants(f)
                 pos, vel = f["particles/position"], f["particles/velocity"]

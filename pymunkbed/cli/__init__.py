@@ -7,6 +7,7 @@ import sys
 import click
 
 from .. import __version__
+from ..results import NO_ROOM
 from .animate import animate_command
 from .bench import bench_command
 from .check import check_command
@@ -37,8 +38,10 @@ class _OneLineErrors(click.Group):
             click.echo("Interrupted.", err=True)
             sys.exit(130)
         except OSError as err:  # an --out folder that cannot be made, a full disk: say which file
-            click.echo(f"Error: {err.filename or ''}: cannot write ({err.strerror or err})", err=True)
-            sys.exit(2)
+            where = err.filename or "an output file"
+            click.echo(f"Error: {where}: cannot write ({err.strerror or err})", err=True)
+            # A full disk is a failure of the run (1), not bad input (2) as an unwritable folder is.
+            sys.exit(1 if err.errno in NO_ROOM else 2)
         if isinstance(rv, int):  # --help, --version: click's own exit code
             sys.exit(rv)
         return rv

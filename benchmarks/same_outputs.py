@@ -171,6 +171,8 @@ CLOCK = [
     (re.compile(r"steps in \S+ s"), "steps in ? s"),
     (re.compile(r"coupled every (\d+) steps \(\S+ s\)"), r"coupled every \1 steps (? s)"),
     (re.compile(r"\S+ ms a coupling, \S+ of the run"), "? ms a coupling, ? of the run"),
+    # Added with the memory estimate (issue 27): left out, so that older code compares.
+    (re.compile(r", peak memory about \S+ \S+"), ""),
 ]
 CLOCK_KEYS = re.compile(r"wall|seconds|elapsed|per_step|timing|speed|version|fraction_of_run", re.IGNORECASE)
 

@@ -12,7 +12,7 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Callable
 
-from . import engines, stability
+from . import engines, memory, stability
 from .errors import ScenarioError
 from .operations import SteadyState
 from .scenario import STOPS, Scenario
@@ -193,6 +193,7 @@ def prepare(
     )
     t_src = "--t-end" if t_end is not None and float(t_end) != scenario.t_end else "[run] t_end"
     t_end = scenario.t_end if t_end is None else float(t_end)
+    _check_memory(scenario, engine or scenario.engine, unsafe, on_warning)  # before the scene is built
     scene = build_scene(scenario, fluid, velocity, seed)
     choice = choose_engine(scenario, scene, engine, dt, t_end, options)
     why = choice.cls.refusal(scene, choice.options)
@@ -221,6 +222,34 @@ def prepare(
         else:
             warnings.warn(message, StabilityWarning, stacklevel=3)
     return Prepared(scene, choice, t_end, n_sub, findings, refused, scenario, inputs)
+
+
+def peak_memory(scenario: Scenario, engine: str | None = None) -> float | None:
+    """The estimated peak memory (bytes) of a run of ``scenario`` on ``engine``
+    (default: the scenario's), or None where the engine declares no figure."""
+    return memory.estimate(scenario.particles.count, engines.get(engine or scenario.engine).bytes_per_particle)
+
+
+def _check_memory(scenario: Scenario, engine: str, unsafe: bool, on_warning) -> None:
+    """Refuse a run that would not fit in the memory this process may use (``unsafe``:
+    warn and go on)."""
+    if engine not in engines.available():
+        return  # choose_engine says why
+    need, room = peak_memory(scenario, engine), memory.available()
+    if need is None or room is None or need <= room[0]:
+        return
+    n = scenario.particles.count
+    message = (
+        f"{scenario.source}: [particles] count: {n:,} particles on {engine} need about "
+        f"{memory.size(need)} of memory, more than {room[1]} ({memory.size(room[0])}); "
+        "fewer particles, or --unsafe to try anyway"
+    )
+    if not unsafe:
+        raise ScenarioError(message)
+    if on_warning is not None:
+        on_warning("unsafe run: " + message)
+    else:
+        warnings.warn("unsafe run: " + message, StabilityWarning, stacklevel=3)
 
 
 def _check_steps(where: str, step: float, substeps: int, t_end: float, max_steps: float) -> None:

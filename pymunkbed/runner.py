@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import os
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
@@ -261,7 +262,10 @@ def run_prepared(
             model.figures(out_dir, sim.t)
         summary.write()  # last: a summary on disk is of a run whose files are all there
     except OSError as err:
-        _record_write_failure(sim, summary, err)
+        _record_failure(sim, summary, f"{err.filename or 'a file'}: cannot write ({err.strerror or err})")
+        raise
+    except MemoryError as err:
+        _record_failure(sim, summary, f"out of memory at t = {sim.t:.6g} s ({err or 'MemoryError'})")
         raise
     if out_dir is not None and sim.reason != "interrupted":
         (out_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)  # finished: nothing left to resume
@@ -292,15 +296,17 @@ def _alive(pid: str) -> bool:
     return True
 
 
-def _record_write_failure(sim, summary, err: OSError) -> None:
-    """A file could not be written (a full disk): the summary says so, with status
-    "failed", where there is room for it. What was written stays as it was, and the
-    last checkpoint is kept for ``--resume``."""
-    sim.reason = f"{err.filename or 'a file'}: cannot write ({err.strerror or err})"
+def _record_failure(sim, summary, why: str) -> None:
+    """The run could not go on (a file could not be written, memory ran out): the
+    summary says so, with status "failed", where there is room for it. What was
+    written stays as it was, and the last checkpoint is kept for ``--resume``."""
+    sim.reason = why
     try:
         if summary.summary is None:
-            summary.finish(sim)
-        summary.summary.update(status="failed", reason=sim.reason)
+            with warnings.catch_warnings():  # means of a series cut short: NaN, said in the summary
+                warnings.simplefilter("ignore", RuntimeWarning)
+                summary.finish(sim)
+        summary.summary.update(status="failed", reason=why)
         summary.write()
     except Exception:  # no room even for the summary: the error line says what happened
         pass

@@ -37,6 +37,9 @@ class _OneLineErrors(click.Group):
         except click.exceptions.Abort:  # Ctrl-C (click turns KeyboardInterrupt into Abort)
             click.echo("Interrupted.", err=True)
             sys.exit(130)
+        except MemoryError as err:  # the estimate let it through (or --unsafe): a failure, said in one line
+            click.echo(f"Error: out of memory ({err or 'MemoryError'}); summary.json, if written, says where", err=True)
+            sys.exit(1)
         except OSError as err:  # an --out folder that cannot be made, a full disk: say which file
             where = err.filename or "an output file"
             click.echo(f"Error: {where}: cannot write ({err.strerror or err})", err=True)

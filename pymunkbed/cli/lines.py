@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import math
 
-from .. import engines, fluids
-from ..preparation import Prepared
+from .. import engines, fluids, memory
+from ..preparation import Prepared, peak_memory
 
 
 def cost_line(prep: Prepared, per_step: float, timed: int) -> str:
@@ -18,7 +18,9 @@ def cost_line(prep: Prepared, per_step: float, timed: int) -> str:
         return head + "; no estimate (the scene stops at once)"
     wall = per_step * prep.steps
     shown = f"{wall:.2g} s" if wall < 90 else (f"{wall / 60:.2g} min" if wall < 5400 else f"{wall / 3600:.3g} h")
-    return f"{head}: about {shown} of wall time ({per_step * 1e6:.3g} us a step over {timed:,} timed steps)"
+    line = f"{head}: about {shown} of wall time ({per_step * 1e6:.3g} us a step over {timed:,} timed steps)"
+    need = peak_memory(prep.scenario, c.name)
+    return line if need is None else f"{line}, peak memory about {memory.size(need)}"
 
 
 def fluid_lines(prep: Prepared, per_step: float) -> list[str]:

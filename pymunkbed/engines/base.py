@@ -152,6 +152,10 @@ class Engine(ABC):
     #: scenario file sets the section). An engine added later says False, so that adding it
     #: changes no existing scenario's digest, nor the summaries that record it.
     digest_defaults: ClassVar[bool] = True
+    #: The peak memory a particle adds to a run, bytes: the engine's arrays, the scene's
+    #: and a sample's metrics, measured (:mod:`pymunkbed.memory`); None: not known, no
+    #: estimate and no refusal.
+    bytes_per_particle: ClassVar[float | None] = None
 
     # --- declared before a run -------------------------------------------------
 

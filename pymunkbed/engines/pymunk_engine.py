@@ -70,6 +70,9 @@ class PymunkEngine(Engine):
 
     section = "pymunk"
     capabilities = frozenset({CHECKPOINT, SPECIES, FRICTION, FUSED_DRAG})
+    # Measured: 3.6 kB a particle between 1e4 and 1e5 discs (a Chipmunk body and shape, and
+    # pymunk's Python objects for them; benchmarks/RESULTS.md, Memory); with a margin.
+    bytes_per_particle = 4200.0
     options = (
         Option(
             "iterations",

@@ -70,6 +70,9 @@ class SpringDashpotEngine(Engine):
 
     section = "spring_dashpot"
     capabilities = frozenset({CHECKPOINT, SPECIES, FRICTION, THREADS, FUSED_DRAG, EXPLICIT_EULER})
+    # Measured: 375 B a particle between 1e5 and 1e6 discs (peak resident memory of short
+    # runs with samples, benchmarks/RESULTS.md, Memory); with a margin.
+    bytes_per_particle = 450.0
     options = (
         Option("dt", "dt_or_auto", "auto", 'time step, s, or "auto": t_c / steps_per_contact', init=False),
         Option(

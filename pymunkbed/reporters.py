@@ -33,6 +33,17 @@ def species_columns(names) -> tuple[str, ...]:
     )
 
 
+def _engine_pairs(sim, finite: np.ndarray):
+    """The engine's own overlapping pairs, renumbered among the finite particles, or
+    None (no engine at hand, or none of its own)."""
+    pairs = sim.engine.overlapping_pairs() if sim is not None else None
+    if pairs is None or finite.all():
+        return pairs
+    keep = finite[pairs[0]] & finite[pairs[1]]
+    index = np.cumsum(finite) - 1
+    return index[pairs[0][keep]], index[pairs[1][keep]]
+
+
 class Timeseries(Reporter):
     """One row of every observable in :data:`COLUMNS` (SI; ``max_overlap`` in
     diameters) every ``every`` steps, streamed to CSV at ``path`` if given. A bed of
@@ -71,7 +82,7 @@ class Timeseries(Reporter):
             metrics.kinetic_energy(s.mass, vel),
             int(inside.sum()),
             metrics.pressure_drop(drag, vel, s.width, s.thickness, pos),
-            metrics.max_overlap(p, s.radius[finite], s.width, s.height) / s.diameter,
+            metrics.max_overlap(p, s.radius[finite], s.width, s.height, _engine_pairs(sim, finite)) / s.diameter,
         )
         if s.species is not None:
             per = metrics.species_heights(pos, s.species, len(s.species_names), s.width, s.height)

@@ -15,11 +15,19 @@ from pymunkbed.reporters import COLUMNS, Progress, Timeseries
 from pymunkbed.scene import Scene
 
 
+class NoSearch:
+    """An engine with no neighbour search of its own: the timeseries finds the pairs."""
+
+    def overlapping_pairs(self):
+        return None
+
+
 class At:
     """A simulation at one state, as a reporter sees it."""
 
     def __init__(self, scene, pos, vel, t=0.0, done=0):
         self.scene, self._pos, self._vel, self.t, self.done, self.operations = scene, pos, vel, t, done, []
+        self.engine = NoSearch()
 
     def positions(self):
         return self._pos

@@ -403,3 +403,19 @@ def test_the_escape_names_the_same_particle_on_any_thread_count(integrator, drag
     assert reasons[0] == reasons[1]
     assert (1 < ends[0][0] < 100 if drag == "stokes" else ends[0][0] == 1) and ends[0][0] == ends[1][0]
     assert np.array_equal(ends[0][1], ends[1][1]) and np.array_equal(ends[0][2], ends[1][2])
+
+
+def test_the_engines_own_overlap_search_finds_the_brute_force_pairs():
+    """What the timeseries' max_overlap reads on this engine, on one thread and with the
+    rows sorted by cell on two."""
+    sc = load_scenario(overrides=["particles.count=3000", "box.width=5.0"])
+    scene = build_scene(sc, "liquid", 0.0)
+    for threads in (1, 2):
+        eng = make_engine("spring-dashpot", scene, dt=scene.contact_duration() / 50, threads=threads)
+        assert eng.advance(600) is None  # settled into contact (and sorted, on two threads)
+        a, b = eng.overlapping_pairs()
+        pos, r = eng.positions(), scene.radius
+        i, j = np.triu_indices(scene.n, 1)
+        hit = np.linalg.norm(pos[i] - pos[j], axis=1) < r[i] + r[j]
+        assert set(zip(a.tolist(), b.tolist())) == set(zip(i[hit].tolist(), j[hit].tolist()))
+        assert len(a) > scene.n  # a packed bed: more contacts than discs

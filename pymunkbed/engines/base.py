@@ -261,6 +261,12 @@ class Engine(ABC):
         """Run ``operation`` inside this engine's own loop; False: it cannot."""
         return False
 
+    def overlapping_pairs(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The pairs (i < j, particle numbers) whose discs overlap now, from the engine's
+        own neighbour search, or None: the timeseries then finds them itself (a k-d
+        tree, O(N log N) a sample)."""
+        return None
+
     def angular_velocities(self):
         """Spin ω (N,), rad/s, counter-clockwise: zero for particles that do not rotate."""
         return np.zeros(self.scene.n)

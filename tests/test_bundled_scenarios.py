@@ -3,6 +3,7 @@ passes it (no refusal), and `pymunkbed run` takes its first 10 ms of bed time. A
 bundled name finds the bundled file unless a file of that name is there."""
 
 import json
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -69,7 +70,9 @@ def test_a_source_tree_finds_its_scenarios_folder(monkeypatch):
     def missing(name):
         raise ModuleNotFoundError(f"No module named {name!r}")
 
+    tree = Path(__file__).resolve().parent.parent  # this test's own checkout
     monkeypatch.setattr(scenario_module.resources, "files", missing)
+    monkeypatch.setattr(scenario_module, "__file__", str(tree / "pymunkbed" / "scenario" / "__init__.py"))
     found = bundled_scenarios()
     assert "paper" in found and found["paper"].parent.name == "scenarios"
     assert scenario_module.default_scenario_path() == found["paper"]

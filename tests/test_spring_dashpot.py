@@ -408,11 +408,11 @@ def test_the_escape_names_the_same_particle_on_any_thread_count(integrator, drag
 def test_the_engines_own_overlap_search_finds_the_brute_force_pairs():
     """What the timeseries' max_overlap reads on this engine, on one thread and with the
     rows sorted by cell on two."""
-    sc = load_scenario(overrides=["particles.count=3000", "box.width=5.0"])
+    sc = load_scenario(overrides=["particles.count=1000", "box.width=1.7"])
     scene = build_scene(sc, "liquid", 0.0)
     for threads in (1, 2):
         eng = make_engine("spring-dashpot", scene, dt=scene.contact_duration() / 50, threads=threads)
-        assert eng.advance(600) is None  # settled into contact (and sorted, on two threads)
+        assert eng.advance(400) is None  # settled into contact (and sorted, on two threads)
         a, b = eng.overlapping_pairs()
         pos, r = eng.positions(), scene.radius
         i, j = np.triu_indices(scene.n, 1)

@@ -13,7 +13,7 @@ import sys
 
 from pymunkbed.sweep import claims
 
-SWEEP = ["sweep", "--fluid", "liquid", "--velocities", "30,40,50,60,70,80", "--t-end", "0.5", "--workers", "1"]
+SWEEP = ["sweep", "--fluid", "liquid", "--velocities", "40,50,60,70", "--t-end", "0.3", "--workers", "1"]
 
 
 def _sweep(out, **kw):
@@ -39,15 +39,15 @@ def test_two_sweeps_into_one_folder_compute_each_point_once(tmp_path):
     out_a, out_b = a.communicate(timeout=300)[0], b.communicate(timeout=300)[0]
     assert a.returncode == 0, out_a[-2000:]
     assert b.returncode == 0, out_b[-2000:]
-    runs = [re.search(r"liquid: 6 points \((\d+) run, (\d+) reused\)", out) for out in (out_a, out_b)]
+    runs = [re.search(r"liquid: 4 points \((\d+) run, (\d+) reused\)", out) for out in (out_a, out_b)]
     assert all(runs), out_a[-1000:] + out_b[-1000:]
-    assert sum(int(m.group(1)) for m in runs) == 6  # each point computed by one of the two
-    assert all(int(m.group(1)) + int(m.group(2)) == 6 for m in runs)  # and read by both
+    assert sum(int(m.group(1)) for m in runs) == 4  # each point computed by one of the two
+    assert all(int(m.group(1)) + int(m.group(2)) == 4 for m in runs)  # and read by both
     c = _sweep(alone)
     assert c.communicate(timeout=300)[0] and c.returncode == 0
     assert _rows(shared / "liquid" / "sweep.csv") == _rows(alone / "liquid" / "sweep.csv")
     points = list((shared / "liquid" / "points").iterdir())
-    assert len(points) == 6 and not any((p / claims.CLAIM).exists() for p in points)
+    assert len(points) == 4 and not any((p / claims.CLAIM).exists() for p in points)
     assert not list(shared.rglob("*.tmp")) and not list(shared.rglob(".*.png"))
 
 

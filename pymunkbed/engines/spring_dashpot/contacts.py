@@ -14,7 +14,7 @@ from numba import njit
 from ... import contact
 from .cells import _build_cells, _cell_of, _cells_in_shares, _link
 from .pairs import _pair_forces, pair_walk
-from .walls import _wall_force, _wall_gap, _walls_into
+from .walls import _wall_force, _wall_normal, _walls_into
 
 TANGENTIAL = contact.TANGENTIAL_RATIO  # k_t/k_n and γ_t/γ_n
 
@@ -321,11 +321,10 @@ def contact_forces_friction(
         r = radius[i]
         g = gwall[i]
         for w in range(4):  # walls x = 0, x = W, y = 0, y = H; n̂ points into the box
-            a, sign, xi = _wall_gap(i, w, pos, radius, width, height)
+            a, sign, xi, fn = _wall_normal(i, w, pos, vel, radius, k, g, width, height)
             if xi <= 0.0:
                 wall_d[i, w] = 0.0
                 continue
-            fn = k * xi - g * sign * vel[i, a]
             # t̂ = ẑ × n̂: n̂ = ±x̂ gives t̂ = ±ŷ, n̂ = ±ŷ gives t̂ = ∓x̂.
             tx = 0.0 if a == 0 else -sign
             ty = sign if a == 0 else 0.0

@@ -17,14 +17,22 @@ def _wall_gap(i, w, pos, radius, width, height):
 
 
 @njit(inline="always")
+def _wall_normal(i, w, pos, vel, radius, k, g, width, height):
+    """Wall w's contact with particle i: (axis a, the sign of n̂ along it, the overlap ξ
+    (m), and the normal force k ξ + γ ξ̇ (N), ξ̇ = −v·n̂, γ = ``g`` kg/s, which holds
+    where ξ > 0). Written once: the frictionless walls and friction's take it."""
+    a, sign, xi = _wall_gap(i, w, pos, radius, width, height)
+    return a, sign, xi, k * xi - g * sign * vel[i, a]
+
+
+@njit(inline="always")
 def _walls_into(i, pos, vel, radius, k, g, width, height, f):
-    """Add the walls' normal spring-dashpot force on particle i into f[i]: k ξ + γ ξ̇
-    along each wall's normal n̂ it overlaps, ξ̇ = −v·n̂, with γ = ``g`` (kg/s). The one
-    wall loop: the friction kernel adds its tangential force to the same normal."""
+    """Add the walls' normal spring-dashpot force on particle i into f[i], along each
+    wall's normal n̂ it overlaps (:func:`_wall_normal`)."""
     for w in range(4):
-        a, sign, xi = _wall_gap(i, w, pos, radius, width, height)
+        a, sign, xi, fn = _wall_normal(i, w, pos, vel, radius, k, g, width, height)
         if xi > 0.0:
-            f[i, a] += sign * (k * xi - g * sign * vel[i, a])
+            f[i, a] += sign * fn
 
 
 @njit(inline="always")

@@ -290,7 +290,25 @@ def test_progress_lines_when_not_on_a_terminal(tmp_path, monkeypatch):
     assert res.exit_code == 0, res.output
     lines = [line for line in res.output.splitlines() if line.startswith("no fluid: ")]
     assert lines and "None" not in res.output
-    assert "% (" in lines[-1] and "/500 steps), " in lines[-1] and "steps/s, ETA " in lines[-1]
+    assert "% (" in lines[-1] and "/500 steps), " in lines[-1] and " steps/s, " in lines[-1]
+    assert lines[-1].endswith(", done") if "100% (" in lines[-1] else ", ETA " in lines[-1]
+
+
+def test_progress_never_passes_100_percent_nor_shows_a_rate_of_zero(monkeypatch):
+    """A first report that comes late (a large bed's first sample) has its rate from the
+    start; a total that fell short is never shown past 100 %, nor a negative ETA."""
+    clock = [100.0]
+    monkeypatch.setattr(cli_options.time, "monotonic", lambda: clock[0])
+    monkeypatch.setattr(cli_options, "PROGRESS_EVERY", 1.0)
+    echoed = []
+    monkeypatch.setattr(cli_options.click, "echo", lambda text, err=False: echoed.append(text))
+    update = cli_options._progress_lines("bed", "steps")
+    clock[0] = 110.0
+    update(140, 140)  # the first report, at the end, 10 s after the start
+    assert echoed[-1] == "bed: 100% (140/140 steps), 14 steps/s, done"
+    clock[0] = 120.0
+    update(1_153_600, 1_100_000)  # more steps than the estimate said
+    assert echoed[-1].startswith("bed: 100% (1,100,000/1,100,000 steps), ") and echoed[-1].endswith(", done")
 
 
 def test_sweep_progress_moves_within_a_point(tmp_path, monkeypatch):

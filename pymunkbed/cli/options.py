@@ -214,7 +214,7 @@ def progress_bar(label: str, length: int = 1000, unit: str = "steps"):
     state = {"at": 0}
 
     def update(done, total):
-        at = int(length * done / max(total, 1))
+        at = int(length * min(done, total) / max(total, 1))  # never past the end
         bar.update(at - state["at"])
         state["at"] = at
 
@@ -223,7 +223,8 @@ def progress_bar(label: str, length: int = 1000, unit: str = "steps"):
 
 def _progress_lines(label: str, unit: str):
     first: list = []  # (time, done) at the first report: the rate leaves out the start-up
-    last = [time.monotonic()]
+    start = time.monotonic()
+    last = [start]
 
     def update(done, total):
         now = time.monotonic()
@@ -232,11 +233,17 @@ def _progress_lines(label: str, unit: str):
         if now - last[0] < PROGRESS_EVERY or total <= 0:
             return
         last[0] = now
+        done = min(done, total)  # an estimate of the total that fell short never shows past 100 %
         t0, d0 = first[0]
+        if now - t0 < 1e-3 or done <= d0:  # the first report itself: the rate since the start
+            t0, d0 = start, 0
         rate = (done - d0) / (now - t0) if now > t0 else 0.0
-        eta = _duration((total - done) / rate) if rate > 0 else "unknown"
+        if done >= total:
+            eta = "done"
+        else:
+            eta = f"ETA {_duration((total - done) / rate)}" if rate > 0 else "ETA unknown"
         click.echo(
-            f"{label}: {100 * done / total:.0f}% ({done:,.0f}/{total:,.0f} {unit}), {rate:.3g} {unit}/s, ETA {eta}",
+            f"{label}: {100 * done / total:.0f}% ({done:,.0f}/{total:,.0f} {unit}), {rate:.3g} {unit}/s, {eta}",
             err=True,
         )
 

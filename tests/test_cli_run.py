@@ -103,3 +103,11 @@ def test_failed_run_reports_the_step_it_failed_at_whatever_the_sampling(engine):
         assert res.timeseries["t"][-1] == pytest.approx(res.summary["t_reached"])
         reached.add(round(res.summary["t_reached"], 9))
     assert len(reached) == 1 and reached.pop() < 0.5
+
+
+def test_a_run_without_a_fluid_says_so_and_names_no_velocity(tmp_path):
+    res = CliRunner().invoke(main, ["run", "--fluid", "none", "--t-end", "0.2", "--out", str(tmp_path)])
+    assert res.exit_code == 0, res.output
+    assert "pymunk no fluid: mean height " in res.output and "v_f=" not in res.output
+    res = CliRunner().invoke(main, ["check", "--fluid", "none"])
+    assert res.output.splitlines()[0].endswith(": pymunk, no fluid, dt 0.001 s")

@@ -122,7 +122,7 @@ def test_second_run_reuses_points_and_changed_inputs_recompute(liquid):
     assert [float(r["fluid_velocity"]) for r in rows] == [50.0, 60.0]
 
     res = invoke("--fluid", "liquid", "--velocities", "50", "--t-end", 3, "--workers", 1, "--out", out, "--force")
-    assert "(1 run, 0 reused)" in res.output, res.output
+    assert "liquid: 1 point (1 run, 0 reused)" in res.output, res.output
 
 
 def test_point_key_changes_with_inputs():

@@ -65,7 +65,7 @@ def check_command(scenario, fluid, velocity, engine, engine_options, dt, t_end, 
     step = choice.dt
     sub = f", {n} substeps of {step / n:.3g} s" if n > 1 else ""
     click.echo(
-        f"{sc.source}: {choice.label}, {fl.name if fl else 'no fluid'} v_f={scene.fluid_velocity:g} m/s, "
+        f"{sc.source}: {choice.label}, {fl.name + f' v_f={scene.fluid_velocity:g} m/s' if fl else 'no fluid'}, "
         f"dt {step:.3g} s{sub}"
     )
     for f in findings:

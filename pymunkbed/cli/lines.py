@@ -29,13 +29,18 @@ def fluid_lines(prep: Prepared, per_step: float) -> list[str]:
     return prep.scene.fluid_model.check_lines(prep, per_step)
 
 
+def _flow(fluid: str | None, velocity: float) -> str:
+    """``liquid v_f=60 m/s``, or ``no fluid`` (a velocity without a fluid moves nothing)."""
+    return "no fluid" if fluid in (None, "none") else f"{fluid} v_f={velocity:g} m/s"
+
+
 def one_line(summary: dict) -> str:
     """The line ``pymunkbed run`` prints at the end."""
     s = summary
     head = {"ok": "", "interrupted": "INTERRUPTED: "}.get(s["status"], "FAILED: ")
     head = head + s["reason"] + " | " if s["status"] != "ok" else ""
     return (
-        f"{head}{s['engine']} {s['fluid']} v_f={s['fluid_velocity']:g} m/s: "
+        f"{head}{s['engine']} {_flow(s['fluid'], s['fluid_velocity'])}: "
         f"mean height {s['mean_height']:.4g} m, max {s['max_height']:.4g} m, "
         f"{s['n_in_box']}/{s['n_particles']} in box, max overlap {100 * s['max_overlap']:.2f}% d, "
         f"{s['steps']} steps in {s['wall_time_s']:.2f} s"

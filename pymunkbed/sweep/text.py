@@ -9,7 +9,8 @@ from .report import SweepResult
 def table(result: SweepResult) -> str:
     """The short table and the u_mf line ``pymunkbed sweep`` prints."""
     lines = [
-        f"{result.fluid}: {len(result.points)} points ({result.computed} run, {result.reused} reused)",
+        f"{result.fluid}: {len(result.points)} point{'' if len(result.points) == 1 else 's'} "
+        f"({result.computed} run, {result.reused} reused)",
         f"{'v_f m/s':>10} {'mean h m':>9} {'max h m':>9} {'dP Pa':>9}  fluidized  {'wall s':>6}",
     ]
     for p in result.points:

@@ -14,14 +14,16 @@ kernels, then times the engine stepped through the :class:`Simulation` alone.
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 
 from . import engines as registry
+from .errors import ScenarioWarning
 from .preparation import choose_engine
 from .results import write_json
-from .scenario import load_scenario
+from .scenario import RANGES, load_scenario
 from .scene import build_scene
 from .simulation import Simulation
 
@@ -48,14 +50,28 @@ def bed_scenario(n: int, base=None):
 
 def bed_scene(n: int, bed: str = "resting"):
     """(scenario, scene) of the ``bed`` ("resting" or "active") with N particles."""
-    if bed == "resting":
-        sc = bed_scenario(n)
-        return sc, build_scene(sc, "liquid", 30.0)
-    if bed != "active":
+    if bed not in BEDS:
         raise ValueError(f"unknown bed {bed!r}; known: {', '.join(BEDS)}")
-    width = 40 * ACTIVE_D * max(1.0, n / ACTIVE_N)
-    sc = load_scenario(overrides=[*ACTIVE, f"particles.count={n}", f"box.width={width!r}"])
-    return sc, build_scene(sc, "gas", ACTIVE_U)
+    # The box is bench's own, widened with N: past the physical range of [box] width (a
+    # ScenarioWarning that would blame the user's file) it is said in the record instead.
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", ScenarioWarning)
+        if bed == "resting":
+            sc = bed_scenario(n)
+            return sc, build_scene(sc, "liquid", 30.0)
+        width = 40 * ACTIVE_D * max(1.0, n / ACTIVE_N)
+        sc = load_scenario(overrides=[*ACTIVE, f"particles.count={n}", f"box.width={width!r}"])
+        return sc, build_scene(sc, "gas", ACTIVE_U)
+
+
+def box_note(sc) -> str | None:
+    """What bench did to the box, where it leaves [box] width's physical range."""
+    bounds, width = RANGES["box"]["width"], sc.box.width
+    if bounds.lo <= width <= bounds.hi:
+        return None
+    return (
+        f"bench widened the box to {width:.6g} m for N = {sc.particles.count:,} (outside {bounds.lo:g}–{bounds.hi:g} m)"
+    )
 
 
 def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", options: dict | None = None) -> dict:
@@ -94,6 +110,9 @@ def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", opt
         "status": reason or "ok",
         "ranks": sim.engine.ranks,
     }
+    note = box_note(sc)
+    if note:
+        record["note"] = note
     if inside0 is not None:
         inside = sim.engine.library_seconds - inside0
         record["library_step_s"] = inside

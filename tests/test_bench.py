@@ -41,3 +41,16 @@ def test_bench_cli_takes_an_engines_flag(tmp_path):
     )
     assert res.exit_code == 0, res.output
     assert "spatial_hash=2.0" in res.output
+
+
+def test_bench_says_it_widened_the_box_itself_and_warns_nothing(tmp_path):
+    import warnings
+
+    from pymunkbed.bench import bed_scene, box_note
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a ScenarioWarning about bench's own box would raise here
+        sc, _ = bed_scene(20_000)
+    assert sc.box.width == 0.15 * 20_000 / 90 and box_note(sc) is None  # 33 m: inside the range
+    sc, _ = bed_scene(90_000)
+    assert box_note(sc).startswith("bench widened the box to 150 m for N = 90,000")

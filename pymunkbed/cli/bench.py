@@ -42,7 +42,10 @@ def bench_command(engines, ns, beds, engine_options, seconds, out):
     An engine's own flags (e.g. --threads, --spatial-hash) go to the engines that have them."""
 
     def progress(r):
-        click.echo(f"  {r['engine']} {r['bed']} N={r['n']}: {r['particle_steps_per_s']:.3e} particle-steps/s", err=True)
+        note = f" ({r['note']})" if r.get("note") else ""
+        click.echo(
+            f"  {r['engine']} {r['bed']} N={r['n']}: {r['particle_steps_per_s']:.3e} particle-steps/s{note}", err=True
+        )
 
     options = {key: value for key, value, _ in engine_options.values()}
     result = bench(engines or None, ns or DEFAULT_NS, seconds, out, progress, beds or BEDS, options)

@@ -14,6 +14,9 @@ import subprocess
 import sys
 
 import pytest
+from click.testing import CliRunner
+
+from pymunkbed.cli import main
 
 pytestmark = pytest.mark.skipif(not hasattr(resource, "RLIMIT_FSIZE"), reason="no file-size limit here")
 
@@ -48,8 +51,9 @@ def test_a_full_disk_names_the_file_and_the_run_resumes_to_the_same_files(tmp_pa
     assert summary["t_reached"] >= 0.5  # the writer process reports its error at the next sync
     assert (tmp_path / "full" / "checkpoint.npz").exists()
 
-    assert _pymunkbed(["run", "--resume", str(tmp_path / "full")]).returncode == 0
-    assert _pymunkbed([*args, "--out", str(tmp_path / "whole")]).returncode == 0
+    # In this process (no limit here): a resume, and the run that never stopped.
+    assert CliRunner().invoke(main, ["run", "--resume", str(tmp_path / "full")]).exit_code == 0
+    assert CliRunner().invoke(main, [*args, "--out", str(tmp_path / "whole")]).exit_code == 0
     for name in ("timeseries.csv", "trajectory.extxyz"):
         assert (tmp_path / "full" / name).read_bytes() == (tmp_path / "whole" / name).read_bytes(), name
     assert json.loads((tmp_path / "full" / "summary.json").read_text())["status"] == "ok"

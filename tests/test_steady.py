@@ -8,6 +8,7 @@ standard deviation stay under 1 % of its scale.
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
@@ -15,6 +16,7 @@ from click.testing import CliRunner
 from pymunkbed import build_scene, load_scenario, run
 from pymunkbed.cli import main
 from pymunkbed.operations import relaxation_time
+from pymunkbed.plotting import plt
 from pymunkbed.sweep import sweep
 
 QUIET = dict(snapshot=False, unsafe=True, on_warning=lambda m: None)
@@ -77,7 +79,7 @@ def test_slow_creep_is_not_taken_for_steady():
     assert abs(steady["mean_height"] - full["mean_height"]) < 0.01 * sc.particles.diameter
 
 
-def test_sweep_until_steady_gives_the_full_sweeps_verdicts(tmp_path):
+def test_sweep_until_steady_gives_the_full_sweeps_verdicts(tmp_path, monkeypatch):
     sc = load_scenario()
     kw = dict(velocities=[0.0, 50.0, 54.0, 55.0, 60.0], t_end=20.0, workers=2, figures=False)
     full = sweep(sc, ["liquid"], out=tmp_path / "full", **kw)["liquid"]
@@ -86,6 +88,24 @@ def test_sweep_until_steady_gives_the_full_sweeps_verdicts(tmp_path):
     assert fast.report["u_mf_bracket"] == full.report["u_mf_bracket"] == [54.0, 55.0]
     assert fast.report["settings"]["stop"] == "steady" and "steady window" in fast.report["criterion"]
     assert sum(p["t_reached"] for p in fast.points) < 0.5 * sum(p["t_reached"] for p in full.points)
+
+    # Its figures say what was averaged and when each bed was drawn; the full sweep's as before.
+    from pymunkbed.sweep import figures
+
+    for res, window, title in (
+        (fast, "steady window", "where each run stopped, steady"),
+        (full, "last fifth", "final bed at t = 20 s"),
+    ):
+        seen = {}
+        monkeypatch.setattr(figures, "_save", lambda fig, path: seen.setdefault(Path(path).name, fig))
+        figures.write_figures({"liquid": res}, res.folder.parent)
+        legend = [t.get_text() for t in seen["bed_height.png"].axes[0].get_legend().get_texts()]
+        assert any(window in text for text in legend) and not any(
+            "fifth" in t for t in legend if window != "last fifth"
+        )
+        assert title in seen["snapshots.png"]._suptitle.get_text()
+        for fig in seen.values():
+            plt.close(fig)
 
 
 def test_cli_until_and_the_scenario_key(tmp_path):

@@ -74,14 +74,23 @@ def _vline(ax, x, lo, hi, label, **kw):
     return label
 
 
+def _window(points) -> str:
+    """What each point's numbers are averaged over, for a legend: the last fifth of the
+    run, or, where runs stopped once steady, the steady window."""
+    if any(p.get("stopped") == "steady" for p in points):
+        return "steady window" if all(p.get("stopped") == "steady" for p in points) else "steady window or last fifth"
+    return "last fifth"
+
+
 def bed_height_figure(res, path) -> Path:
     r = res.report
     sc = res.scenario
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     v, mean = _xy(res.points, "mean_height")
     _, top = _xy(res.points, "max_height")
-    ax.plot(v, mean, "o-", color="#1f5fa8", ms=4, label="average bed height (mean centre, last fifth)")
-    ax.plot(v, top, "s--", color="#c9742c", ms=4, label="maximum bed height (highest centre, last fifth)")
+    window = _window(res.points)
+    ax.plot(v, mean, "o-", color="#1f5fa8", ms=4, label=f"average bed height (mean centre, {window})")
+    ax.plot(v, top, "s--", color="#c9742c", ms=4, label=f"maximum bed height (highest centre, {window})")
     for i, (name, sp) in enumerate((r.get("species") or {}).items()):
         pts = [p for p in res.points if (p.get("species") or {}).get(name)]
         if pts:
@@ -165,6 +174,8 @@ def snapshots_figure(res, path) -> Path:
         pos = np.load(p["positions_file"])
         radius = np.full(len(pos), p["radius"]) if scene is None else scene.radius
         tag = "" if p["fluidized"] is None else (" F" if p["fluidized"] else "")
+        if p.get("stopped") == "steady" and p.get("t_reached") is not None:
+            tag += f"\nt = {p['t_reached']:.3g} s"  # stopped once steady: when this bed was drawn
         draw_bed(
             ax,
             pos,
@@ -176,7 +187,11 @@ def snapshots_figure(res, path) -> Path:
             scene.species_names if scene is not None and k == 0 else None,
         )
     s = res.report["settings"]
-    fig.suptitle(f"{res.fluid}: final bed at t = {s['t_end']:g} s (F = fluidized)", fontsize=9)
+    if any(p.get("stopped") == "steady" for p in pts):
+        title = f"{res.fluid}: the bed where each run stopped, steady (t under each; t_end {s['t_end']:g} s)"
+    else:
+        title = f"{res.fluid}: final bed at t = {s['t_end']:g} s"
+    fig.suptitle(f"{title} (F = fluidized)", fontsize=9)
     return _save(fig, path)
 
 
@@ -194,7 +209,8 @@ def pressure_drop_figure(res, path) -> Path:
     stokes = sc is None or getattr(sc, "drag", "stokes") == "stokes"
     fig, ax = plt.subplots(figsize=(6.4, 4.2))
     v, dp = _xy(res.points, "pressure_drop")
-    ax.plot(v, dp, "o-", color=_COLORS.get(res.fluid, "k"), ms=4, label="ΔP = vertical drag / (w·t), last fifth")
+    label = f"ΔP = vertical drag / (w·t), {_window(res.points)}"
+    ax.plot(v, dp, "o-", color=_COLORS.get(res.fluid, "k"), ms=4, label=label)
     ax.axhline(
         r["bed_weight_pressure"],
         color="k",

@@ -93,7 +93,7 @@ def test_sweep_until_steady_gives_the_full_sweeps_verdicts(tmp_path, monkeypatch
     from pymunkbed.sweep import figures
 
     for res, window, title in (
-        (fast, "steady window", "where each run stopped, steady"),
+        (fast, "steady window", "the bed where each run stopped, steady"),
         (full, "last fifth", "final bed at t = 20 s"),
     ):
         seen = {}

@@ -187,11 +187,11 @@ def snapshots_figure(res, path) -> Path:
             scene.species_names if scene is not None and k == 0 else None,
         )
     s = res.report["settings"]
-    if any(p.get("stopped") == "steady" for p in pts):
-        title = f"{res.fluid}: the bed where each run stopped, steady (t under each; t_end {s['t_end']:g} s)"
+    if any(p.get("stopped") == "steady" for p in pts):  # on two lines: a sweep of three panels is narrow
+        title = f"{res.fluid}: the bed where each run stopped, steady\n(its t above it; t_end {s['t_end']:g} s; F = fluidized)"
     else:
-        title = f"{res.fluid}: final bed at t = {s['t_end']:g} s"
-    fig.suptitle(f"{title} (F = fluidized)", fontsize=9)
+        title = f"{res.fluid}: final bed at t = {s['t_end']:g} s (F = fluidized)"
+    fig.suptitle(title, fontsize=9)
     return _save(fig, path)
 
 

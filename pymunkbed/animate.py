@@ -18,7 +18,7 @@ import numpy as np
 from matplotlib.animation import PillowWriter
 
 from . import metrics
-from .plotting import draw_bed, plt
+from .plotting import draw_bed, move_bed, plt
 from .preparation import MAX_STEPS, prepare
 from .scenario import Scenario
 from .simulation import Reporter
@@ -28,8 +28,8 @@ class Frames(Reporter):
     """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer; ``redraw``
     (the scene's fluid model's, where it draws itself) redraws the fluid each frame."""
 
-    def __init__(self, writer, discs, title, scene, step: float, steps: int, frames: int, progress=None, redraw=None):
-        self.writer, self.discs, self.title, self.scene, self.step = writer, discs, title, scene, step
+    def __init__(self, writer, bed, title, scene, step: float, steps: int, frames: int, progress=None, redraw=None):
+        self.writer, self.bed, self.title, self.scene, self.step = writer, bed, title, scene, step
         self.steps, self.frames, self.progress, self.redraw = steps, frames, progress, redraw
         self.targets = [round(i * steps / (frames - 1)) for i in range(frames)]
         self.written = 0
@@ -44,7 +44,8 @@ class Frames(Reporter):
         name = self.scene.fluid.name if self.scene.fluid else "no fluid"
         for _ in range(due):
             pos = sim.positions()
-            self.discs.set_offsets(pos)
+            s = self.scene
+            move_bed(self.bed, pos, s.radius, s.width, s.height)
             if self.redraw is not None:
                 self.redraw(sim)
             h = metrics.mean_height(pos)
@@ -105,7 +106,7 @@ def animate(
 
     model = scene.fluid_model
     fig, ax = plt.subplots(figsize=(2.4 + model.figure_width, 5.0))
-    draw_bed(
+    bed = draw_bed(
         ax,
         scene.positions,
         scene.radius,
@@ -114,13 +115,12 @@ def animate(
         species=scene.species,
         names=scene.species_names if scene.species is not None else None,
     )
-    discs = ax.collections[0]
     # The fluid behind the particles, as in the snapshot (no arrows); redrawn at every frame.
     redraw = model.draw(fig, ax, scene.positions, np.zeros_like(scene.positions), arrows=False)
     title = ax.set_title("", fontsize=8)
     writer = PillowWriter(fps=fps)
     with writer.saving(fig, str(out), dpi):
-        grab = Frames(writer, discs, title, scene, step, steps, frames, progress, redraw)
+        grab = Frames(writer, bed, title, scene, step, steps, frames, progress, redraw)
         steady = prep.steady_stop()
         sim = prep.simulation(operations=[steady] if steady else [], reporters=[grab])
         sim.run(steps)

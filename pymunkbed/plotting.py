@@ -8,6 +8,7 @@ import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.collections import EllipseCollection  # noqa: E402
+from matplotlib.image import AxesImage  # noqa: E402
 
 #: Face and edge colours of species 0, 1, …: the first is the one-species bed's.
 SPECIES_COLORS = (
@@ -35,13 +36,13 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
     """Particles as discs in the box, to scale (axes in m); coloured by ``species``
     (N,) when given, with a legend of ``names``. From :data:`RASTER_FROM`
     particles, the solids' area fraction on a raster instead (see
-    :func:`draw_area_fraction`)."""
+    :func:`draw_area_fraction`). Returns the bed's artist, for :func:`move_bed`."""
     if len(radius) >= RASTER_FROM:
-        draw_area_fraction(ax, positions, radius, width, height)
+        bed = draw_area_fraction(ax, positions, radius, width, height)
         names = None  # one density, not a colour per species
     else:
         face, edge = ("#c9742c", "#5a2e0c") if species is None else species_colors(species)
-        ax.add_collection(
+        bed = ax.add_collection(
             EllipseCollection(
                 2 * radius,
                 2 * radius,
@@ -69,13 +70,14 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
     ax.set_yticks([])
     if title:
         ax.set_title(title, fontsize=8)
+    return bed
 
 
-def draw_area_fraction(ax, positions, radius, width, height, pixels: int = 400):
-    """The solids' area fraction (0–1) in square pixels about ``pixels`` across the
-    box's longer side: each disc's area put into the pixel of its centre, over the
-    pixel's area. Memory and time O(N + pixels²); particles outside the box or not
-    finite are left out."""
+def area_fraction(positions, radius, width, height, pixels: int = 400) -> np.ndarray:
+    """The solids' area fraction (rows from the floor up), in square pixels about
+    ``pixels`` across the box's longer side: each disc's area put into the pixel of
+    its centre, over the pixel's area, at most 1. Memory and time O(N + pixels²);
+    particles outside the box or not finite are left out."""
     side = max(width, height) / pixels
     nx, ny = max(1, round(width / side)), max(1, round(height / side))
     ok = np.isfinite(positions).all(axis=1)
@@ -86,9 +88,22 @@ def draw_area_fraction(ax, positions, radius, width, height, pixels: int = 400):
         range=((0.0, height), (0.0, width)),
         weights=np.pi * radius[ok] ** 2,
     )
-    frac /= (width / nx) * (height / ny)
-    ax.imshow(
-        np.minimum(frac, 1.0),
+    return np.minimum(frac / ((width / nx) * (height / ny)), 1.0)
+
+
+def move_bed(bed, positions, radius, width, height) -> None:
+    """Move the ``bed`` :func:`draw_bed` drew to ``positions`` (m): its discs, or its
+    area-fraction raster."""
+    if isinstance(bed, AxesImage):
+        bed.set_data(area_fraction(positions, radius, width, height))
+    else:
+        bed.set_offsets(positions)
+
+
+def draw_area_fraction(ax, positions, radius, width, height):
+    """The solids' area fraction (:func:`area_fraction`) as an image of the box."""
+    return ax.imshow(
+        area_fraction(positions, radius, width, height),
         origin="lower",
         extent=(0.0, width, 0.0, height),
         cmap="Oranges",

@@ -47,3 +47,23 @@ def test_animate_makes_the_run_checks(tmp_path):
     res = CliRunner().invoke(main, ["animate", "--velocity", "1e5", "--t-end", "0.1", "--unsafe", "--out", gif])
     assert res.exit_code == 1 and "FAILED" in res.output and "left the box" in res.output
     assert open(gif, "rb").read(6) in (b"GIF89a", b"GIF87a")
+
+
+def test_a_large_beds_gif_draws_its_area_fraction_each_frame(tmp_path, monkeypatch):
+    """From plotting.RASTER_FROM particles the bed is an image: each frame redraws it."""
+    from matplotlib.image import AxesImage
+
+    from pymunkbed import animate as animate_module
+    from pymunkbed.plotting import RASTER_FROM, area_fraction, move_bed
+
+    moved = []
+
+    def recorded(bed, positions, radius, width, height):
+        moved.append((type(bed), area_fraction(positions, radius, width, height).sum()))
+        move_bed(bed, positions, radius, width, height)
+
+    monkeypatch.setattr(animate_module, "move_bed", recorded)
+    sc = load_scenario(overrides=[f"particles.count={RASTER_FROM}", "box.width=8.0", "box.height=2.0"])
+    out = animate(sc, "liquid", 60.0, t_end=0.002, engine="spring-dashpot", frames=3, out=tmp_path / "big.gif")
+    assert out["frames"] == 3 and out["reason"] is None and (tmp_path / "big.gif").stat().st_size > 0
+    assert [kind for kind, _ in moved] == [AxesImage] * 3 and all(total > 0 for _, total in moved)

@@ -16,6 +16,7 @@ from typing import Callable
 
 import numpy as np
 from matplotlib.animation import PillowWriter
+from PIL import Image
 
 from . import metrics
 from .plotting import draw_bed, move_bed, plt
@@ -37,26 +38,63 @@ class Frames(Reporter):
     def next_step(self, done: int, total: int) -> int:
         return min((t for t in self.targets if t > done), default=total)
 
+    def draw(self, sim) -> None:
+        """The figure at the simulation's state: the bed, the fluid, the title."""
+        pos, s = sim.positions(), self.scene
+        move_bed(self.bed, pos, s.radius, s.width, s.height)
+        if self.redraw is not None:
+            self.redraw(sim)
+        name = s.fluid.name if s.fluid else "no fluid"
+        self.title.set_text(
+            f"{name}, v_f = {s.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
+            f"mean height {metrics.mean_height(pos):.3f} m"
+        )
+
     def report(self, sim) -> None:
         # Every frame due by now (several when there are more frames than steps),
         # or one last frame where the run stopped early.
         due = sum(1 for t in self.targets[self.written :] if t <= sim.done) or (1 if sim.reason else 0)
-        name = self.scene.fluid.name if self.scene.fluid else "no fluid"
         for _ in range(due):
-            pos = sim.positions()
-            s = self.scene
-            move_bed(self.bed, pos, s.radius, s.width, s.height)
-            if self.redraw is not None:
-                self.redraw(sim)
-            h = metrics.mean_height(pos)
-            self.title.set_text(
-                f"{name}, v_f = {self.scene.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
-                f"mean height {h:.3f} m"
-            )
+            self.draw(sim)
             self.writer.grab_frame()
             self.written += 1
             if self.progress:
                 self.progress(self.written, self.frames)
+
+
+class KeptFrames(Reporter):
+    """The frames of a run that may stop before t_end (``--until steady``), which
+    cannot be spread over a time not known in advance: the figure is drawn (by
+    ``draw(sim)``) every ``every`` steps and kept in memory, at most 2 × ``frames``
+    of them; when full, every other one is dropped and ``every`` doubled. However
+    early the run stops, :meth:`images` has ``frames`` of them spread over the time it
+    ran (all of them where it ran fewer steps)."""
+
+    def __init__(self, fig, draw, frames: int, every: int, progress=None):
+        self.fig, self.draw, self.frames, self.every, self.progress = fig, draw, frames, max(1, every), progress
+        self.kept: list[tuple[int, np.ndarray]] = []  # (step, RGB image)
+
+    def next_step(self, done: int, total: int) -> int:
+        return min(total, (done // self.every + 1) * self.every)
+
+    def report(self, sim) -> None:
+        if self.kept and self.kept[-1][0] == sim.done:
+            return
+        self.draw(sim)
+        self.fig.canvas.draw()
+        self.kept.append((sim.done, np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()))
+        if len(self.kept) >= 2 * self.frames:
+            self.kept = self.kept[::2]  # steps 0, 2c, 4c, …: the cadence doubled
+            self.every *= 2
+        if self.progress:
+            self.progress(min(len(self.kept), self.frames), self.frames)
+
+    def finish(self, sim) -> None:
+        self.report(sim)  # the state where it stopped
+
+    def images(self) -> list[np.ndarray]:
+        pick = np.unique(np.linspace(0, len(self.kept) - 1, min(self.frames, len(self.kept))).round().astype(int))
+        return [self.kept[i][1] for i in pick]
 
 
 def animate(
@@ -118,17 +156,30 @@ def animate(
     # The fluid behind the particles, as in the snapshot (no arrows); redrawn at every frame.
     redraw = model.draw(fig, ax, scene.positions, np.zeros_like(scene.positions), arrows=False)
     title = ax.set_title("", fontsize=8)
-    writer = PillowWriter(fps=fps)
-    with writer.saving(fig, str(out), dpi):
-        grab = Frames(writer, bed, title, scene, step, steps, frames, progress, redraw)
-        steady = prep.steady_stop()
-        sim = prep.simulation(operations=[steady] if steady else [], reporters=[grab])
+    steady = prep.steady_stop()
+    if steady is not None:  # it may stop early: frames kept as it goes, the GIF written at the end
+        fig.set_dpi(dpi)
+        draw = Frames(None, bed, title, scene, step, steps, 2, None, redraw).draw
+        earliest = max(1, int(steady.window / step))  # no run stops steady before one window
+        grab = KeptFrames(fig, draw, frames, earliest // (frames - 1), progress)
+        sim = prep.simulation(operations=[steady], reporters=[grab])
         sim.run(steps)
         sim.finish()
+        images = [Image.fromarray(a) for a in grab.images()]
+        images[0].save(out, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+        written = len(images)
+    else:
+        writer = PillowWriter(fps=fps)
+        with writer.saving(fig, str(out), dpi):
+            grab = Frames(writer, bed, title, scene, step, steps, frames, progress, redraw)
+            sim = prep.simulation(reporters=[grab])
+            sim.run(steps)
+            sim.finish()
+        written = grab.written
     plt.close(fig)
     return {
         "path": str(out),
-        "frames": grab.written,
+        "frames": written,
         "t_reached": sim.done * step,
         "reason": sim.reason,
         "steady": steady is not None and sim.stopped_by is steady,

@@ -67,3 +67,12 @@ def test_a_large_beds_gif_draws_its_area_fraction_each_frame(tmp_path, monkeypat
     out = animate(sc, "liquid", 60.0, t_end=0.002, engine="spring-dashpot", frames=3, out=tmp_path / "big.gif")
     assert out["frames"] == 3 and out["reason"] is None and (tmp_path / "big.gif").stat().st_size > 0
     assert [kind for kind, _ in moved] == [AxesImage] * 3 and all(total > 0 for _, total in moved)
+
+
+def test_a_gif_that_stops_steady_has_the_frames_asked_over_the_time_run(tmp_path):
+    from PIL import Image, ImageSequence
+
+    out = animate(load_scenario(), "liquid", 0.0, t_end=20.0, frames=12, out=tmp_path / "s.gif", until="steady")
+    assert out["steady"] and out["t_reached"] < 2.0  # a bed at rest stops within its first seconds
+    gif = Image.open(tmp_path / "s.gif")
+    assert out["frames"] == 12 == sum(1 for _ in ImageSequence.Iterator(gif))

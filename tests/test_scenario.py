@@ -161,3 +161,20 @@ def test_tiny_particles_do_not_hang_the_lattice():
     from pymunkbed import build_scene
 
     assert build_scene(sc).positions.shape == (90, 2)
+
+
+def test_set_damping_replaces_the_files_restitution_and_back():
+    from pymunkbed import build_scene, load_scenario
+
+    sc = load_scenario(overrides=["contact.damping=0.05"])  # paper.toml gives restitution
+    assert sc.contact.damping == 0.05 and sc.contact.restitution is None
+    back = sc.with_overrides("contact.restitution=0.8")
+    assert back.contact.restitution == 0.8 and back.contact.damping is None
+    assert build_scene(back, "liquid", 0.0).restitution_pair() == pytest.approx(0.8, rel=1e-9)
+
+
+def test_set_species_on_a_one_species_scenario_says_what_to_set():
+    from pymunkbed import ScenarioError, load_scenario
+
+    with pytest.raises(ScenarioError, match=r"no \[\[species\]\].*set particles\.count instead"):
+        load_scenario(overrides=["species.x.count=5"])

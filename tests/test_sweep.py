@@ -489,3 +489,16 @@ def test_sweep_points_share_the_cores_through_the_engines_threads_option(tmp_pat
     for p in res.points:
         summary = json.loads((tmp_path / "liquid" / "points" / p["folder"] / "summary.json").read_text())
         assert summary["engine_info"]["threads"] == max(1, cores // 2)
+
+
+def test_the_paper_comparison_names_the_fluid_whose_pressure_u_mf_is_missing():
+    from types import SimpleNamespace
+
+    from pymunkbed.sweep import comparison_text
+
+    def res(u):
+        return SimpleNamespace(report={"u_mf_pressure": u}, scenario=SimpleNamespace(drag="gidaspow"), points=[])
+
+    assert "not reached for the gas" in comparison_text({"liquid": res(0.1929), "gas": res(None)})
+    assert "not reached for either fluid" in comparison_text({"liquid": res(None), "gas": res(None)})
+    assert comparison_text({"liquid": res(0.19), "gas": res(1.2)}).endswith("as the paper concludes")

@@ -9,7 +9,7 @@ from typing import Any
 
 from .. import fluids as fluid_models
 from ..errors import ScenarioError
-from .schema import FLUID_SCHEMA, SPECIES_SCHEMA, full_schema
+from .schema import FLUID_SCHEMA, SPECIES_KEYS, SPECIES_SCHEMA, full_schema
 
 _BARE_WORD = re.compile(r"^[A-Za-z_][A-Za-z0-9_\-]*$")
 
@@ -51,6 +51,12 @@ def apply_assignment(raw: dict, text: str) -> None:
         _, name, key = parts
         if key not in SPECIES_SCHEMA or key == "name":
             raise ScenarioError(f"--set {text}: [species.{name}] has no key {key!r}")
+        particles = raw.get("particles")
+        if "species" not in raw and isinstance(particles, dict) and any(k in particles for k in SPECIES_KEYS):
+            raise ScenarioError(
+                f"--set {text}: this scenario has no [[species]] (its particles are one kind, given by "
+                f"[particles] count, diameter and density): set particles.{key} instead"
+            )
         tables = raw.setdefault("species", [])
         if not isinstance(tables, list):
             raise ScenarioError(f"--set {text}: [[species]] must be an array of tables")
@@ -66,4 +72,9 @@ def apply_assignment(raw: dict, text: str) -> None:
     schema = full_schema()
     if section not in schema or key not in schema[section]:
         raise ScenarioError(f"--set {text}: unknown key {section}.{key}")
+    if section == "contact" and key in ("damping", "restitution"):
+        # The file gives one of the two, and so may --set: the one set here replaces it.
+        other = "restitution" if key == "damping" else "damping"
+        if isinstance(raw.get("contact"), dict):
+            raw["contact"].pop(other, None)
     raw.setdefault(section, {})[key] = parse_value(value)

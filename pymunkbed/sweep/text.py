@@ -81,7 +81,8 @@ def comparison_text(results: dict) -> str:
         # lab's measure, the pressure drop, is the one to compare.
         a, b = lq.get("u_mf_pressure"), gs.get("u_mf_pressure")
         if a is None or b is None:
-            return "u_mf from ΔP: not reached for both fluids, so the paper's conclusion is not tested"
+            missing = "either fluid" if a is None and b is None else ("the liquid" if a is None else "the gas")
+            return f"u_mf from ΔP: not reached for {missing}, so the paper's conclusion is not tested"
         verdict = "lower" if a < b else "not lower"
         return f"measured from ΔP: u_mf(liquid) = {a:.4g} m/s, u_mf(gas) = {b:.4g} m/s: liquid {verdict}" + (
             ", as the paper concludes" if verdict == "lower" else ", unlike the paper"

@@ -54,7 +54,7 @@ def test_two_sweeps_into_one_folder_compute_each_point_once(tmp_path):
 def test_a_claim_of_a_live_sweep_holds_and_a_dead_ones_is_taken_over(tmp_path):
     point = tmp_path / "v60_abc"
     assert claims.take(point)
-    assert not claims.take(point)  # held, by this very process
+    assert claims.take(point)  # this process's own: a sweep of it that stopped left it
     # Another live process's claim holds.
     sleeper = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:

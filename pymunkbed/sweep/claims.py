@@ -36,6 +36,8 @@ def take(folder: Path) -> bool:
         try:
             fd = os.open(path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666)
         except FileExistsError:
+            if _owner(path) == _mine():
+                return True  # this process's own, left by a sweep of it that stopped (a notebook's)
             if not _take_over(path):
                 return False
             continue

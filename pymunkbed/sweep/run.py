@@ -273,8 +273,10 @@ class _Queue:
             self.count.running(key, done)
         for fut in finished:
             job = self.pending.pop(fut)
-            _finish(self.states, job, fut)
-            claims.release(Path(job.folder))
+            try:
+                _finish(self.states, job, fut)
+            finally:
+                claims.release(Path(job.folder))
             self.count.finished(job)
         waiting, self.waiting = self.waiting, []
         for job in waiting:

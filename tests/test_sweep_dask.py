@@ -34,7 +34,9 @@ def invoke(*args):
 
 @pytest.fixture(scope="module")
 def cluster():
-    with distributed.LocalCluster(n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None) as c:
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None, worker_dashboard_address=None
+    ) as c:
         yield c
 
 
@@ -128,3 +130,43 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
     assert res.exit_code == 2, res.output
     assert res.output.strip().startswith("Error: --scheduler notanaddress: cannot connect")
     assert len(res.output.strip().splitlines()) == 1
+
+
+def test_a_worker_killed_mid_point_reruns_it_and_the_results_are_the_local_sweeps(tmp_path):
+    """A Dask worker killed (SIGKILL) while it runs a point: the point runs again on a
+    worker (the cluster's nanny restarts the dead one) and the sweep ends as a local
+    sweep of the same points does. Its own cluster: the kill must not reach the others'."""
+    import os
+    import signal
+    import threading
+    import time
+
+    args = ("--fluid", "liquid", "--velocities", "50,60", "--t-end", 10)  # about 1 s a point
+    with distributed.LocalCluster(
+        n_workers=2, processes=True, threads_per_worker=1, dashboard_address=None, worker_dashboard_address=None
+    ) as c:
+        with distributed.Client(c) as client:
+            pids = list(client.run(os.getpid).values())
+        killed = []
+
+        def kill_when_busy():
+            time.sleep(1.0)  # both points started (about 0.6 s in), neither finished
+            os.kill(pids[0], signal.SIGKILL)
+            killed.append(pids[0])
+
+        killer = threading.Thread(target=kill_when_busy)
+        killer.start()
+        res = invoke(*args, "--scheduler", c.scheduler_address, "--out", tmp_path / "cluster")
+        killer.join()
+    assert killed and res.exit_code == 0, res.output
+    assert "(2 run, 0 reused)" in res.output
+    ref = invoke(*args, "--workers", 2, "--out", tmp_path / "local")
+    assert ref.exit_code == 0, ref.output
+    here, there = points(tmp_path / "cluster"), points(tmp_path / "local")
+    assert sorted(here) == sorted(there)
+    for name in here:
+        a, b = json.loads(here[name].read_text()), json.loads(there[name].read_text())
+        assert {k: a[k] for k in SAME} == {k: b[k] for k in SAME}
+        assert (here[name].parent / "timeseries.csv").read_bytes() == (
+            there[name].parent / "timeseries.csv"
+        ).read_bytes()

@@ -123,15 +123,29 @@ class _DaskPool:
             ) from None
 
     def _check_workers(self) -> None:
-        """Every worker must run this pymunkbed: its points would differ otherwise."""
+        """Every worker must run this pymunkbed: its points would differ otherwise. A
+        worker lost while it is asked (its connection closed: killed, or restarting) is
+        left out: the scheduler gives its points to the others."""
         try:
-            versions = self.client.run(_worker_version)
-        except Exception as err:  # a worker that cannot import pymunkbed fails to unpickle the call
+            answers = self.client.run(_worker_version, on_error="return")
+        except Exception as err:  # the scheduler itself could not ask them
             self.close()
+            raise SchedulerError(
+                f"cannot ask the cluster's workers their pymunkbed ({type(err).__name__}: {err})"
+            ) from None
+        lost = {addr for addr, v in answers.items() if isinstance(v, OSError)}
+        failed = {addr: v for addr, v in answers.items() if isinstance(v, BaseException) and addr not in lost}
+        if failed:  # a worker that cannot import pymunkbed fails to unpickle the call
+            self.close()
+            err = next(iter(failed.values()))
             raise SchedulerError(
                 f"the cluster's workers cannot run pymunkbed ({type(err).__name__}: {err}): "
                 f"install pymunkbed {__version__} on every worker"
-            ) from None
+            )
+        versions = {addr: v for addr, v in answers.items() if addr not in lost}
+        if answers and not versions:
+            self.close()
+            raise SchedulerError("every worker of the cluster was lost while it was asked its pymunkbed version")
         other = {addr: v for addr, v in versions.items() if v != __version__}
         if other:
             self.close()

@@ -132,6 +132,8 @@ def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
     assert len(res.output.strip().splitlines()) == 1
 
 
+# The worker the nanny restarts serves its own status page, and says so when the port is taken.
+@pytest.mark.filterwarnings("ignore:Port .* is already in use:UserWarning")
 def test_a_worker_killed_mid_point_reruns_it_and_the_results_are_the_local_sweeps(tmp_path):
     """A Dask worker killed (SIGKILL) while it runs a point: the point runs again on a
     worker (the cluster's nanny restarts the dead one) and the sweep ends as a local

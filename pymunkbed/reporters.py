@@ -12,14 +12,13 @@ from __future__ import annotations
 
 import csv
 import math
-import os
 from pathlib import Path
 from typing import Callable
 
 import numpy as np
 
 from . import metrics
-from .results import naming, write_json
+from .results import naming, replacing, write_json
 from .simulation import Reporter
 
 COLUMNS = ("t", "mean_height", "max_height", "kinetic_energy", "n_in_box", "pressure_drop", "max_overlap")
@@ -176,13 +175,5 @@ class Snapshot(Reporter):
             return
         from .plotting import snapshot_figure
 
-        tmp = self.path.with_name(self.path.name + ".tmp.png")
-        try:
-            with naming(self.path):
-                snapshot_figure(
-                    self.summary.summary, sim.scene, sim.positions(), tmp, velocities=sim.velocities(), sim=sim
-                )
-        except OSError:
-            tmp.unlink(missing_ok=True)
-            raise
-        os.replace(tmp, self.path)
+        with replacing(self.path) as tmp:
+            snapshot_figure(self.summary.summary, sim.scene, sim.positions(), tmp, velocities=sim.velocities(), sim=sim)

@@ -63,25 +63,67 @@ def naming(path: str | Path):
         raise OSError(err.errno, err.strerror or str(err), str(path)) from err
 
 
-def write_atomic(path: str | Path, data: str | bytes) -> Path:
-    """Write ``data`` to ``path`` through a temporary file and a rename, so a
-    reader (or a run killed half-way) sees the old file or the new one, never a
-    part of it."""
+def temporary(path: str | Path) -> Path:
+    """The temporary name beside ``path`` that this process and thread write it under,
+    ``NAME.PID.THREAD.tmp.SUFFIX``: two writers of one file (two sweeps in one folder)
+    each rename their own whole file into place, the last one wins; the suffix is
+    kept, so that a figure's format is read from it."""
     path = Path(path)
-    # A name of this process's and thread's own: two writers of one file (two sweeps
-    # in one folder) each rename their own whole file into place, the last one wins.
-    tmp = path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp")
+    return path.with_name(f"{path.name}.{os.getpid()}.{threading.get_ident()}.tmp{path.suffix}")
+
+
+def is_temporary(name: str) -> bool:
+    """Whether ``name`` is a :func:`temporary` one."""
+    return ".tmp" in Path(name).suffixes
+
+
+@contextmanager
+def replacing(path: str | Path):
+    """A :func:`temporary` path to write ``path``'s new content to: renamed onto
+    ``path`` when the block ends, removed if it raises, so that a reader (or a run
+    killed half-way) sees the old file or the new one, never a part of it. An
+    OSError inside names ``path`` (:func:`naming`)."""
+    path = Path(path)
+    tmp = temporary(path)
     try:
         with naming(path):
-            if isinstance(data, str):
-                tmp.write_text(data)
-            else:
-                tmp.write_bytes(data)
-    except OSError:
+            yield tmp
+    except BaseException:
         tmp.unlink(missing_ok=True)  # the old file stays, whole; no part of the new one
         raise
     os.replace(tmp, path)
-    return path
+
+
+def half_written(folder: Path, name: str) -> list[Path]:
+    """The :func:`temporary` files of ``name`` in ``folder`` whose writer is gone (a
+    killed run's); not those another process on this host is writing now."""
+    found = []
+    for left in Path(folder).glob(f"{name}.*.tmp{Path(name).suffix}"):
+        pid = left.name[len(name) + 1 :].split(".")[0]
+        if not (pid.isdigit() and process_alive(int(pid))):
+            found.append(left)
+    return found
+
+
+def process_alive(pid: int) -> bool:
+    """Whether process ``pid`` runs on this host."""
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # alive, another user's
+        return True
+    return True
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> Path:
+    """Write ``data`` to ``path`` whole or not at all (:func:`replacing`)."""
+    with replacing(path) as tmp:
+        if isinstance(data, str):
+            tmp.write_text(data)
+        else:
+            tmp.write_bytes(data)
+    return Path(path)
 
 
 def write_json(path: str | Path, obj) -> Path:

@@ -10,7 +10,6 @@
 
 from __future__ import annotations
 
-import os
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -31,6 +30,7 @@ from .preparation import (
     stability_check,
 )
 from .reporters import Progress, Snapshot, Summary, Timeseries
+from .results import half_written
 from .run_summary import build_summary
 from .scenario import Scenario, ScenarioError, scenario_from_raw
 from .scene import Scene
@@ -276,24 +276,11 @@ def run_prepared(
 
 
 def _drop_half_written(folder: Path) -> None:
-    """Remove what a killed run left half written: the temporary files of
-    :func:`~pymunkbed.results.write_atomic` (``NAME.PID.THREAD.tmp``) of this
-    run's files and its checkpoint."""
+    """Remove what a killed run left half written: the temporary files
+    (:func:`~pymunkbed.results.temporary`) of this run's files and its checkpoint."""
     for name in (*run_files(), checkpoint.CHECKPOINT):
-        for left in folder.glob(f"{name}.*.tmp"):
-            if not _alive(left.name[len(name) + 1 :].split(".")[0]):  # not another run's, being written
-                left.unlink(missing_ok=True)
-
-
-def _alive(pid: str) -> bool:
-    """Whether process ``pid`` (as text) runs on this host."""
-    try:
-        os.kill(int(pid), 0)
-    except (ValueError, ProcessLookupError):
-        return False
-    except PermissionError:
-        return True
-    return True
+        for left in half_written(folder, name):
+            left.unlink(missing_ok=True)
 
 
 def _record_failure(sim, summary, why: str) -> None:

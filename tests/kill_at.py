@@ -11,7 +11,6 @@ power cut would leave it. Only engines driven by a :class:`Simulation` count.
 import os
 import signal
 import sys
-import threading
 
 from pymunkbed import checkpoint, results
 from pymunkbed.cli import main
@@ -53,7 +52,7 @@ def kill_in_write(nth: int) -> None:
         writes[0] += 1
         if writes[0] < nth:
             return results.write_atomic(path, data)
-        tmp = f"{path}.{os.getpid()}.{threading.get_ident()}.tmp"  # as write_atomic names it
+        tmp = results.temporary(path)  # as write_atomic names it
         with open(tmp, "wb") as f:
             f.write(data[: len(data) // 2])
         _die()

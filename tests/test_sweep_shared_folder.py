@@ -11,6 +11,7 @@ import socket
 import subprocess
 import sys
 
+from pymunkbed import results
 from pymunkbed.sweep import claims
 
 SWEEP = ["sweep", "--fluid", "liquid", "--velocities", "40,50,60,70", "--t-end", "0.3", "--workers", "1"]
@@ -48,7 +49,7 @@ def test_two_sweeps_into_one_folder_compute_each_point_once(tmp_path):
     assert _rows(shared / "liquid" / "sweep.csv") == _rows(alone / "liquid" / "sweep.csv")
     points = list((shared / "liquid" / "points").iterdir())
     assert len(points) == 4 and not any((p / claims.CLAIM).exists() for p in points)
-    assert not list(shared.rglob("*.tmp")) and not list(shared.rglob(".*.png"))
+    assert not [p for p in shared.rglob("*") if results.is_temporary(p.name)]
 
 
 def test_a_claim_of_a_live_sweep_holds_and_a_dead_ones_is_taken_over(tmp_path):

@@ -11,7 +11,6 @@ snapshots, animations and trajectories.
 from __future__ import annotations
 
 import math
-import os
 import time
 
 import numpy as np
@@ -19,7 +18,7 @@ import numpy as np
 from ..errors import ScenarioError
 from ..fluid_grid import CELL_DIAMETERS, COLUMNS, DarcyFluid, Inlet
 from ..operations import Operation, Reporter
-from ..results import write_atomic
+from ..results import replacing, write_atomic
 from . import register
 from .base import FluidModel
 
@@ -235,9 +234,8 @@ class DarcyModel(FluidModel):
         1 s: the start-up) left out of the spectrum; written whole or not at all."""
         from ..fluid_figures import pressure_figure
 
-        tmp = folder / "pressure.tmp.png"
-        pressure_figure({"pressure_drop_grid": folder}, tmp, skip=min(1.0, 0.2 * t_reached))
-        os.replace(tmp, folder / "pressure.png")
+        with replacing(folder / "pressure.png") as tmp:
+            pressure_figure({"pressure_drop_grid": folder}, tmp, skip=min(1.0, 0.2 * t_reached))
 
     def check_lines(self, prep, per_step):
         """The grid, the coupling interval and the cost of a coupling (a deposit, a

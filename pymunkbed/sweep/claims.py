@@ -16,6 +16,8 @@ import socket
 import time
 from pathlib import Path
 
+from ..results import process_alive
+
 CLAIM = "claim.json"
 #: Seconds without a refresh after which another host's claim is taken over.
 STALE_S = 120.0
@@ -78,13 +80,7 @@ def _gone(path: Path, owner: dict | None) -> bool:
         return _age(path) > STALE_S
     if owner["host"] != socket.gethostname():
         return _age(path) > STALE_S
-    try:
-        os.kill(owner["pid"], 0)
-    except ProcessLookupError:
-        return True
-    except PermissionError:
-        return False  # alive, another user's
-    return False
+    return not process_alive(owner["pid"])
 
 
 def _age(path: Path) -> float:

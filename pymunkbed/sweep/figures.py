@@ -12,13 +12,13 @@ final positions saved per point). matplotlib, Agg.
 from __future__ import annotations
 
 import math
-import os
 import textwrap
 from pathlib import Path
 
 import numpy as np
 
 from ..plotting import SPECIES_COLORS, draw_bed, plt
+from ..results import replacing
 from ..scene import build_scene
 from .text import comparison_text
 
@@ -46,13 +46,13 @@ def _xy(points, key):
 def _save(fig, path) -> Path:
     """The figure at ``path``, whole: drawn beside it and renamed into place, so that a
     reader, or another sweep drawing the same figure, never meets half a PNG."""
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp.png")
     fig.tight_layout()
-    fig.savefig(tmp, dpi=110)
-    plt.close(fig)
-    os.replace(tmp, path)
-    return path
+    try:
+        with replacing(path) as tmp:
+            fig.savefig(tmp, dpi=110)
+    finally:
+        plt.close(fig)
+    return Path(path)
 
 
 def _velocity_axis(ax, v) -> None:

@@ -14,6 +14,7 @@ from typing import Callable
 
 from .. import __version__, engines, trajectory
 from ..preparation import MAX_STEPS
+from ..results import is_temporary
 from ..scenario import Scenario, ScenarioError
 from . import claims
 from .analysis import REFINE_MAX_ROUNDS
@@ -157,7 +158,7 @@ def sweep(
             paths = write_figures(results, root)
         except KeyboardInterrupt:
             for st in states.values():
-                drawn = sorted(p.name for p in st.folder.glob("*.png") if not p.name.startswith("."))
+                drawn = sorted(p.name for p in st.folder.glob("*.png") if not is_temporary(p.name))
                 st.write_report(
                     refine,
                     complete=True,

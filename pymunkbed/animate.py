@@ -25,12 +25,25 @@ from .scenario import Scenario
 from .simulation import Reporter
 
 
+def draw_frame(sim, bed, title, step: float, redraw=None) -> None:
+    """The figure at the simulation's state: the ``bed`` (:func:`draw_bed`'s artist),
+    the fluid (``redraw``, where the fluid model draws itself), the ``title``."""
+    pos, s = sim.positions(), sim.scene
+    move_bed(bed, pos, s.radius, s.width, s.height)
+    if redraw is not None:
+        redraw(sim)
+    name = s.fluid.name if s.fluid else "no fluid"
+    title.set_text(
+        f"{name}, v_f = {s.fluid_velocity:g} m/s\nt = {sim.done * step:6.2f} s, mean height {metrics.mean_height(pos):.3f} m"
+    )
+
+
 class Frames(Reporter):
     """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer; ``redraw``
     (the scene's fluid model's, where it draws itself) redraws the fluid each frame."""
 
-    def __init__(self, writer, bed, title, scene, step: float, steps: int, frames: int, progress=None, redraw=None):
-        self.writer, self.bed, self.title, self.scene, self.step = writer, bed, title, scene, step
+    def __init__(self, writer, bed, title, step: float, steps: int, frames: int, progress=None, redraw=None):
+        self.writer, self.bed, self.title, self.step = writer, bed, title, step
         self.steps, self.frames, self.progress, self.redraw = steps, frames, progress, redraw
         self.targets = [round(i * steps / (frames - 1)) for i in range(frames)]
         self.written = 0
@@ -38,24 +51,12 @@ class Frames(Reporter):
     def next_step(self, done: int, total: int) -> int:
         return min((t for t in self.targets if t > done), default=total)
 
-    def draw(self, sim) -> None:
-        """The figure at the simulation's state: the bed, the fluid, the title."""
-        pos, s = sim.positions(), self.scene
-        move_bed(self.bed, pos, s.radius, s.width, s.height)
-        if self.redraw is not None:
-            self.redraw(sim)
-        name = s.fluid.name if s.fluid else "no fluid"
-        self.title.set_text(
-            f"{name}, v_f = {s.fluid_velocity:g} m/s\nt = {sim.done * self.step:6.2f} s, "
-            f"mean height {metrics.mean_height(pos):.3f} m"
-        )
-
     def report(self, sim) -> None:
         # Every frame due by now (several when there are more frames than steps),
         # or one last frame where the run stopped early.
         due = sum(1 for t in self.targets[self.written :] if t <= sim.done) or (1 if sim.reason else 0)
         for _ in range(due):
-            self.draw(sim)
+            draw_frame(sim, self.bed, self.title, self.step, self.redraw)
             self.writer.grab_frame()
             self.written += 1
             if self.progress:
@@ -159,7 +160,7 @@ def animate(
     steady = prep.steady_stop()
     if steady is not None:  # it may stop early: frames kept as it goes, the GIF written at the end
         fig.set_dpi(dpi)
-        draw = Frames(None, bed, title, scene, step, steps, 2, None, redraw).draw
+        draw = lambda sim: draw_frame(sim, bed, title, step, redraw)  # noqa: E731
         earliest = max(1, int(steady.window / step))  # no run stops steady before one window
         grab = KeptFrames(fig, draw, frames, earliest // (frames - 1), progress)
         sim = prep.simulation(operations=[steady], reporters=[grab])
@@ -171,7 +172,7 @@ def animate(
     else:
         writer = PillowWriter(fps=fps)
         with writer.saving(fig, str(out), dpi):
-            grab = Frames(writer, bed, title, scene, step, steps, frames, progress, redraw)
+            grab = Frames(writer, bed, title, step, steps, frames, progress, redraw)
             sim = prep.simulation(reporters=[grab])
             sim.run(steps)
             sim.finish()

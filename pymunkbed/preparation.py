@@ -216,11 +216,7 @@ def prepare(
     if step >= t_end:
         raise ScenarioError(f"{where}: dt ({step:g} s) must be less than t_end ({t_end:g} s, {t_src})")
     if refused:
-        message = "unsafe run: " + refused
-        if on_warning is not None:
-            on_warning(message)
-        else:
-            warnings.warn(message, StabilityWarning, stacklevel=3)
+        _warn_unsafe(refused, on_warning)
     return Prepared(scene, choice, t_end, n_sub, findings, refused, scenario, inputs)
 
 
@@ -246,10 +242,17 @@ def _check_memory(scenario: Scenario, engine: str, unsafe: bool, on_warning) -> 
     )
     if not unsafe:
         raise ScenarioError(message)
+    _warn_unsafe(message, on_warning)
+
+
+def _warn_unsafe(why: str, on_warning) -> None:
+    """An ``--unsafe`` run goes on past ``why``: told to ``on_warning``, or warned of
+    (attributed two frames above the check that called this, as the checks did)."""
+    message = "unsafe run: " + why
     if on_warning is not None:
-        on_warning("unsafe run: " + message)
+        on_warning(message)
     else:
-        warnings.warn("unsafe run: " + message, StabilityWarning, stacklevel=3)
+        warnings.warn(message, StabilityWarning, stacklevel=4)
 
 
 def _check_steps(where: str, step: float, substeps: int, t_end: float, max_steps: float) -> None:

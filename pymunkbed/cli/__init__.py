@@ -15,6 +15,7 @@ from .run import run_command
 from .sweep import sweep_command
 from .tradeoff import tradeoff_command
 from .validate import validate_command
+from .view import view_command
 
 
 class _OneLineErrors(click.Group):
@@ -66,3 +67,4 @@ main.add_command(sweep_command)
 main.add_command(animate_command)
 main.add_command(check_command)
 main.add_command(tradeoff_command)
+main.add_command(view_command)

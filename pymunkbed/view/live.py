@@ -73,6 +73,7 @@ class LiveRun:
         self.frame: dict | None = None
         self.scene_info: dict | None = None
         self.seq = 0
+        self._dirty = False  # a control taken since the last frame
         self.changed = threading.Condition()
         self._commands: queue.Queue = queue.Queue()
         self._stop = threading.Event()
@@ -172,9 +173,9 @@ class LiveRun:
                 next_look = now + WATCH_EVERY
                 self._watch()
             if not running and not once:
-                if now - last_frame > 0.5:
+                if now - last_frame > 0.5 or self._dirty:
                     self._publish()  # paused: the page still sees errors and controls
-                    last_frame = now
+                    last_frame, self._dirty = now, False
                 continue
             steps = once or max(1, int(CHUNK_WALL / per_step))
             if self.speed_cap > 0 and not once:  # at most speed_cap bed seconds per wall second
@@ -193,9 +194,9 @@ class LiveRun:
             if self.sim.reason or once:
                 self.paused = True
             now = time.perf_counter()
-            if now - last_frame >= 1.0 / self.fps or self.paused:
+            if now - last_frame >= 1.0 / self.fps or self.paused or self._dirty:
                 self._publish()
-                last_frame = now
+                last_frame, self._dirty = now, False
 
     def _take_commands(self) -> tuple[bool, int]:
         """Apply the queued controls; returns (whether it runs on, a number of steps
@@ -210,6 +211,7 @@ class LiveRun:
             except queue.Empty:
                 break
             once = self._apply(action, value) or once
+            self._dirty = True  # the page sees the control taken at once
         return not self.paused, once
 
     def _apply(self, action, value):

@@ -61,6 +61,10 @@ cp "$OUT/mixture-run"/{snapshot.png,summary.json} "$FIG/mixture/"
 "$PYMUNKBED" tradeoff --fluid-model --out "$FIG/tradeoff/fluid"
 
 "$PYMUNKBED" animate --fluid liquid --velocity 60 --t-end 5 --out "$FIG/liquid.gif"
+# The gallery's small scenes (docs/gallery.md).
+for scene in rise drop pair; do
+    "$PYMUNKBED" animate "$scene" --frames 30 --out "$FIG/gallery/$scene.gif"
+done
 "$PYMUNKBED" animate --fluid gas --velocity 100 --t-end 100 --out "$FIG/gas.gif"
 # Committed results name scenarios relative to the repository, not this machine's path.
 find "$FIG" \( -name '*.json' -o -name '*.csv' -o -name '*.md' \) -exec sed -i "s#$PWD/##g" {} +

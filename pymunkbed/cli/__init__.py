@@ -19,7 +19,17 @@ from .view import view_command
 
 
 class _OneLineErrors(click.Group):
-    """click prints usage errors on three lines; bad input here gets one, and exit 2."""
+    """click prints usage errors on three lines; bad input here gets one, and exit 2.
+    Its help names every registered engine (the registry's, so a plugin shows too)."""
+
+    def format_help_text(self, ctx, formatter):
+        super().format_help_text(ctx, formatter)
+        from .. import engines
+
+        rows = [(name, _first_line(engines.get(name).__doc__)) for name in engines.available()]
+        rows += [(name, f"not here: {why}") for name, why in engines.unavailable().items()]
+        with formatter.section("Engines (--engine)"):
+            formatter.write_dl(rows)
 
     def main(self, *args, **kwargs):
         kwargs.pop("standalone_mode", None)
@@ -51,10 +61,14 @@ class _OneLineErrors(click.Group):
         return rv
 
 
+def _first_line(doc: str | None) -> str:
+    return (doc or "").strip().split("\n\n")[0].replace("\n", " ")
+
+
 @click.group(cls=_OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(__version__, prog_name="pymunkbed")
 def main():
-    """Fluidization of a 2D bed of particles (pymunk and a spring-dashpot DEM engine).
+    """Fluidization of a 2D bed of particles, on interchangeable engines.
 
     Every command works with no SCENARIO: the embedded default is the paper's Table 1.
     """

@@ -217,7 +217,7 @@ class PymunkEngine(Engine):
         """The spatial hash where ``spatial_hash`` asks for it (else the tree, Chipmunk's own)."""
         if self.spatial_hash > 0:
             # Chipmunk's default bounding-box tree re-balances as fast particles leave their
-            # boxes: in a moving bed that dominates the step (see the README's Performance).
+            # boxes: in a moving bed that dominates the step (see docs/performance.md).
             space.use_spatial_hash(self.spatial_hash * self.scene.diameter, 4 * self.scene.n)
 
     def _read_state(self) -> None:

@@ -47,6 +47,9 @@ class FluidModel:
     section: ClassVar[str | None] = None
     schema: ClassVar[dict[str, tuple[Any, bool, Any]]] = {}
     tables: ClassVar[dict[str, dict[str, tuple[Any, bool, Any]]]] = {}
+    #: One line per key of its section and tables, SI units (``"cell"``, ``"flow.inlet.profile"``):
+    #: the docs' scenario reference is written from it.
+    help: ClassVar[dict[str, str]] = {}
     columns: ClassVar[tuple[str, ...]] = ()
     counts: ClassVar[tuple[str, ...]] = ()
     #: The columns the steady-state stop watches, with their scales: ((name, scale), ...).

@@ -106,6 +106,15 @@ class DarcyModel(FluidModel):
         "iterations": ("posint", False, 1),  # pressure solves per coupling: 1 lagged, more Picard
     }
     tables = {"flow.inlet": INLET}
+    help = {
+        "cell": "side of the fluid grid's cells, m (default 4 d; at least 2 d)",
+        "every": "engine steps between couplings (default: n dt at most τ_p/20)",
+        "iterations": "pressure solves per coupling: 1 lagged, more for Picard iterations",
+        "flow.inlet.profile": "the inlet's velocity profile: uniform, or a central jet",
+        "flow.inlet.jet_width": "the jet's width at the floor, m",
+        "flow.inlet.jet_velocity": "the jet's superficial velocity, m/s",
+        "flow.inlet.background_velocity": "the superficial velocity beside the jet, m/s",
+    }
     columns = COLUMNS
     counts = ("bubble_count",)
     # A bubbling bed is not steady while its bubbles come and go.

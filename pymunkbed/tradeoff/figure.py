@@ -137,7 +137,7 @@ def _describe(r: dict) -> str:
 
 
 def markdown(result: dict) -> str:
-    """The measured table as markdown, for the README."""
+    """The measured table as markdown, for the docs (validation.md)."""
     obs = result["observables"]
     lines = [
         "| engine | integrator / iterations | dt (s) | steps per t_c | wall (s) | bed s per sim s | "

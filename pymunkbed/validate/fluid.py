@@ -48,7 +48,7 @@ def _late(res, skip: float = T_END / 2) -> dict:
 
 
 #: Where an engine declares them: one thread, and Chipmunk's spatial hash of 2 d cells,
-#: 11 times faster than its tree in a moving bed (README, Performance).
+#: 11 times faster than its tree in a moving bed (docs/performance.md).
 OPTIONS = {"threads": 1, "spatial_hash": 2.0}
 
 
@@ -147,7 +147,7 @@ def case_jet(quick: bool = False) -> list[dict]:
         _run(sc, fluid="gas", out=folder)
         share = spout_share(folder, width / 2)
     # Reported, not passed or failed: with no fluid inertia the jet spreads into the bed and
-    # dilates a channel above it, but no spout of eps > 0.8 reaches the surface (README).
+    # dilates a channel above it, but no spout of eps > 0.8 reaches the surface (docs/coupled-fluid.md).
     return [
         record(
             "fluid: a jet opens a spout",

@@ -54,8 +54,9 @@ function drawVoidage(ctx, grid, sx, sy) {
   for (let j = 0; j < ny; j++) {
     for (let i = 0; i < nx; i++) {
       const e = eps[j * nx + i] / 255, k = ((ny - 1 - j) * nx + i) * 4; // row 0 is the floor
-      img.data[k] = Math.round(255 - 120 * (1 - e));
-      img.data[k + 1] = Math.round(255 - 80 * (1 - e));
+      const solid = Math.min(1, (1 - e) / 0.6); // a packed bed's voidage is about 0.4
+      img.data[k] = Math.round(255 - 190 * solid);
+      img.data[k + 1] = Math.round(255 - 120 * solid);
       img.data[k + 2] = 255;
       img.data[k + 3] = 255;
     }

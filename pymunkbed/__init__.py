@@ -10,7 +10,7 @@ the engines load is caught by the command.
 
 from importlib import import_module
 
-__version__ = "0.1.0"
+__version__ = "0.2.0"
 
 _WHERE = {
     "Scenario": "scenario",

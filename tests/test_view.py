@@ -11,6 +11,7 @@ from __future__ import annotations
 import http.client
 import json
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -19,7 +20,9 @@ import time
 from pathlib import Path
 
 import pytest
+from click.testing import CliRunner
 
+from pymunkbed.cli import main
 from pymunkbed.scenario import default_scenario_path
 from pymunkbed.view import LiveRun, serve, shutdown
 
@@ -168,9 +171,9 @@ def test_view_stops_cleanly_on_ctrl_c(tmp_path):
 
 def test_view_of_a_bad_scenario_is_one_line(tmp_path):
     bad = _scenario(tmp_path, PAPER.replace("count = 90", "count = -1"))
-    got = subprocess.run([sys.executable, "-m", "pymunkbed", "view", str(bad)], capture_output=True, text=True)
-    assert got.returncode == 2
-    assert got.stderr.count("\n") == 1 and "[particles] count" in got.stderr and str(bad) in got.stderr
+    got = CliRunner().invoke(main, ["view", str(bad)])
+    assert got.exit_code == 2
+    assert got.output.count("\n") == 1 and "[particles] count" in got.output and str(bad) in got.output
 
 
 # --- in the browser ---------------------------------------------------------------
@@ -246,3 +249,21 @@ def test_the_page_draws_the_bed_and_follows_the_slider_and_the_file(browser, tmp
     finally:
         page.close()
         shutdown(server)
+
+
+def test_a_value_the_file_changes_wins_over_the_control(tmp_path):
+    path = _scenario(tmp_path)
+    live = LiveRun(path, fluid="liquid", velocity=0.0)
+    live.start()
+    try:
+        live.command("velocity", 30.0)
+        _wait(lambda: live.frame["controls"]["velocity"] == 30.0)
+        _save(path, PAPER.replace("count = 90", "count = 41"))  # velocity untouched: the page's stays
+        _wait(lambda: live.scene_info["n"] == 41)
+        assert live.frame["controls"]["velocity"] == 30.0
+        edited = re.sub(r"(?m)^velocity = \S+", "velocity = 12.5", PAPER, count=1)  # [flow] velocity
+        assert edited != PAPER
+        _save(path, edited)
+        _wait(lambda: live.frame["controls"]["velocity"] == 12.5)
+    finally:
+        live.stop()

@@ -7,13 +7,15 @@ The controls (:meth:`LiveRun.command`):
 
 - ``velocity`` (m/s), ``fluid``, ``engine``: the scene is prepared again with the
   new value, as ``pymunkbed run`` would prepare it (the stability check included),
-  and goes on from the particles where they are; bed time goes on too;
+  and goes on from the particles' positions and velocities (spins, where the scene
+  has friction, and contact histories start again); bed time goes on too;
 - ``pause``, ``resume``, ``step`` (one ``[run] sample_interval`` of bed time), ``reset``
   (the scene from its start, t = 0);
 - ``speed``: at most that much bed time per wall second (0: as fast as it runs).
 
 A saved scenario file is read again (within :data:`WATCH_EVERY` s) and the scene
-restarts from t = 0. A file or a value that ``load_scenario`` or the stability
+restarts from t = 0, with the page's fluid, velocity and engine except where the
+file itself changed them. A file or a value that ``load_scenario`` or the stability
 check refuses becomes the frame's one-line ``error``, and the last good scene runs on.
 """
 
@@ -159,7 +161,7 @@ class LiveRun:
                 "names": list(s.species_names),
                 "source": str(self.path),
             }
-        self._rate = 0.0
+        self._rate = self._rate if keep else 0.0  # the same bed, going on: its last speed until measured anew
         self._window = (time.perf_counter(), self.sim.t)
         self._publish()
 
@@ -264,9 +266,21 @@ class LiveRun:
             self.error = str(err).splitlines()[0] if str(err) else type(err).__name__
             self._publish()
             return
+        # A value the file itself changed wins over the page's control of it.
+        old = self.scenario
+        kept = dict(self.controls)
+        for key, now, before in (
+            ("velocity", scenario.default_velocity, old.default_velocity),
+            ("fluid", scenario.default_fluid, old.default_fluid),
+            ("engine", scenario.engine, old.engine),
+        ):
+            if now != before:
+                self.controls[key] = None
         if self._rebuild(scenario, keep=False):
             self.warnings[:0] = read
             self.paused = False
+        else:
+            self.controls = kept
 
     # --- frames ---------------------------------------------------------------------
     def _publish_status(self, status: str) -> None:

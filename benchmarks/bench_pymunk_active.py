@@ -42,10 +42,10 @@ def measure(velocity: float, options: dict, space_setting, steps: int) -> tuple[
         setattr(engine.space, *space_setting)
     sim = Simulation(scene, engine)
     sim.run(int(round(0.15 / choice.dt)))
-    inside, t0 = engine.chipmunk_seconds, time.perf_counter()
+    inside, t0 = engine.library_seconds, time.perf_counter()
     sim.run(steps)
     wall = time.perf_counter() - t0
-    return 1e3 * wall / steps, 1e3 * (engine.chipmunk_seconds - inside) / steps, float(sim.positions()[:, 1].mean())
+    return 1e3 * wall / steps, 1e3 * (engine.library_seconds - inside) / steps, float(sim.positions()[:, 1].mean())
 
 
 def main() -> None:

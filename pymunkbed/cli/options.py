@@ -145,11 +145,30 @@ until_option = click.option(
 )
 
 
+class NumberOrAuto(click.ParamType):
+    """A number of at least 0, or the word ``auto``."""
+
+    name = "number|auto"
+
+    def convert(self, value, param, ctx):
+        if value == "auto" or isinstance(value, float):
+            return value
+        try:
+            number = float(value)
+        except ValueError:
+            self.fail(f"must be a number or 'auto', got {value!r}", param, ctx)
+        if not math.isfinite(number) or number < 0:
+            self.fail(f"must be a finite number of at least 0, or 'auto', got {value!r}", param, ctx)
+        return number
+
+
 def _flag_type(kind):
     if isinstance(kind, tuple):
         return click.Choice(kind)
     if kind in ("posint", "nonnegint"):
         return click.IntRange(min=1 if kind == "posint" else 0)
+    if kind == "nonneg_or_auto":
+        return NumberOrAuto()
     return float
 
 

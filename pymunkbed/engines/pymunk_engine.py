@@ -40,6 +40,21 @@ from ..operations import DragRefresh
 from . import register
 from .base import CHECKPOINT, FRICTION, FUSED_DRAG, SPECIES, Engine, Limits, Option
 
+#: ``spatial_hash = "auto"`` (the default): Chipmunk's bounding-box tree while the bed
+#: is still, and its spatial hash of this cell (in d) from the moment it moves. The
+#: tree is the cheaper index at rest; in a moving bed it re-balances every step as
+#: particles leave their boxes and grows 8–33 times the hash's cost
+#: (benchmarks/bench_spatial_index.py, benchmarks/RESULTS.md).
+AUTO_CELL = 2.0
+#: The bed has moved once this fraction of its particles is MOVED_DIAMETERS or more
+#: from where it started. A bed settling from its lattice moves a particle one
+#: diameter at most (the top row's into the gaps below it: measured 1.004 d on the
+#: paper's bed); a lifting or bubbling bed passes two within a few hundred steps.
+MOVED_FRACTION, MOVED_DIAMETERS = 0.01, 2.0
+#: Engine steps between two looks at that (counted from the engine's start, so how a
+#: run is cut into chunks, by samples, dumps or checkpoints, never moves the switch).
+MOVE_CHECK_EVERY = 100
+
 _IDS = batch.BodyFields.BODY_ID
 _GET = batch.BodyFields.POSITION | batch.BodyFields.VELOCITY  # the order is fixed: no ids per step
 _SET = batch.BodyFields.FORCE
@@ -101,10 +116,11 @@ class PymunkEngine(Engine):
         ),
         Option(
             "spatial_hash",
-            "nonneg",
-            0.0,
-            "cell of Chipmunk's spatial hash, in particle diameters (0: its bounding-box tree); 2 makes a "
-            "moving bed several times faster",
+            "nonneg_or_auto",
+            "auto",
+            'Chipmunk\'s spatial index: "auto" (its bounding-box tree until 1 % of the particles have '
+            "moved two diameters, then its spatial hash of 2 d cells), 0 (the tree throughout), or the "
+            "hash's cell in particle diameters from the start",
             flag="--spatial-hash",
             added_later=True,
         ),
@@ -134,9 +150,14 @@ class PymunkEngine(Engine):
         iterations, dts = ((1, 3, 10), (1e-3, 3e-4)) if quick else ((1, 3, 10, 30), (1e-2, 3e-3, 1e-3, 3e-4, 1e-4))
         return [{"options": {"iterations": it}, "dt": dt} for it in iterations for dt in dts]
 
-    def __init__(self, scene, dt: float, iterations: int = 10, slop: float = 1e-3, spatial_hash: float = 0.0):
+    def __init__(self, scene, dt: float, iterations: int = 10, slop: float = 1e-3, spatial_hash="auto"):
         self.scene, self.dt = scene, float(dt)
-        self.iterations, self.slop, self.spatial_hash = int(iterations), float(slop), float(spatial_hash)
+        self.iterations, self.slop = int(iterations), float(slop)
+        # "auto": the tree now, the hash once the bed moves (_watch_motion); a number: that from the start.
+        self.auto = spatial_hash == "auto"
+        self.spatial_hash = 0.0 if self.auto else float(spatial_hash)
+        self.hash_from_step: int | None = None  # where "auto" switched to the hash
+        self._engine_steps = 0
         d = scene.diameter
         space = pymunk.Space()
         space.iterations = self.iterations
@@ -210,6 +231,7 @@ class PymunkEngine(Engine):
         self._lo = np.zeros(2)
         self._hi = np.array([w, h])
         self._read_state()
+        self._origin = self._state[self._live, 0:2].copy()  # where the particles started, for "auto"
         # Seconds spent inside Chipmunk's own step: the rest of advance() is ours.
         self.library_seconds = 0.0
 
@@ -219,6 +241,16 @@ class PymunkEngine(Engine):
             # Chipmunk's default bounding-box tree re-balances as fast particles leave their
             # boxes: in a moving bed that dominates the step (see docs/performance.md).
             space.use_spatial_hash(self.spatial_hash * self.scene.diameter, 4 * self.scene.n)
+
+    def _watch_motion(self, pos) -> None:
+        """``"auto"``: switch the tree for the hash once the bed has moved (see
+        :data:`MOVED_FRACTION`); called with the positions at each
+        :data:`MOVE_CHECK_EVERY`-th engine step."""
+        reach = (MOVED_DIAMETERS * self.scene.diameter) ** 2
+        moved = np.count_nonzero(((pos - self._origin) ** 2).sum(axis=1) >= reach)
+        if moved >= MOVED_FRACTION * self.scene.n:
+            self.spatial_hash, self.hash_from_step = AUTO_CELL, self._engine_steps
+            self._use_spatial_index(self.space)
 
     def _read_state(self) -> None:
         self._buf.clear()
@@ -242,6 +274,8 @@ class PymunkEngine(Engine):
                 self._state = state.copy()
                 self.steps_taken = taken
                 return self._why(pos)
+            if self.auto and self.hash_from_step is None and self._engine_steps % MOVE_CHECK_EVERY == 0:
+                self._watch_motion(pos)
             if drag_terms is not None:
                 gain, v_inf = drag_terms
                 np.subtract(v_inf, state[:, 2:4], out=tmp)
@@ -252,6 +286,7 @@ class PymunkEngine(Engine):
             t0 = clock()
             space.step(dt)
             self.library_seconds += clock() - t0
+            self._engine_steps += 1
         buf.clear()
         batch.get_space_bodies(space, _GET, buf)
         self._state = np.frombuffer(buf.float_buf()).reshape(rows, 4).copy()
@@ -327,6 +362,9 @@ class PymunkEngine(Engine):
         }
         if self._drag_terms is not None:
             out["drag_gain"], out["drag_target"] = (np.array(a) for a in self._drag_terms)
+        if self.auto:  # where the bed started, the steps taken, and whether the hash took over
+            out["index_origin"], out["index_steps"] = self._origin.copy(), np.array(self._engine_steps)
+            out["hash_from_step"] = np.array(-1 if self.hash_from_step is None else self.hash_from_step)
         return out
 
     def restore(self, state: dict) -> None:
@@ -338,6 +376,12 @@ class PymunkEngine(Engine):
         buf = batch.Buffer()
         if len(bodies) != len(self.bodies) or not np.array_equal(_row_order(space, bodies, buf), self._order):
             raise ValueError("the checkpoint's Chipmunk space does not hold this scene's particles")
+        if self.auto and "index_steps" in state:
+            self._origin = np.array(state["index_origin"], dtype=float)
+            self._engine_steps = int(state["index_steps"])
+            switched = int(state["hash_from_step"])
+            self.hash_from_step = None if switched < 0 else switched
+            self.spatial_hash = 0.0 if switched < 0 else AUTO_CELL
         self._use_spatial_index(space)  # pymunk's pickle keeps the shapes, not the index they were in
         self.space, self.bodies, self._buf = space, bodies, buf
         if not bool(state["bed"]):
@@ -346,13 +390,18 @@ class PymunkEngine(Engine):
             self._drag_terms = (np.array(state["drag_gain"], dtype=float), np.array(state["drag_target"], dtype=float))
         self._read_state()
 
+    def _index_note(self) -> str:
+        if self.spatial_hash <= 0:
+            return "bounding-box tree"  # also "auto" on a bed that never moved: as the tree alone had it
+        if self.hash_from_step is not None:
+            return f"bounding-box tree, then spatial hash, cell {self.spatial_hash:g} d from engine step {self.hash_from_step}"
+        return f"spatial hash, cell {self.spatial_hash:g} d"
+
     def info(self) -> dict:
         return {
             "iterations": self.iterations,
             "collision_slop_m": self.slop * self.scene.diameter,
-            "spatial_index": (
-                f"spatial hash, cell {self.spatial_hash:g} d" if self.spatial_hash > 0 else "bounding-box tree"
-            ),
+            "spatial_index": self._index_note(),
             "elasticity_particle": self.e_particle,
             "elasticity_wall": self.e_wall,
             "pymunk_version": pymunk.version,

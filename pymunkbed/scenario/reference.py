@@ -76,6 +76,7 @@ def _kind(kind) -> str:
         "floatlist": "list of numbers",
         "pointlist": "list of [x, y]",
         "dt_or_auto": 'number > 0 or `"auto"`',
+        "nonneg_or_auto": 'number ≥ 0 or `"auto"`',
         "engine": "a registered engine",
         "diameter": "number > 0 or a table",
         "restitution": "number in (0, 1], or a table",

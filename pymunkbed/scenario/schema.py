@@ -46,7 +46,7 @@ FLUID_RANGES = {"density": Bounds(1e-2, 2e4, "kg/m^3", zero=True), "viscosity": 
 
 # --- schema -----------------------------------------------------------------
 # Each key: (kind, required, default). Kinds: "pos" positive float, "nonneg",
-# "float", "posint", "nonnegint", "str", "floatlist", "dt_or_auto", "engine" (a
+# "float", "posint", "nonnegint", "str", "floatlist", "dt_or_auto", "nonneg_or_auto", "engine" (a
 # registered engine's name), "diameter" (a number or a size distribution, see
 # pymunkbed.species), or a tuple of allowed strings. Each engine's own
 # section comes from the engine (pymunkbed.engines), see full_schema().
@@ -195,10 +195,10 @@ def check_value(source: str, where: str, kind: Any, value: Any) -> Any:
         if not isinstance(value, list) or not all(isinstance(v, list) and len(v) == 2 for v in value):
             raise bad("must be a list of [x, y] pairs")
         return [[check_value(source, where, "float", c) for c in v] for v in value]
-    if kind == "dt_or_auto":
+    if kind in ("dt_or_auto", "nonneg_or_auto"):
         if value == "auto":
             return value
-        return check_value(source, where, "pos", value)
+        return check_value(source, where, "pos" if kind == "dt_or_auto" else "nonneg", value)
     if kind == "diameter":
         if isinstance(value, dict):
             return value  # a distribution: checked against the box in read_species

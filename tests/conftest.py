@@ -1,8 +1,6 @@
 import os
-import shutil
 import subprocess
 import sys
-import tempfile
 from pathlib import Path
 
 import pytest
@@ -17,32 +15,33 @@ def scenario_dir():
 
 
 @pytest.fixture(autouse=True, scope="session")
-def _warm_kernels():
-    """numba's kernels compiled on the other core while the first tests run (warm_kernels.py);
-    stopped at the session's end if still at it."""
-    cache = tempfile.mkdtemp(prefix="pymunkbed-warm-")  # a poured bed's, not the user's
-    proc = subprocess.Popen(
-        [sys.executable, str(Path(__file__).with_name("warm_kernels.py"))],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        env=dict(os.environ, PYMUNKBED_CACHE=cache),
-    )
-    yield
-    proc.kill()
-    proc.wait()
-    shutil.rmtree(cache, ignore_errors=True)
-
-
-@pytest.fixture(autouse=True, scope="session")
 def _poured_bed_cache(tmp_path_factory):
     """Poured beds go to a folder of this session's, not the user's cache."""
     old = os.environ.get("PYMUNKBED_CACHE")
-    os.environ["PYMUNKBED_CACHE"] = str(tmp_path_factory.mktemp("pymunkbed-cache"))
-    yield
+    folder = str(tmp_path_factory.mktemp("pymunkbed-cache"))
+    os.environ["PYMUNKBED_CACHE"] = folder
+    yield folder
     if old is None:
         os.environ.pop("PYMUNKBED_CACHE", None)
     else:
         os.environ["PYMUNKBED_CACHE"] = old
+
+
+@pytest.fixture(autouse=True, scope="session")
+def _warm_kernels(_poured_bed_cache):
+    """numba's kernels compiled, and the bundled scenes' poured beds poured, on the other
+    core while the first tests run (warm_kernels.py); stopped at the session's end if
+    still at it. Its beds go to this session's cache, where the tests find them (a test
+    that gets there first pours its own, as it would without this)."""
+    proc = subprocess.Popen(
+        [sys.executable, str(Path(__file__).with_name("warm_kernels.py"))],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        env=dict(os.environ, PYMUNKBED_CACHE=_poured_bed_cache),
+    )
+    yield
+    proc.kill()
+    proc.wait()
 
 
 @pytest.fixture

@@ -3,7 +3,7 @@ tests run on the first: ``python warm_kernels.py``. Started by conftest.py at th
 session's start. numba keeps each compiled kernel in its on-disk cache, which every
 test process then loads (a cold suite spends more than half its time compiling). The
 kernels the first tests need at once come last; a test that gets to a kernel first
-compiles it itself, as it would without this. Before them it pours the experiment
+compiles it itself, as it would without this. After them it pours the experiment
 scene's bed into the session's cache (conftest.py gives it that folder)."""
 
 import os
@@ -14,10 +14,7 @@ os.nice(10)  # the tests come first
 from pymunkbed import build_scene, load_scenario, run  # noqa: E402
 
 warnings.simplefilter("ignore")
-try:  # first: the experiment's poured bed (about 11 s), which the bundled-scenario tests meet early
-    build_scene(load_scenario("experiment"))
-except Exception:
-    pass
+
 QUIET = {"snapshot": False, "unsafe": True, "on_warning": lambda m: None}
 SD = {"engine": "spring-dashpot"}
 for overrides, kw in (
@@ -35,5 +32,9 @@ for overrides, kw in (
 try:
     run(load_scenario("mixture"), "liquid", 30.0, t_end=0.01, **QUIET, **SD)  # unequal pairs
     run(load_scenario("bubbling", overrides=["particles.count=300"]), t_end=0.001, **QUIET)  # the Darcy grid
+except Exception:
+    pass
+try:  # last: the experiment's poured bed (about 11 s), for the tests that meet it after this
+    build_scene(load_scenario("experiment"))
 except Exception:
     pass

@@ -155,7 +155,10 @@ def serve(live: LiveRun, port: int = 0) -> tuple[ViewServer, threading.Thread]:
     serving in a thread. Stop with :func:`shutdown`."""
     server = ViewServer(live, port)
     live.start()
-    thread = threading.Thread(target=server.serve_forever, name="pymunkbed-view-http", daemon=True)
+    # A short poll: shutdown() waits for it (0.5 s by default), so Ctrl-C stops at once.
+    thread = threading.Thread(
+        target=server.serve_forever, kwargs={"poll_interval": 0.05}, name="pymunkbed-view-http", daemon=True
+    )
     thread.start()
     return server, thread
 

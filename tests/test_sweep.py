@@ -156,9 +156,11 @@ def test_point_key_hashes_only_the_running_engines_section(engine, own, other):
 
 
 def test_refine_lands_on_stokes_terminal_velocity(tmp_path):
+    # 8 s is enough: 0.1 % above v_t the plug still rises (v_f − v_t)(t − τ(1 − e^(−t/τ))) ≈ 12 d
+    # (τ = 11.09 s), far past the lift criterion, and 0.1 % below it does not rise at all.
     v_t = stokes_v_t(load_scenario(), "liquid")
     res = invoke(
-        "--fluid", "liquid", "--velocities", "50,60", "--t-end", 20, "--workers", 2, "--out", tmp_path, "--refine"
+        "--fluid", "liquid", "--velocities", "50,60", "--t-end", 8, "--workers", 2, "--out", tmp_path, "--refine"
     )
     assert res.exit_code == 0, res.output
     rep = json.loads((tmp_path / "liquid" / "sweep.json").read_text())

@@ -57,6 +57,9 @@ def test_friction_makes_the_poured_bed_looser(tmp_path, monkeypatch):
         assert r["measured"] > r["expected"] > 0.3  # ε at μ = 0.5 above ε at μ = 0
 
 
+# Whole beds lifting, 4–6 s each: slow, like the other whole-bed validations. `pymunkbed validate`
+# runs their full form (a refined sweep per species); `pytest -m slow` runs these quick ones.
+@pytest.mark.slow
 def test_two_densities_lift_each_at_its_own_stokes_v_t():
     # Quick form: 0.5 % below and above each species' v_t; the refined sweep is slow.
     records = cases.case_two_densities(quick=True)
@@ -64,6 +67,7 @@ def test_two_densities_lift_each_at_its_own_stokes_v_t():
     passed(records)
 
 
+@pytest.mark.slow
 def test_two_sizes_the_smaller_lifts_first_at_its_own_v_t(tmp_path, monkeypatch):
     monkeypatch.setenv("PYMUNKBED_CACHE", str(tmp_path))
     got = passed(cases.case_two_sizes(quick=True))

@@ -46,6 +46,11 @@ def _b64(a: np.ndarray) -> str:
     return base64.b64encode(np.ascontiguousarray(a).tobytes()).decode("ascii")
 
 
+def _one_line(err: BaseException) -> str:
+    """An error as the page shows it: its first line (a refusal is one line, naming the key)."""
+    return str(err).splitlines()[0] if str(err) else type(err).__name__
+
+
 def velocity_range(scenario: Scenario) -> tuple[float, float]:
     """The slider's range (m/s): the scenario's sweep velocities, widened to hold
     its default velocity; a scenario with one velocity gets 0 to twice it (1 m/s at least)."""
@@ -232,17 +237,18 @@ class LiveRun:
             self._rebuild(self.scenario, keep=False)
             self.paused = False
         else:  # velocity, fluid, engine: prepared again, from where the particles are
-            old = dict(self.controls)
-            self.controls[action] = value
-            if not self._rebuild(self.scenario, keep=True):
-                self.controls = old
+            self._rebuild(self.scenario, keep=True, **{action: value})
         return 0
 
-    def _rebuild(self, scenario: Scenario, keep: bool) -> bool:
+    def _rebuild(self, scenario: Scenario, keep: bool, **controls) -> bool:
+        """:meth:`_start` with ``controls`` changed; where it fails (a refusal, or any
+        error), the controls stay as they were and the old scene runs on."""
+        before = dict(self.controls)
+        self.controls.update(controls)
         try:
             self._start(scenario, keep)
-        except Exception as err:  # a refusal (one line, naming the key) or any failure: the old scene runs on
-            self.error = str(err).splitlines()[0] if str(err) else type(err).__name__
+        except Exception as err:
+            self.controls, self.error = before, _one_line(err)
             self._publish()
             return False
         self.error = None
@@ -263,24 +269,23 @@ class LiveRun:
         try:
             scenario, read = self._load()
         except Exception as err:
-            self.error = str(err).splitlines()[0] if str(err) else type(err).__name__
+            self.error = _one_line(err)
             self._publish()
             return
-        # A value the file itself changed wins over the page's control of it.
+        # A value the file itself changed wins over the page's control of it (None: the file's).
         old = self.scenario
-        kept = dict(self.controls)
-        for key, now, before in (
-            ("velocity", scenario.default_velocity, old.default_velocity),
-            ("fluid", scenario.default_fluid, old.default_fluid),
-            ("engine", scenario.engine, old.engine),
-        ):
-            if now != before:
-                self.controls[key] = None
-        if self._rebuild(scenario, keep=False):
+        changed = {
+            key: None
+            for key, now, before in (
+                ("velocity", scenario.default_velocity, old.default_velocity),
+                ("fluid", scenario.default_fluid, old.default_fluid),
+                ("engine", scenario.engine, old.engine),
+            )
+            if now != before
+        }
+        if self._rebuild(scenario, keep=False, **changed):
             self.warnings[:0] = read
             self.paused = False
-        else:
-            self.controls = kept
 
     # --- frames ---------------------------------------------------------------------
     def _publish_status(self, status: str) -> None:

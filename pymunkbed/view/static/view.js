@@ -48,7 +48,7 @@ function speedColour(v, vmax) {
   return `rgb(${r},${g},${b})`;
 }
 
-function drawVoidage(ctx, grid, sx, sy) {
+function drawVoidage(ctx, grid) {
   const { nx, ny } = grid, eps = bytes(grid.data);
   const img = new ImageData(nx, ny);
   for (let j = 0; j < ny; j++) {
@@ -72,7 +72,7 @@ function drawBed(frame) {
   const sx = bed.width / scene.width, sy = bed.height / scene.height;
   ctx.fillStyle = "#f7f7f7";
   ctx.fillRect(0, 0, bed.width, bed.height);
-  if (frame.grid) drawVoidage(ctx, frame.grid, sx, sy);
+  if (frame.grid) drawVoidage(ctx, frame.grid);
   const pos = floats(frame.pos), speed = floats(frame.speed);
   const bySpeed = $("colour").value === "speed";
   let vmax = 0;

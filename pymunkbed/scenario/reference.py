@@ -121,8 +121,8 @@ def section_help() -> dict[str, dict[str, str]]:
 
 def markdown() -> str:
     """The reference as Markdown (MyST): one table per section."""
-    schema, ranges, helps = full_schema(), all_ranges(), section_help()
-    owners = {s: f"fluid model `{c.name}`" for s, c in fluid_models.sections().items()}
+    schema, ranges, helps, models = full_schema(), all_ranges(), section_help(), fluid_models.sections()
+    owners = {s: f"fluid model `{c.name}`" for s, c in models.items()}
     owners.update({s: f"engine `{c.name}`" for s, c in engines.sections().items()})
     out = []
     for section, keys in schema.items():
@@ -130,13 +130,13 @@ def markdown() -> str:
         if section in owners:
             out += [f"Read by the {owners[section]}.", ""]
         out += _table(keys, helps.get(section, {}), ranges.get(section, {})) + [""]
-        for name, cls in fluid_models.sections().items():
-            for table, tkeys in cls.tables.items() if name == section else ():
-                out += [f"## `[{table}]`", "", f"Read by the fluid model `{cls.name}`.", ""]
-                out += _table(tkeys, helps.get(table, {}), {}) + [""]
+        model = models.get(section)  # a fluid model's other tables follow its section
+        for table, tkeys in model.tables.items() if model else ():
+            out += [f"## `[{table}]`", "", f"Read by the fluid model `{model.name}`.", ""]
+            out += _table(tkeys, helps.get(table, {}), {}) + [""]
     out += ["## `[fluids.NAME]`", "", "One table per fluid; there may be any number.", ""]
     out += _table(FLUID_SCHEMA, FLUID_HELP, FLUID_RANGES) + [""]
     out += ["## `[[species]]`", "", "An array of tables, one per kind of particle; `[particles]` then holds"]
     out += ["only `packing`, `seed`, `positions` and `velocities`.", ""]
-    out += _table(SPECIES_SCHEMA, SPECIES_HELP, all_ranges()["particles"]) + [""]
+    out += _table(SPECIES_SCHEMA, SPECIES_HELP, ranges["particles"]) + [""]
     return "\n".join(out)

@@ -47,8 +47,8 @@ def _late(res, skip: float = T_END / 2) -> dict:
     }
 
 
-#: Where an engine declares them: one thread, and Chipmunk's spatial hash of 2 d cells,
-#: 11 times faster than its tree in a moving bed (docs/performance.md).
+#: Where an engine declares them: one thread, and Chipmunk's spatial hash of 2 d cells from
+#: the start, 8–33 times faster than its tree in a moving bed (docs/performance.md).
 OPTIONS = {"threads": 1, "spatial_hash": 2.0}
 
 

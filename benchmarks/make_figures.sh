@@ -23,8 +23,8 @@ PYMUNKBED=${PYMUNKBED:-.venv/bin/pymunkbed}
 OUT=${SWEEP_OUT:-runs/figures}
 FIG=figures
 
-"$PYMUNKBED" sweep --out "$OUT/paper" --refine
-"$PYMUNKBED" sweep --fluid gas --velocities 5000:7000:500 --refine --out "$OUT/gas-high"
+"$PYMUNKBED" sweep --out "$OUT/paper" --refine --overwrite
+"$PYMUNKBED" sweep --fluid gas --velocities 5000:7000:500 --refine --out "$OUT/gas-high" --overwrite
 
 mkdir -p "$FIG/liquid" "$FIG/gas" "$FIG/gas_5000-7000"
 for fluid in liquid gas; do
@@ -34,7 +34,7 @@ cp "$OUT/paper/fluids.png" "$FIG/"
 cp "$OUT/gas-high/gas"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/gas_5000-7000/"
 
 # The lognormal sizes' fines need two substeps in the fastest gas points.
-"$PYMUNKBED" sweep experiment --substeps auto --out "$OUT/experiment"
+"$PYMUNKBED" sweep experiment --substeps auto --out "$OUT/experiment" --overwrite
 for fluid in liquid gas; do
     mkdir -p "$FIG/experiment/$fluid"
     cp "$OUT/experiment/$fluid"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/experiment/$fluid/"
@@ -42,20 +42,20 @@ done
 cp "$OUT/experiment/fluids.png" "$FIG/experiment/"
 
 # Beds of several species: the two-density sweep, the binary mixture's sweep and its segregation.
-"$PYMUNKBED" sweep densities --refine --out "$OUT/densities"
-"$PYMUNKBED" sweep mixture --fluid liquid --out "$OUT/mixture"
+"$PYMUNKBED" sweep densities --refine --out "$OUT/densities" --overwrite
+"$PYMUNKBED" sweep mixture --fluid liquid --out "$OUT/mixture" --overwrite
 mkdir -p "$FIG/mixture/densities" "$FIG/mixture/liquid"
 cp "$OUT/densities/liquid"/{bed_height.png,snapshots.png,sweep.json,sweep.csv} "$FIG/mixture/densities/"
 cp "$OUT/mixture/liquid"/{bed_height.png,snapshots.png,pressure_drop.png,sweep.json,sweep.csv} "$FIG/mixture/liquid/"
-"$PYMUNKBED" run mixture --out "$OUT/mixture-run"
+"$PYMUNKBED" run mixture --out "$OUT/mixture-run" --overwrite
 cp "$OUT/mixture-run"/{snapshot.png,summary.json} "$FIG/mixture/"
 "$PYMUNKBED" animate mixture --t-end 20 --out "$FIG/mixture/mixture.gif"
 
 "$PYMUNKBED" validate --out "$FIG/validate"
 
 # The coupled fluid: the bubbling bed, gas against water at 1.8 u_mf each (5 s each).
-"$PYMUNKBED" run bubbling --threads 1 --out "$OUT/bubbling-gas"
-"$PYMUNKBED" run bubbling --fluid liquid --velocity 3.66e-3 --threads 1 --out "$OUT/bubbling-liquid"
+"$PYMUNKBED" run bubbling --threads 1 --out "$OUT/bubbling-gas" --overwrite
+"$PYMUNKBED" run bubbling --fluid liquid --velocity 3.66e-3 --threads 1 --out "$OUT/bubbling-liquid" --overwrite
 "${PYTHON:-.venv/bin/python}" benchmarks/bubbling_figures.py "$OUT/bubbling-gas" "$OUT/bubbling-liquid" "$FIG/bubbling"
 "$PYMUNKBED" animate bubbling --t-end 2 --frames 100 --out "$FIG/bubbling/bubbling.gif"
 "$PYMUNKBED" tradeoff --fluid-model --out "$FIG/tradeoff/fluid"

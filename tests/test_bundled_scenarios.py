@@ -39,7 +39,9 @@ def test_a_folder_named_after_a_bundled_scene_does_not_shadow_it(tmp_path, monke
     monkeypatch.chdir(tmp_path)
     res = CliRunner().invoke(main, ["run", "drop", "--t-end", "0.01", "--out", "drop"])
     assert res.exit_code == 0, res.output
-    res = CliRunner().invoke(main, ["run", "drop", "--t-end", "0.01", "--out", "drop"])  # drop/ is there now
+    res = CliRunner().invoke(
+        main, ["run", "drop", "--t-end", "0.01", "--out", "drop", "--overwrite"]
+    )  # drop/ is there now
     assert res.exit_code == 0, res.output
     assert json.loads((tmp_path / "drop" / "summary.json").read_text())["scenario"].endswith("drop.toml")
 

@@ -115,13 +115,16 @@ def test_second_run_reuses_points_and_changed_inputs_recompute(liquid):
         out,
         "--set",
         "contact.stiffness=3000",
+        "--overwrite",  # another sweep's folder: refused without it
     )
     assert res.exit_code == 0, res.output
     assert "(2 run, 0 reused)" in res.output
     rows = list(csv.DictReader((out / "liquid" / "sweep.csv").open()))
     assert [float(r["fluid_velocity"]) for r in rows] == [50.0, 60.0]
 
-    res = invoke("--fluid", "liquid", "--velocities", "50", "--t-end", 3, "--workers", 1, "--out", out, "--force")
+    res = invoke(
+        "--fluid", "liquid", "--velocities", "50", "--t-end", 3, "--workers", 1, "--out", out, "--force", "--overwrite"
+    )
     assert "liquid: 1 point (1 run, 0 reused)" in res.output, res.output
 
 
@@ -345,9 +348,12 @@ def test_substeps_and_unsafe_reach_the_runs_and_the_keys(tmp_path):
         point["substeps"],
         "--out",
         tmp_path,
+        "--overwrite",  # another sweep's settings (substeps N, not "auto"), the same points
     )
     assert "(0 run, 1 reused)" in res.output, res.output
-    res = invoke("--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--unsafe", "--out", tmp_path)
+    res = invoke(
+        "--fluid", "liquid", "--velocities", "60", "--t-end", 0.05, *EULER, "--unsafe", "--out", tmp_path, "--overwrite"
+    )
     assert res.exit_code == 0, res.output
     assert "(1 run, 0 reused)" in res.output
     assert "Warning: unsafe sweep" in res.output

@@ -9,6 +9,7 @@ import click
 from click.core import ParameterSource
 
 from .. import trajectory
+from ..outputs import check_run_folder
 from ..preparation import estimate, prepare
 from ..runner import resume, run_files, run_prepared
 from .lines import cost_line, one_line
@@ -78,6 +79,11 @@ unsafe_option = click.option(
     show_default=True,
     help="Folder for summary.json, timeseries.csv and snapshot.png.",
 )
+@click.option(
+    "--overwrite",
+    is_flag=True,
+    help="Replace the results of an earlier run in OUT (without it such a folder is refused).",
+)
 @dump_option
 @checkpoint_option
 @click.option(
@@ -102,6 +108,7 @@ def run_command(
     substeps,
     unsafe,
     out,
+    overwrite,
     dump,
     checkpoint_every,
     resume_dir,
@@ -133,6 +140,9 @@ def run_command(
                 close()
         return _report(result, resume_dir)
     sc = load(scenario, assignments)
+    if not overwrite:
+        with bad_input():
+            check_run_folder(out)
     options = own_options(engine_options, engine or sc.engine)
     with bad_input():
         prep = prepare(

@@ -71,6 +71,12 @@ def _velocities(ctx, param, value):
 )
 @click.option("--refine", is_flag=True, help="Bisect the u_mf bracket until it is narrower than 0.1 %.")
 @click.option("--force", is_flag=True, help="Recompute points even when finished ones exist.")
+@click.option(
+    "--overwrite",
+    is_flag=True,
+    help="Replace the sweep.csv, sweep.json and figures of another sweep in OUT (without it such a folder "
+    "is refused; the same sweep run again resumes).",
+)
 @dump_option
 @checkpoint_option
 @max_steps_option
@@ -90,6 +96,7 @@ def sweep_command(
     out,
     refine,
     force,
+    overwrite,
     dump,
     checkpoint_every,
     max_steps,
@@ -127,6 +134,7 @@ def sweep_command(
                 out=out,
                 refine=refine,
                 force=force,
+                overwrite=overwrite,
                 progress=update,
                 until=until,
                 on_warning=lambda m: click.echo(f"Warning: {m}", err=True),
@@ -141,6 +149,8 @@ def sweep_command(
     for res in results.values():
         click.echo(table(res))
         click.echo(f"wrote {shown(res.folder, 'sweep.csv', 'sweep.json', *res.report['figures']['files'])}")
+        if res.trajectories():  # --dump: each point's, in its own folder
+            click.echo(f"wrote {shown(res.folder, *(str(p.relative_to(res.folder)) for p in res.trajectories()))}")
     if len(results) > 1:
         text = comparison_text(results)
         if text:

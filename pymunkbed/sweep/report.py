@@ -12,7 +12,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable
 
-from .. import __version__
+from .. import __version__, trajectory
 from ..drag import archimedes_number, wen_yu_u_mf
 from ..preparation import MAX_STEPS, StabilityWarning, choose_engine, prepare
 from ..results import write_atomic, write_json
@@ -81,6 +81,12 @@ class SweepResult:
     def grid(self) -> list[dict]:
         """The points of the velocity grid (not the --refine bisection points)."""
         return [p for p in self.points if p["kind"] == "grid"]
+
+    def trajectories(self) -> list[Path]:
+        """Each point's trajectory files (``--dump``), in velocity order."""
+        names = (trajectory.EXTXYZ, trajectory.XDMF, trajectory.HDF5)
+        found = (self.folder / "points" / p["folder"] / n for p in self.points if p.get("folder") for n in names)
+        return [f for f in found if f.exists()]
 
 
 def _ignore(message: str) -> None:
@@ -332,7 +338,7 @@ class _Fluid:
             **self._pressure(pts),
             **self._references(),
             **self._species_report(pts),
-            "settings": self._settings(pts),
+            "settings": self.settings([q["fluid_velocity"] for q in pts if q["kind"] == "grid"]),
             "points": [
                 {k: q.get(k) for k in REPORT_POINT_KEYS + MIXED_POINT_KEYS if k in q or k in REPORT_POINT_KEYS}
                 for q in pts
@@ -424,8 +430,9 @@ class _Fluid:
             }
         return {"species": out}
 
-    def _settings(self, pts: list[dict]) -> dict:
-        """The inputs of the sweep, as given (``substeps`` may be "auto"); ``dt`` in s."""
+    def settings(self, velocities: list[float]) -> dict:
+        """The inputs of the sweep over the grid ``velocities`` (m/s), as given
+        (``substeps`` may be "auto"); ``dt`` in s."""
         return {
             "scenario": self.scenario.source,
             "digest": self.scenario.digest(),
@@ -436,7 +443,7 @@ class _Fluid:
             "unsafe": self.unsafe,
             "stop": self.scenario.stop,
             "pymunkbed_version": __version__,
-            "velocities": [q["fluid_velocity"] for q in pts if q["kind"] == "grid"],
+            "velocities": list(velocities),
         }
 
 

@@ -13,6 +13,7 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__, engines, trajectory
+from ..outputs import check_sweep_folder, other_sweep
 from ..preparation import MAX_STEPS
 from ..results import is_temporary
 from ..scenario import Scenario, ScenarioError
@@ -45,6 +46,7 @@ def sweep(
     dump: float | None = None,
     checkpoint_every: float | None = None,
     max_steps: float = MAX_STEPS,
+    overwrite: bool = True,
 ) -> dict[str, SweepResult]:
     """Sweep every fluid over ``velocities`` (m/s; default ``[flow] velocities``)
     and return a :class:`SweepResult` per fluid. ``t_end`` and ``dt`` are in s.
@@ -74,6 +76,13 @@ def sweep(
     cluster restart instead. A point of more than ``max_steps`` engine steps is
     refused before any runs. Raises :class:`SchedulerError` when the scheduler
     cannot be used.
+
+    A fluid's folder that holds another sweep (other settings, see
+    :mod:`pymunkbed.outputs`) has its sweep.csv, sweep.json and figures replaced,
+    or, with ``overwrite=False`` (what ``pymunkbed sweep`` passes unless
+    ``--overwrite``), raises :class:`ScenarioError` before any point runs. Its
+    finished points are kept either way: each is reused only by the inputs it was
+    run with.
     """
     if until is not None and until != scenario.stop:
         # The point's run reads [run] stop, and the point's key hashes it.
@@ -113,6 +122,11 @@ def sweep(
         )
         for name in names
     }
+    for st in states.values():
+        if other_sweep(st.folder, st.settings(list(grid))):
+            if not overwrite:
+                check_sweep_folder(st.folder, st.settings(list(grid)))
+            _drop_report(st.folder)
     jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
     pool, workers = _pool(scheduler, workers, refine, len(jobs))
     spare = _spare_threads(engine, pool, workers if refine else min(workers, max(1, len(jobs))), scenario)
@@ -169,6 +183,14 @@ def sweep(
             files = [p.name for p in paths if p.parent == st.folder]
             results[name].report = st.write_report(refine, complete=True, figures={"status": "drawn", "files": files})
     return results
+
+
+def _drop_report(folder: Path) -> None:
+    """Another sweep's sweep.csv, sweep.json and figures, removed before this one
+    writes its own (its points stay: each is reused only by its own inputs)."""
+    for path in folder.iterdir():
+        if path.is_file() and (path.suffix == ".png" or path.name in ("sweep.csv", "sweep.json")):
+            path.unlink()
 
 
 def _fluid_names(scenario: Scenario, fluids) -> list[str]:

@@ -15,11 +15,13 @@ from pathlib import Path
 from typing import Callable
 
 import numpy as np
-from matplotlib.animation import PillowWriter
+from matplotlib.collections import EllipseCollection, QuadMesh
+from matplotlib.image import AxesImage
+from matplotlib.text import Text
 from PIL import Image
 
 from . import metrics
-from .plotting import draw_bed, move_bed, plt
+from .plotting import bed_figsize, bed_top, box_inset, draw_bed, move_bed, plt, view_top
 from .preparation import MAX_STEPS, prepare
 from .scenario import Scenario
 from .simulation import Reporter
@@ -38,64 +40,94 @@ def draw_frame(sim, bed, title, step: float, redraw=None) -> None:
     )
 
 
-class Frames(Reporter):
-    """Grabs ``frames`` evenly spaced frames of the bed into a GIF writer; ``redraw``
-    (the scene's fluid model's, where it draws itself) redraws the fluid each frame."""
+def _capture(ax, title) -> list:
+    """What a frame changes in ``ax``, copied: the bed's discs or raster, the fluid's
+    mesh, the title; :func:`_restore` puts it back, to draw the frame later."""
+    kept = [(title, title.get_text())]
+    for artist in [*ax.collections, *ax.images]:
+        if isinstance(artist, QuadMesh) or isinstance(artist, AxesImage):
+            kept.append((artist, np.array(artist.get_array(), copy=True)))
+        elif isinstance(artist, EllipseCollection):
+            kept.append((artist, artist.get_offsets().astype(np.float32)))
+    return kept
 
-    def __init__(self, writer, bed, title, step: float, steps: int, frames: int, progress=None, redraw=None):
-        self.writer, self.bed, self.title, self.step = writer, bed, title, step
+
+def _restore(kept) -> None:
+    for artist, data in kept:
+        if isinstance(artist, Text):
+            artist.set_text(data)
+        elif isinstance(artist, EllipseCollection):
+            artist.set_offsets(data)
+        else:
+            artist.set_array(data)
+
+
+class Frames(Reporter):
+    """Keeps ``frames`` evenly spaced frames of the bed (:func:`draw_frame`, then
+    :func:`_capture`), to be drawn once the run is over, when the part of the box
+    the bed reached is known; ``redraw`` (the scene's fluid model's, where it draws
+    itself) redraws the fluid each frame. ``tops`` is the bed's top at each frame (m)."""
+
+    def __init__(self, ax, bed, title, step: float, steps: int, frames: int, progress=None, redraw=None):
+        self.ax, self.bed, self.title, self.step = ax, bed, title, step
         self.steps, self.frames, self.progress, self.redraw = steps, frames, progress, redraw
         self.targets = [round(i * steps / (frames - 1)) for i in range(frames)]
-        self.written = 0
+        self.kept: list = []
+        self.tops: list[float] = []
 
     def next_step(self, done: int, total: int) -> int:
         return min((t for t in self.targets if t > done), default=total)
 
+    def keep(self, sim) -> None:
+        draw_frame(sim, self.bed, self.title, self.step, self.redraw)
+        self.kept.append(_capture(self.ax, self.title))
+        self.tops.append(bed_top(sim.positions(), sim.scene.radius))
+
     def report(self, sim) -> None:
         # Every frame due by now (several when there are more frames than steps),
         # or one last frame where the run stopped early.
-        due = sum(1 for t in self.targets[self.written :] if t <= sim.done) or (1 if sim.reason else 0)
+        due = sum(1 for t in self.targets[len(self.kept) :] if t <= sim.done) or (1 if sim.reason else 0)
         for _ in range(due):
-            draw_frame(sim, self.bed, self.title, self.step, self.redraw)
-            self.writer.grab_frame()
-            self.written += 1
+            self.keep(sim)
             if self.progress:
-                self.progress(self.written, self.frames)
+                self.progress(len(self.kept), self.frames)
+
+    def images(self) -> list:
+        return self.kept
 
 
-class KeptFrames(Reporter):
+class KeptFrames(Frames):
     """The frames of a run that may stop before t_end (``--until steady``), which
-    cannot be spread over a time not known in advance: the figure is drawn (by
-    ``draw(sim)``) every ``every`` steps and kept in memory, at most 2 × ``frames``
-    of them; when full, every other one is dropped and ``every`` doubled. However
-    early the run stops, :meth:`images` has ``frames`` of them spread over the time it
-    ran (all of them where it ran fewer steps)."""
+    cannot be spread over a time not known in advance: a frame is kept every
+    ``every`` steps, at most 2 × ``frames`` of them; when full, every other one is
+    dropped and ``every`` doubled. However early the run stops, :meth:`images` has
+    ``frames`` of them spread over the time it ran (all of them where it ran fewer
+    steps)."""
 
-    def __init__(self, fig, draw, frames: int, every: int, progress=None):
-        self.fig, self.draw, self.frames, self.every, self.progress = fig, draw, frames, max(1, every), progress
-        self.kept: list[tuple[int, np.ndarray]] = []  # (step, RGB image)
+    def __init__(self, ax, bed, title, step: float, frames: int, every: int, progress=None, redraw=None):
+        super().__init__(ax, bed, title, step, 0, frames, progress, redraw)
+        self.every, self.at = max(1, every), []
 
     def next_step(self, done: int, total: int) -> int:
         return min(total, (done // self.every + 1) * self.every)
 
     def report(self, sim) -> None:
-        if self.kept and self.kept[-1][0] == sim.done:
+        if self.at and self.at[-1] == sim.done:
             return
-        self.draw(sim)
-        self.fig.canvas.draw()
-        self.kept.append((sim.done, np.asarray(self.fig.canvas.buffer_rgba())[..., :3].copy()))
+        self.keep(sim)
+        self.at.append(sim.done)
         if len(self.kept) >= 2 * self.frames:
-            self.kept = self.kept[::2]  # steps 0, 2c, 4c, …: the cadence doubled
-            self.every *= 2
+            # steps 0, 2c, 4c, …: the cadence doubled (the bed's top is kept over all of them)
+            self.kept, self.at, self.every = self.kept[::2], self.at[::2], self.every * 2
         if self.progress:
             self.progress(min(len(self.kept), self.frames), self.frames)
 
     def finish(self, sim) -> None:
         self.report(sim)  # the state where it stopped
 
-    def images(self) -> list[np.ndarray]:
+    def images(self) -> list:
         pick = np.unique(np.linspace(0, len(self.kept) - 1, min(self.frames, len(self.kept))).round().astype(int))
-        return [self.kept[i][1] for i in pick]
+        return [self.kept[i] for i in pick]
 
 
 def animate(
@@ -108,7 +140,7 @@ def animate(
     engine: str | None = None,
     frames: int = 80,
     fps: int = 12,
-    dpi: int = 60,
+    dpi: int = 100,
     out: str | Path = "runs/animate.gif",
     progress: Callable[[int, int], None] | None = None,
     substeps: int | str | None = None,
@@ -118,7 +150,9 @@ def animate(
     max_steps: float = MAX_STEPS,
     **options,
 ) -> dict:
-    """Write a GIF of ``frames`` evenly spaced states from t = 0 to ``t_end`` (s).
+    """Write a GIF of ``frames`` evenly spaced states from t = 0 to ``t_end`` (s),
+    ``dpi`` dots per inch of a 5-inch-tall frame, showing the part of the box the bed
+    reached (the whole box beside it, to scale, where that is less than most of it).
     Returns ``{"path", "frames", "t_reached", "reason"}``; ``reason`` is why the
     engine stopped early (a particle non-finite or outside the box), else None.
     ``options`` are the engine's own, and ``until`` when to stop, as for
@@ -158,25 +192,32 @@ def animate(
     redraw = model.draw(fig, ax, scene.positions, np.zeros_like(scene.positions), arrows=False)
     title = ax.set_title("", fontsize=8)
     steady = prep.steady_stop()
-    if steady is not None:  # it may stop early: frames kept as it goes, the GIF written at the end
-        fig.set_dpi(dpi)
-        draw = lambda sim: draw_frame(sim, bed, title, step, redraw)  # noqa: E731
+    if steady is not None:  # it may stop early: frames kept as it goes, spread over the time it ran
         earliest = max(1, int(steady.window / step))  # no run stops steady before one window
-        grab = KeptFrames(fig, draw, frames, earliest // (frames - 1), progress)
+        grab = KeptFrames(ax, bed, title, step, frames, earliest // (frames - 1), progress, redraw)
         sim = prep.simulation(operations=[steady], reporters=[grab])
-        sim.run(steps)
-        sim.finish()
-        images = [Image.fromarray(a) for a in grab.images()]
-        images[0].save(out, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
-        written = len(images)
     else:
-        writer = PillowWriter(fps=fps)
-        with writer.saving(fig, str(out), dpi):
-            grab = Frames(writer, bed, title, step, steps, frames, progress, redraw)
-            sim = prep.simulation(reporters=[grab])
-            sim.run(steps)
-            sim.finish()
-        written = grab.written
+        grab = Frames(ax, bed, title, step, steps, frames, progress, redraw)
+        sim = prep.simulation(reporters=[grab])
+    sim.run(steps)
+    sim.finish()
+    # Drawn now that the bed's reach is known: the part of the box it went, the box beside.
+    top = view_top(max(grab.tops, default=scene.height), scene.height, 2 * float(np.max(scene.radius)), scene.width)
+    if top is not None:
+        ax.set_ylim(-0.02 * top, top + 0.02 * scene.height)
+        box_inset(ax, scene.width, scene.height, top)
+    size = bed_figsize(scene.width, scene.height, top, model.figure_width, tall=5.0)
+    fig.set_size_inches(*size)
+    left = (0.3 if top is None else 1.5) / size[0]  # room for the box beside a cropped bed
+    fig.subplots_adjust(left=left, right=1 - (0.2 + model.figure_width) / size[0], bottom=0.03, top=0.9)
+    fig.set_dpi(dpi)  # 5 in at 100 dpi: 500 px tall
+    images = []
+    for kept in grab.images():
+        _restore(kept)
+        fig.canvas.draw()
+        images.append(Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3].copy()))
+    images[0].save(out, save_all=True, append_images=images[1:], duration=round(1000 / fps), loop=0)
+    written = len(images)
     plt.close(fig)
     return {
         "path": str(out),

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 from matplotlib.ticker import LogFormatter
 
-from .plotting import draw_voidage, plt, voidage_colorbar
+from .plotting import box_inset, draw_voidage, plt, view_top, voidage_colorbar
 
 #: Panels of :func:`fields_figure` when no times are given.
 DEFAULT_PANELS = 6
@@ -114,10 +114,15 @@ def fields_figure(folder: str | Path, path, times: list[float] | None = None) ->
         times = np.linspace(t[0], t[-1], DEFAULT_PANELS)
     picks = [int(np.argmin(np.abs(t - when))) for when in times]
     width, height = float(x[-1]), float(y[-1])
-    # Each panel as tall as the box is at its width, plus room for titles and ticks.
-    panel = 1.3
+    # Shown up to where the solids reached in any panel (a node under 0.98 voidage), the box beside.
+    solid = [np.nonzero((eps[i] < 0.98).any(axis=1))[0] for i in picks]
+    reach = max((float(y[rows[-1]]) for rows in solid if rows.size), default=height)
+    top = view_top(reach, height, 2 * float(y[1] - y[0]), width)
+    shown = height if top is None else top
+    # Each panel as tall as the shown part of the box is at its width, plus room for titles and ticks.
+    panel = 1.3 if top is None else max(1.3, min(4.0, 7.0 * width / top))  # a cropped row over 480 px tall
     fig, axes = plt.subplots(
-        1, len(picks), figsize=(panel * len(picks) + 1.0, panel * height / width + 1.0), sharey=True, squeeze=False
+        1, len(picks), figsize=(panel * len(picks) + 1.0, panel * shown / width + 1.0), sharey=True, squeeze=False
     )
     axes = axes[0]
     for ax, i in zip(axes, picks):
@@ -127,12 +132,14 @@ def fields_figure(folder: str | Path, path, times: list[float] | None = None) ->
         if np.isfinite(surface):
             ax.axhline(surface, color="#d62728", lw=1.0, label="bed surface")
         ax.set_xlim(0, width)
-        ax.set_ylim(0, height)
+        ax.set_ylim(0, shown)
         ax.set_aspect("equal")
         ax.set_title(f"t = {t[i]:.3g} s", fontsize=8)
         ax.set_xlabel("x (m)", fontsize=7)
         ax.tick_params(labelsize=6)
     axes[0].set_ylabel("y (m)", fontsize=7)
+    if top is not None:
+        box_inset(axes[0], width, height, top, size=0.5, gap=0.7)
     if axes[0].lines:
         axes[0].legend(fontsize=6, loc="upper right", frameon=False)
     voidage_colorbar(fig, mesh, list(axes))

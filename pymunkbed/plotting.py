@@ -32,11 +32,12 @@ def species_colors(species) -> tuple:
 RASTER_FROM = 50_000
 
 
-def draw_bed(ax, positions, radius, width, height, title=None, species=None, names=None):
+def draw_bed(ax, positions, radius, width, height, title=None, species=None, names=None, top=None):
     """Particles as discs in the box, to scale (axes in m); coloured by ``species``
     (N,) when given, with a legend of ``names``. From :data:`RASTER_FROM`
     particles, the solids' area fraction on a raster instead (see
-    :func:`draw_area_fraction`). Returns the bed's artist, for :func:`move_bed`."""
+    :func:`draw_area_fraction`). ``top`` (m, see :func:`view_top`) shows the box
+    only up to there. Returns the bed's artist, for :func:`move_bed`."""
     if len(radius) >= RASTER_FROM:
         bed = draw_area_fraction(ax, positions, radius, width, height)
         names = None  # one density, not a colour per species
@@ -64,13 +65,103 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
         ax.legend(handles=handles, fontsize=5, loc="upper right", frameon=False)
     ax.plot([0, 0, width, width, 0], [height, 0, 0, height, height], color="k", lw=1)
     ax.set_xlim(-0.05 * width, 1.05 * width)
-    ax.set_ylim(-0.02 * height, 1.02 * height)
+    shown = height if top is None else top
+    ax.set_ylim(-0.02 * shown, shown + 0.02 * height)
+    ax.set_frame_on(False)  # the box is drawn; a cropped view's top edge would read as its roof
     ax.set_aspect("equal")
     ax.set_xticks([])
     ax.set_yticks([])
     if title:
         ax.set_title(title, fontsize=8)
     return bed
+
+
+#: A bed whose top is above this fraction of the box is drawn in the whole box.
+WHOLE_BOX_FROM = 0.7
+
+
+def bed_top(positions, radius) -> float:
+    """The highest particle's top (m), over the finite positions; 0 for none."""
+    y = np.asarray(positions)[:, 1] + np.asarray(radius)
+    y = y[np.isfinite(y)]
+    return float(y.max()) if y.size else 0.0
+
+
+def view_top(top: float, height: float, diameter: float, width: float = 0.0) -> float | None:
+    """How much of the box (m from the floor) a figure of a bed reaching ``top`` (m)
+    shows: a quarter more than the bed, and at least four diameters more, so that the
+    bed fills the frame, and at least half the box's ``width`` (m), so that a shallow
+    bed in a wide box is not a strip; None (the whole box) where that is most of the
+    box anyway."""
+    shown = max(1.25 * top, top + 4 * diameter, 0.5 * width)
+    return None if shown >= WHOLE_BOX_FROM * height else shown
+
+
+def box_inset(ax, width, height, top, size=0.35, gap=0.1):
+    """The whole box left of ``ax`` (its right side may hold a colorbar), to scale,
+    with the part ``ax`` shows (up to ``top``, m) shaded: a cropped bed's frame of
+    reference; ``size`` and ``gap`` (from ``ax``'s left edge) in fractions of ``ax``."""
+    inset = ax.inset_axes([-gap - size, 0.0, size, size])
+    inset.plot([0, 0, width, width, 0], [height, 0, 0, height, height], color="k", lw=0.8)
+    inset.fill_between([0, width], 0, top, color="#c9742c", alpha=0.35, lw=0)
+    inset.set_xlim(-0.05 * width, 1.05 * width)
+    inset.set_ylim(-0.02 * height, 1.02 * height)
+    inset.set_aspect("equal", anchor="SE")
+    inset.axis("off")
+    inset.set_title(f"the box,\n{height:.3g} m", fontsize=6)
+    return inset
+
+
+def legend_beside(ax, **kw):
+    """The legend right of the axes, off the data (save with ``bbox_inches="tight"``)."""
+    kw.setdefault("fontsize", 7)
+    return ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), borderaxespad=0.0, **kw)
+
+
+#: Where :func:`label_points` tries a label, in points from its marker: right, left, above, below.
+_LABEL_OFFSETS = (
+    (6, 3, "left"),
+    (6, -11, "left"),
+    (-6, 3, "right"),
+    (-6, -11, "right"),
+    (0, 8, "center"),
+    (0, -16, "center"),
+)
+
+
+def label_points(ax, xs, ys, labels, fontsize=8) -> None:
+    """Each point's label beside it, at the first place that overlaps no label put
+    before it nor another point's marker (else where it overlaps fewest): greedy, so
+    that a cluster of settings stays readable. Call once the axes' limits and the
+    figure's layout are final."""
+    fig = ax.figure
+    renderer = fig.canvas.get_renderer()
+    centres = ax.transData.transform(np.column_stack([xs, ys]))
+    pad = 5.0 * fig.dpi / 72  # a marker's half-width, px
+    markers = [(cx - pad, cy - pad, cx + pad, cy + pad) for cx, cy in centres]
+    placed: list[tuple] = []
+
+    def hits(box, own) -> int:
+        x0, y0, x1, y1 = box
+        others = placed + [m for i, m in enumerate(markers) if i != own]
+        return sum(x0 < b[2] and b[0] < x1 and y0 < b[3] and b[1] < y1 for b in others)
+
+    for i, (x, y, label) in enumerate(zip(xs, ys, labels)):
+        best = None
+        for dx, dy, ha in _LABEL_OFFSETS:
+            text = ax.annotate(label, (x, y), xytext=(dx, dy), textcoords="offset points", ha=ha, fontsize=fontsize)
+            e = text.get_window_extent(renderer)
+            box = (e.x0, e.y0, e.x1, e.y1)
+            n = hits(box, i)
+            if best is None or n < best[0]:
+                if best is not None:
+                    best[1].remove()
+                best = (n, text, box)
+            else:
+                text.remove()
+            if n == 0:
+                break
+        placed.append(best[2])
 
 
 def area_fraction(positions, radius, width, height, pixels: int = 400) -> np.ndarray:
@@ -175,7 +266,8 @@ def snapshot_figure(summary: dict, scene, positions, path, velocities=None, sim=
     is drawn in)."""
     s, sc = summary, scene
     model = sc.fluid_model
-    fig, ax = plt.subplots(figsize=(2.4 + model.figure_width, 5.2))
+    top = view_top(bed_top(positions, sc.radius), sc.height, 2 * float(np.max(sc.radius)), sc.width)
+    fig, ax = plt.subplots(figsize=bed_figsize(sc.width, sc.height, top, model.figure_width))
     draw_bed(
         ax,
         positions,
@@ -185,8 +277,20 @@ def snapshot_figure(summary: dict, scene, positions, path, velocities=None, sim=
         f"{s['fluid']}, v_f = {s['fluid_velocity']:g} m/s\nt = {s['t_reached']:g} s ({s['engine']})",
         sc.species,
         sc.species_names,
+        top=top,
     )
     model.draw(fig, ax, positions, velocities, sim)
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    if top is not None:
+        box_inset(ax, sc.width, sc.height, top)
+    fig.savefig(path, dpi=110, bbox_inches="tight")
     plt.close(fig)
+
+
+def bed_figsize(width, height, top, extra=0.0, tall=5.2) -> tuple[float, float]:
+    """(width, height) in inches of a figure of one bed: ``tall`` inches high (at
+    110 dpi, over 480 px even once trimmed), as wide as the shown part of the box
+    (up to ``top``, m; None: all of it) needs at that scale, plus ``extra``
+    (a fluid model's colorbar) and the box beside it where cropped."""
+    shown = height if top is None else top
+    bed = min(8.0, max(1.2, (tall - 1.0) * width / shown))
+    return (bed + 0.9 + extra + (0.0 if top is None else 1.2), tall)

@@ -11,7 +11,7 @@ from PIL import Image
 from pymunkbed import load_scenario, run
 from pymunkbed.animate import animate
 from pymunkbed.fluid_figures import fields_figure, pressure_figure, pressure_spectrum
-from pymunkbed.plotting import draw_bed, draw_fluid, plt, snapshot_figure
+from pymunkbed.plotting import bed_top, draw_fluid, plt, snapshot_figure, view_top
 from pymunkbed.runner import prepare
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -48,29 +48,41 @@ def test_snapshot_of_a_coupled_run_shows_voidage_and_arrows(coupled, tmp_path):
     assert is_png(tmp_path / "s.png")
 
 
-def test_snapshot_without_a_coupled_fluid_draws_as_before(tmp_path):
+def test_snapshot_is_cropped_to_the_bed_with_the_box_beside(tmp_path):
+    """A bed in the lowest part of the box is shown up to a little above its top, at
+    least 480 px tall, with the whole box drawn beside it; a bed that fills most of
+    the box is shown whole. The imposed flow draws nothing behind the bed."""
     scene = prepare(load_scenario(), "liquid", 60.0, t_end=0.1).scene
     assert not scene.fluid_model.columns and scene.fluid_model.figure_width == 0.0  # the flow imposed
+    d = 2 * scene.radius.max()
+    top = bed_top(scene.positions, scene.radius)
+    assert top == pytest.approx(scene.positions[:, 1].max() + scene.radius.max())
+    shown = view_top(top, scene.height, d)
+    assert shown is not None and top < shown < 0.5 * scene.height
+    assert view_top(0.9 * scene.height, scene.height, d) is None
     summary = {"fluid": "liquid", "fluid_velocity": 60.0, "t_reached": 0.1, "engine": "pymunk"}
-    snapshot_figure(summary, scene, scene.positions, tmp_path / "new.png")
-    # The drawing as it was before the coupled fluid, pixel for pixel.
-    fig, ax = plt.subplots(figsize=(2.4, 5.2))
-    draw_bed(
-        ax,
-        scene.positions,
-        scene.radius,
-        scene.width,
-        scene.height,
-        "liquid, v_f = 60 m/s\nt = 0.1 s (pymunk)",
-        scene.species,
-        scene.species_names,
-    )
-    fig.tight_layout()
-    fig.savefig(tmp_path / "old.png", dpi=110)
-    plt.close(fig)
-    with Image.open(tmp_path / "new.png") as new, Image.open(tmp_path / "old.png") as old:
-        assert new.size == old.size == (264, 572)
-        assert np.array_equal(np.asarray(new), np.asarray(old))
+    drawn = []
+    real = plt.Figure.savefig
+
+    def keep(fig, *args, **kwargs):
+        drawn.append(fig)
+        return real(fig, *args, **kwargs)
+
+    plt.Figure.savefig = keep
+    try:
+        snapshot_figure(summary, scene, scene.positions, tmp_path / "low.png")
+        lifted = scene.positions + [0.0, 0.85 * scene.height - top]
+        snapshot_figure(summary, scene, lifted, tmp_path / "high.png")
+    finally:
+        plt.Figure.savefig = real
+    low, high = drawn
+    assert low.axes[0].get_ylim()[1] == pytest.approx(shown + 0.02 * scene.height)
+    assert len(low.axes[0].child_axes) == 1  # the box beside the bed
+    assert high.axes[0].get_ylim()[1] == pytest.approx(1.02 * scene.height) and not high.axes[0].child_axes
+    assert not any(type(c).__name__ == "QuadMesh" for c in low.axes[0].collections)
+    for name in ("low.png", "high.png"):
+        with Image.open(tmp_path / name) as im:
+            assert im.size[1] >= 480, (name, im.size)
 
 
 def test_pressure_figure_of_a_run(coupled, tmp_path):
@@ -128,4 +140,4 @@ def test_animate_a_coupled_scene_shows_voidage(tmp_path):
     assert info["frames"] == 3 and info["reason"] is None
     with Image.open(tmp_path / "b.gif") as im:
         assert im.n_frames == 3
-        assert im.size == (180, 300)  # the wider figure, with the voidage colorbar
+        assert im.size[1] == 500 and im.size[0] > 1.5 * 180  # cropped to the bed, with the voidage colorbar

@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plotting import SPECIES_COLORS, draw_bed, plt
+from ..plotting import SPECIES_COLORS, bed_top, box_inset, draw_bed, legend_beside, plt, view_top
 from ..results import replacing
 from ..scene import build_scene
 from .text import comparison_text
@@ -43,13 +43,15 @@ def _xy(points, key):
     return np.array([p["fluid_velocity"] for p in pts]), np.array([p[key] for p in pts])
 
 
-def _save(fig, path) -> Path:
-    """The figure at ``path``, whole: drawn beside it and renamed into place, so that a
-    reader, or another sweep drawing the same figure, never meets half a PNG."""
-    fig.tight_layout()
+def _save(fig, path, layout: bool = True) -> Path:
+    """The figure at ``path``, whole (its legends beside the axes included): drawn
+    beside it and renamed into place, so that a reader, or another sweep drawing the
+    same figure, never meets half a PNG."""
+    if layout:
+        fig.tight_layout()
     try:
         with replacing(path) as tmp:
-            fig.savefig(tmp, dpi=110)
+            fig.savefig(tmp, dpi=110, bbox_inches="tight")
     finally:
         plt.close(fig)
     return Path(path)
@@ -64,14 +66,32 @@ def _velocity_axis(ax, v) -> None:
         ax.set_xscale("log")
 
 
-def _vline(ax, x, lo, hi, label, **kw):
-    """A vertical reference line if x lies in [lo, hi]; otherwise its label, for a note."""
+def _vline(ax, x, lo, hi, label, marker, drawn: list, **kw):
+    """A vertical reference line if x lies in [lo, hi], with ``marker`` on the axes'
+    top edge, raised a step above any drawn at nearly the same x (the ``drawn``
+    ones' axes fractions), so that lines that coincide at this scale are still told
+    apart; otherwise its label, for a note."""
     if x is None or not math.isfinite(x):
         return None
-    if lo <= x <= hi:
-        ax.axvline(x, label=label, **kw)
-        return None
-    return label
+    if not lo <= x <= hi:
+        return label
+    ax.axvline(x, **kw)
+    at = _fraction(ax, x, lo, hi)
+    level = sum(1 for a in drawn if at is not None and a is not None and abs(a - at) < 0.03)
+    drawn.append(at)
+    style = dict(marker=marker, color=kw.get("color"), ms=6, mec="k", mew=0.4)
+    ax.plot([x], [1.0 + 0.05 * level], ls="none", clip_on=False, transform=ax.get_xaxis_transform(), **style)
+    ax.plot([], [], label=label, **kw, **{k: v for k, v in style.items() if k != "color"})  # the legend's entry
+    return None
+
+
+def _fraction(ax, x, lo, hi) -> float | None:
+    """Where ``x`` is across the velocity axis (0 to 1), on its scale."""
+    if ax.get_xscale() == "log":
+        if x <= 0 or lo <= 0 or hi <= lo:
+            return None
+        return math.log(x / lo) / math.log(hi / lo)
+    return (x - lo) / (hi - lo) if hi > lo else 0.0
 
 
 def _window(points) -> str:
@@ -85,7 +105,7 @@ def _window(points) -> str:
 def bed_height_figure(res, path) -> Path:
     r = res.report
     sc = res.scenario
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = plt.subplots(figsize=(9.6, 4.2))
     v, mean = _xy(res.points, "mean_height")
     _, top = _xy(res.points, "max_height")
     window = _window(res.points)
@@ -110,39 +130,50 @@ def bed_height_figure(res, path) -> Path:
     if sc is not None:
         ax.axhline(sc.box.height, color="k", lw=0.8, label="box roof")
     lo, hi = (float(v.min()), float(v.max())) if len(v) else (0.0, 1.0)
-    notes = []
+    _velocity_axis(ax, v)  # the scale first: the reference markers are placed on it
+    if ax.get_xscale() == "log":
+        lo = float(v[v > 0].min())
+    notes, drawn = [], []
     paper = r["paper"] or {}
-    for x, label, kw in (
+    for x, label, marker, kw in (
         (
             r["u_mf"],
             f"u_mf = {r['u_mf']:.4g} m/s (this sweep)" if r["u_mf"] is not None else "",
+            "v",
             dict(color="g", lw=1.6),
         ),
         (
             r["stokes_terminal_velocity"],
             f"Stokes v_t = {r['stokes_terminal_velocity']:.4g} m/s",
+            "D",
             dict(color="m", lw=1, ls="--"),
         ),
         (
             paper.get("simulation"),
             f"paper, simulated: {paper.get('simulation')} m/s",
+            "s",
             dict(color="0.4", lw=1, ls=(0, (1, 2))),
         ),
-        (r["wen_yu_u_mf"], f"Wen–Yu u_mf = {r['wen_yu_u_mf']:.3g} m/s", dict(color="c", lw=1, ls="--")),
-        (paper.get("experiment"), f"paper, experiment: {paper.get('experiment')} m/s", dict(color="y", lw=1, ls="--")),
+        (r["wen_yu_u_mf"], f"Wen–Yu u_mf = {r['wen_yu_u_mf']:.3g} m/s", "^", dict(color="c", lw=1, ls="--")),
+        (
+            paper.get("experiment"),
+            f"paper, experiment: {paper.get('experiment')} m/s",
+            "o",
+            dict(color="y", lw=1, ls="--"),
+        ),
     ):
-        note = _vline(ax, x, lo, hi, label, **kw)
+        note = _vline(ax, x, lo, hi, label, marker, drawn, **kw)
         if note:
             notes.append(note + " (off the axis)")
     if r["u_mf"] is None:
         notes.insert(0, f"u_mf: none — not fluidized in {lo:g}–{hi:g} m/s")
     if notes:
-        ax.text(
-            0.02,
-            0.97,
+        ax.text(  # beside the axes, under the legend: off the data
+            1.02,
+            0.0,
             "\n".join(notes),
             transform=ax.transAxes,
-            va="top",
+            va="bottom",
             fontsize=7,
             bbox=dict(boxstyle="round", fc="w", ec="0.7"),
         )
@@ -150,10 +181,10 @@ def bed_height_figure(res, path) -> Path:
     ax.set_title(
         f"{res.fluid}: bed height vs fluid velocity\n({s['engine']}, t_end = {s['t_end']:g} s, dt = {s['dt']:g} s)",
         fontsize=9,
+        pad=6 + 5 * max(1, len(drawn)),  # above the reference markers
     )
-    _velocity_axis(ax, v)
     ax.set_ylabel("height (m)")
-    ax.legend(fontsize=6.5, loc="center right")
+    legend_beside(ax)
     return _save(fig, path)
 
 
@@ -163,7 +194,16 @@ def snapshots_figure(res, path) -> Path:
     n = len(pts)
     cols = min(n, 11)
     rows = math.ceil(n / cols)
-    fig, axes = plt.subplots(rows, cols, figsize=(1.05 * cols + 0.3, 2.9 * rows + 0.5), squeeze=False)
+    beds = [np.load(p["positions_file"]) for p in pts]
+    # Every panel shows the same part of the box, to one scale: the part the highest bed reached.
+    d = sc.particles.diameter if sc is not None else 2 * max(p["radius"] for p in pts)
+    top = view_top(max(bed_top(b, p["radius"]) for b, p in zip(beds, pts)), sc.box.height, d, sc.box.width)
+    shown = sc.box.height if top is None else top
+    tall = 4.4  # in, a row: over 480 px at 110 dpi
+    panel = min(4.0, max(1.05, (tall - 1.2) * sc.box.width / shown))
+    margin = 0.3 if top is None else 1.3  # the box beside the first panel
+    fig, axes = plt.subplots(rows, cols, figsize=(panel * cols + margin, tall * rows + 0.5), squeeze=False)
+    fig.subplots_adjust(left=margin / (panel * cols + margin))
     for ax in axes.flat:
         ax.axis("off")
     # Mixed beds: the sizes and species are the scene's (drawn with the scenario's seed), not one radius.
@@ -171,7 +211,7 @@ def snapshots_figure(res, path) -> Path:
     for k, (ax, p) in enumerate(zip(axes.flat, pts)):
         ax.axis("on")
         ax.set_frame_on(False)
-        pos = np.load(p["positions_file"])
+        pos = beds[k]
         radius = np.full(len(pos), p["radius"]) if scene is None else scene.radius
         tag = "" if p["fluidized"] is None else (" F" if p["fluidized"] else "")
         if p.get("stopped") == "steady" and p.get("t_reached") is not None:
@@ -185,7 +225,10 @@ def snapshots_figure(res, path) -> Path:
             f"{p['fluid_velocity']:g} m/s{tag}",
             None if scene is None else scene.species,
             scene.species_names if scene is not None and k == 0 else None,
+            top=top,
         )
+        if top is not None and k % cols == 0:
+            box_inset(ax, sc.box.width, sc.box.height, top, size=0.6)
     s = res.report["settings"]
     if any(p.get("stopped") == "steady" for p in pts):  # on two lines: a sweep of three panels is narrow
         title = f"{res.fluid}: the bed where each run stopped, steady\n(its t above it; t_end {s['t_end']:g} s; F = fluidized)"
@@ -207,7 +250,7 @@ def pressure_drop_figure(res, path) -> Path:
     r = res.report
     sc = res.scenario
     stokes = sc is None or getattr(sc, "drag", "stokes") == "stokes"
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = plt.subplots(figsize=(9.6, 4.2))
     v, dp = _xy(res.points, "pressure_drop")
     label = f"ΔP = vertical drag / (w·t), {_window(res.points)}"
     ax.plot(v, dp, "o-", color=_COLORS.get(res.fluid, "k"), ms=4, label=label)
@@ -267,18 +310,18 @@ def pressure_drop_figure(res, path) -> Path:
     )
     ax.set_title(f"{res.fluid}: pressure drop vs fluid velocity\n({note})", fontsize=8.5)
     _velocity_axis(ax, v)
-    ax.set_ylabel("ΔP (Pa)")
+    ax.set_ylabel("pressure drop ΔP (Pa)")
     pos = dp[dp > 0]
     if ax.get_xscale() == "log" and len(pos) >= 2 and pos.max() / pos.min() >= 100:
         # Entrained beds pinned at the roof dwarf the plateau: show both on log axes.
         ax.set_yscale("log")
         ax.set_xlim(v[v > 0].min() / 1.5, v.max() * 1.5)
-    ax.legend(fontsize=6.5)
+    legend_beside(ax)
     return _save(fig, path)
 
 
 def fluids_figure(results: dict, path) -> Path:
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = plt.subplots(figsize=(9.6, 4.2))
     for name, res in results.items():
         color = _COLORS.get(name)
         v, mean = _xy(res.points, "mean_height")
@@ -291,5 +334,5 @@ def fluids_figure(results: dict, path) -> Path:
     ax.set_title("bed height vs fluid velocity\n" + textwrap.fill(text, 95), fontsize=7.5)
     _velocity_axis(ax, v)
     ax.set_ylabel("height (m)")
-    ax.legend(fontsize=7)
+    legend_beside(ax)
     return _save(fig, path)

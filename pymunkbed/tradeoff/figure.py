@@ -200,11 +200,13 @@ def tradeoff_figure(result: dict, path) -> None:
         ax.set_yscale("log")
         ax.set_ylim(bottom / 2, top * 2)
         ax.grid(True, which="both", alpha=0.2)
+        ax.xaxis.set_minor_formatter(NullFormatter())  # minor labels ran into each other ("3×10⁻¹4×10⁻¹")
         if ax is not main:
             ax.axhline(result["tolerance"], color="0.4", ls="--", lw=1)
             ax.set_title(key.removeprefix("error_"), fontsize=9)
             ax.tick_params(labelsize=7)
-            ax.xaxis.set_minor_formatter(NullFormatter())
+            ax.set_xlabel("wall time (s)", fontsize=7, labelpad=1)
+            ax.set_ylabel("relative error", fontsize=7, labelpad=1)
     front = sorted((r for r in rows if r["pareto"]), key=lambda r: r["wall_time_s"])
     if front:
         main.step(
@@ -238,7 +240,14 @@ def tradeoff_figure(result: dict, path) -> None:
         f"errors below {bottom:.2g} drawn at {bottom:.2g})",
         fontsize=9,
     )
-    main.legend(fontsize=7, loc="upper right", ncol=2)
-    fig.tight_layout()
+    handles, labels = main.get_legend_handles_labels()
+    if len(small) < 6:  # the grid's free cell holds the legend, off every panel's data
+        free = fig.add_subplot(grid_spec[(len(small)) // 3, 2 + len(small) % 3 :])
+        free.axis("off")
+        free.legend(handles, labels, fontsize=7, loc="center", ncol=1 if len(small) % 3 == 2 else 2)
+        fig.tight_layout()
+    else:
+        fig.tight_layout(rect=(0, 0.1, 1, 1))
+        fig.legend(handles, labels, fontsize=7, loc="lower center", ncol=5)
     fig.savefig(path, dpi=110)
     plt.close(fig)

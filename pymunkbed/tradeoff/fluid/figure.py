@@ -87,14 +87,16 @@ def markdown(result: dict) -> str:
 
 def figure(result: dict, path) -> None:
     """Cost against |deviation| of the height std and of the mean ΔP, one labelled marker per setting."""
-    from ...plotting import plt
+    from ...plotting import label_points, plt
 
     floor = 1e-4  # the reference (deviation 0) is drawn here
     fig, axes = plt.subplots(1, 2, figsize=(12, 5))
+    labelled = []  # (ax, xs, ys, labels): placed once the layout is final
     for ax, key, title in (
         (axes[0], "mean_height_std", "std of mean_height"),
         (axes[1], "pressure_drop_mean", "mean of pressure_drop"),
     ):
+        xs, ys, names = [], [], []
         for r in result["rows"]:
             dev = r[f"dev_{key}"]
             if r["cost"] is None or dev is None or not math.isfinite(dev):
@@ -108,7 +110,8 @@ def figure(result: dict, path) -> None:
                 color="C1" if r["model"] == "imposed" else "C0",
                 mfc="none" if r["refusal"] else None,
             )
-            ax.annotate(r["label"], (r["cost"], y), textcoords="offset points", xytext=(5, 4), fontsize=8)
+            xs, ys, names = xs + [r["cost"]], ys + [y], names + [r["label"]]
+        labelled.append((ax, xs, ys, names))
         noise = result["noise"].get(key)
         if noise:
             ax.axhline(noise, color="0.5", ls="--", lw=1, label="reference's own scatter")
@@ -123,6 +126,8 @@ def figure(result: dict, path) -> None:
         ax.grid(True, which="both", alpha=0.2)
     fig.suptitle(f"fluid model: cost against fidelity ({result['reference']})", fontsize=9)
     fig.tight_layout()
+    for ax, xs, ys, names in labelled:
+        label_points(ax, xs, ys, names)
     fig.savefig(path, dpi=110)
     plt.close(fig)
 

@@ -12,7 +12,7 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Callable
 
-from . import engines, memory, stability
+from . import costs, engines, memory, stability
 from .errors import ScenarioError
 from .operations import SteadyState
 from .scenario import STOPS, Scenario
@@ -119,6 +119,20 @@ class Prepared:
     def steps(self) -> int:
         """Steps of dt to t_end."""
         return int(round(self.t_end / self.dt))
+
+    @property
+    def cost_key(self) -> str:
+        """The key of this scene's cost history (:mod:`pymunkbed.costs`)."""
+        fl = self.scene.fluid
+        return costs.scene_key(
+            self.scenario.digest(),
+            self.choice.name,
+            fl.name if fl else None,
+            self.dt,
+            self.substeps,
+            self.inputs.get("options", {}),
+            self.inputs.get("until", "t_end"),
+        )
 
     def steady_stop(self) -> SteadyState | None:
         """The operation that stops the run once the bed is steady, where it stops so
@@ -284,3 +298,15 @@ def estimate(prep: Prepared, seconds: float = 0.2) -> tuple[float, int]:
             break
         chunk *= 2
     return spent / max(timed, 1), timed
+
+
+def expected(prep: Prepared, timed: float) -> tuple[float, str, float]:
+    """``(wall seconds, basis, relative uncertainty)`` of the run: learned from this
+    scene's earlier runs on this machine where there are some
+    (:func:`pymunkbed.costs.learned`), else the start timing ``timed`` (s a step of
+    dt, from :func:`estimate`) over every step to t_end. A run that stops once steady
+    is given the steps its earlier runs took, where they are known; else t_end's."""
+    found = costs.learned(prep.cost_key, prep.scene.fluid_velocity, prep.t_end)
+    per_step, basis, steps = found if found else (timed, "timed", None)
+    steps = steps if steps and prep.inputs.get("until") == "steady" else prep.steps
+    return per_step * steps, basis, costs.UNCERTAINTY[basis]

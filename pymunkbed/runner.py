@@ -10,6 +10,7 @@
 
 from __future__ import annotations
 
+import time
 import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -17,7 +18,7 @@ from typing import Callable
 
 import numpy as np
 
-from . import __version__, checkpoint, engines, fluids, trajectory
+from . import __version__, checkpoint, costs, engines, fluids, trajectory
 from .preparation import (
     MAX_STEPS,
     EngineChoice,
@@ -190,6 +191,7 @@ def run_prepared(
             f"declare the {engines.CHECKPOINT!r} capability: state() and restore())"
         )
 
+    started = time.perf_counter()
     engine = prep.choice.build(prep.scene, prep.substeps)
     # Under MPI every rank steps the same loop; one of them writes.
     out_dir = Path(out) if out is not None and engine.writes_output else None
@@ -270,6 +272,8 @@ def run_prepared(
     if out_dir is not None and sim.reason != "interrupted":
         (out_dir / checkpoint.CHECKPOINT).unlink(missing_ok=True)  # finished: nothing left to resume
         _drop_half_written(out_dir)
+    if sim.reason is None and resume_state is None and engine.writes_output:  # what the next estimate learns
+        costs.record(prep.cost_key, prep.scene.fluid_velocity, prep.t_end, sim.done, time.perf_counter() - started)
     return RunResult(
         summary.summary, series.arrays(), sim.positions(), sim.velocities(), prep.scene, engine.writes_output
     )

@@ -53,3 +53,18 @@ def test_every_subpackage_is_installed():
         if "__pycache__" not in p.parts
     }
     assert found <= listed, sorted(found - listed)
+
+
+def test_every_module_is_in_a_layer():
+    """A top-level module or package the layers contract does not name escapes it:
+    import-linter checks only the modules it is told of."""
+    import tomllib
+
+    contract = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["importlinter"]["contracts"][0]
+    named = {m.strip() for layer in contract["layers"] for m in layer.split("|")}
+    top = {
+        f"pymunkbed.{p.stem if p.is_file() else p.name}"
+        for p in (ROOT / "pymunkbed").iterdir()
+        if (p.suffix == ".py" and p.stem != "__init__") or (p.is_dir() and (p / "__init__.py").exists())
+    }
+    assert top <= named, sorted(top - named)

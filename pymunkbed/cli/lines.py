@@ -5,22 +5,66 @@ from __future__ import annotations
 
 import math
 
-from .. import engines, fluids, memory
-from ..preparation import Prepared, peak_memory
+from .. import costs, engines, fluids, memory
+from ..preparation import Prepared, expected, peak_memory
+
+#: Where an estimate comes from, as the cost line says it (see :mod:`pymunkbed.costs`).
+_BASIS = {
+    "measured": "±{:.0%}, as this scene's earlier runs here",
+    "interpolated": "±{:.0%}, from this scene's earlier runs here at other velocities",
+    "timed": "timed as the bed starts; once it lifts, up to twice that",
+}
+_POINTS = {"measured": "as earlier runs here", "interpolated": "from earlier runs here", "timed": "timed as they start"}
 
 
 def cost_line(prep: Prepared, per_step: float, timed: int) -> str:
     """The steps of a run and its estimated wall time (:func:`estimate`), in one line."""
     c = prep.choice
     sub = f" in {prep.substeps} substeps" if prep.substeps > 1 else ""
+    steady = prep.inputs.get("until") == "steady"
     head = f"{prep.steps:,} steps of dt = {c.dt:.3g} s{sub} ({c.dt_source}) to t_end = {prep.t_end:g} s"
+    head += " at most (it stops once the bed is steady)" if steady else ""
     if not timed or not math.isfinite(per_step):
         return head + "; no estimate (the scene stops at once)"
-    wall = per_step * prep.steps
-    shown = f"{wall:.2g} s" if wall < 90 else (f"{wall / 60:.2g} min" if wall < 5400 else f"{wall / 3600:.3g} h")
-    line = f"{head}: about {shown} of wall time ({per_step * 1e6:.3g} us a step over {timed:,} timed steps)"
+    cost, basis, plus = expected(prep, per_step)
+    why = _BASIS[basis].format(plus)
+    about = "at most about" if steady and basis != "measured" else "about"
+    line = (
+        f"{head}: {about} {duration(cost)} of wall time ({why}; "
+        f"{per_step * 1e6:.3g} us a step over {timed:,} timed steps)"
+    )
     need = peak_memory(prep.scenario, c.name)
     return line if need is None else f"{line}, peak memory about {memory.size(need)}"
+
+
+def sweep_cost_line(cost: dict, refine: bool = False) -> str:
+    """A sweep's cost before it starts (:func:`pymunkbed.sweep.estimate.sweep_cost`)."""
+    n, w = cost["points"], cost["workers"]
+    if not n:
+        return "sweep: every point is finished here already; nothing to run" + (" but --refine" if refine else "")
+    how = ", ".join(f"{k} {_POINTS[b]}" for b, k in sorted(cost["bases"].items()))
+    plus = "up to twice that" if "timed" in cost["bases"] else f"±{cost['uncertainty']:.0%}"
+    tail = ", then the --refine rounds" if refine else ""
+    return (
+        f"sweep: {n} point{'s' if n != 1 else ''} to run on {w} worker{'s' if w != 1 else ''}: "
+        f"about {duration(cost['seconds'])} of wall time ({plus}; {how}){tail}"
+    )
+
+
+def tradeoff_cost_line(cost: dict) -> str:
+    """A tradeoff's cost before it starts: its settings, and the time it took here before."""
+    head = f"tradeoff: {cost['settings']} settings"
+    if cost["seconds"] is None:
+        return f"{head}; no estimate yet: its first run on this machine (the next is told this one's time)"
+    plus = costs.UNCERTAINTY[cost["basis"]]
+    return f"{head}: about {duration(cost['seconds'])} of wall time (±{plus:.0%}, as it took here before)"
+
+
+def duration(seconds: float) -> str:
+    """``7.4 s``, ``12 min``, ``3.2 h``: a wall time as a cost line says it."""
+    if seconds < 90:
+        return f"{seconds:.2g} s"
+    return f"{seconds / 60:.2g} min" if seconds < 5400 else f"{seconds / 3600:.3g} h"
 
 
 def fluid_lines(prep: Prepared, per_step: float) -> list[str]:

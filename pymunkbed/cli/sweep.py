@@ -7,6 +7,7 @@ import sys
 import click
 
 from ..sweep import SchedulerError, comparison_text, parse_velocities, sweep, table
+from .lines import sweep_cost_line
 from .options import (
     BadInput,
     bad_input,
@@ -135,6 +136,7 @@ def sweep_command(
                 refine=refine,
                 force=force,
                 overwrite=overwrite,
+                on_cost=lambda cost: click.echo(sweep_cost_line(cost, refine), err=True),
                 progress=update,
                 until=until,
                 on_warning=lambda m: click.echo(f"Warning: {m}", err=True),

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import click
 
+from .lines import tradeoff_cost_line
 from .options import bad_input, finite, load, progress_bar, scenario_argument, set_option, shown
 
 
@@ -47,7 +48,7 @@ def tradeoff_command(scenario, quick, tolerance, fluid_model, out, assignments):
     update, close = progress_bar("tradeoff", unit="settings")
     try:
         with bad_input():
-            result = tradeoff(sc, quick=quick, tolerance=tolerance, out=out, progress=update)
+            result = tradeoff(sc, quick=quick, tolerance=tolerance, out=out, progress=update, on_cost=_say_cost)
     finally:
         close()
     click.echo(table(result))
@@ -55,6 +56,10 @@ def tradeoff_command(scenario, quick, tolerance, fluid_model, out, assignments):
         f"wrote {shown(out, 'tradeoff.csv', 'tradeoff.json', 'tradeoff.md', 'tradeoff.png')} "
         f"({result['total_wall_s']:.1f} s)"
     )
+
+
+def _say_cost(cost: dict) -> None:
+    click.echo(tradeoff_cost_line(cost), err=True)
 
 
 def _fluid_model(scenario, quick, out, assignments):
@@ -65,7 +70,7 @@ def _fluid_model(scenario, quick, out, assignments):
     update, close = progress_bar("fluid tradeoff", unit="settings")
     try:
         with bad_input():
-            result = fluid_tradeoff(sc, quick=quick, out=out, progress=update)
+            result = fluid_tradeoff(sc, quick=quick, out=out, progress=update, on_cost=_say_cost)
     finally:
         close()
     click.echo(markdown(result), nl=False)

@@ -19,6 +19,7 @@ from ..results import is_temporary
 from ..scenario import Scenario, ScenarioError
 from . import claims
 from .analysis import REFINE_MAX_ROUNDS
+from .estimate import sweep_cost
 from .points import _Job, _write_point
 from .pools import SchedulerError, _DaskPool, _LocalPool
 from .report import SweepResult, _Fluid
@@ -47,6 +48,7 @@ def sweep(
     checkpoint_every: float | None = None,
     max_steps: float = MAX_STEPS,
     overwrite: bool = True,
+    on_cost: Callable[[dict], None] | None = None,
 ) -> dict[str, SweepResult]:
     """Sweep every fluid over ``velocities`` (m/s; default ``[flow] velocities``)
     and return a :class:`SweepResult` per fluid. ``t_end`` and ``dt`` are in s.
@@ -82,7 +84,9 @@ def sweep(
     or, with ``overwrite=False`` (what ``pymunkbed sweep`` passes unless
     ``--overwrite``), raises :class:`ScenarioError` before any point runs. Its
     finished points are kept either way: each is reused only by the inputs it was
-    run with.
+    run with. ``on_cost(cost)`` is told the expected wall time before any point runs
+    (:func:`~pymunkbed.sweep.estimate.sweep_cost`: the grid's points, not the
+    refine rounds, which depend on what the grid finds).
     """
     if until is not None and until != scenario.stop:
         # The point's run reads [run] stop, and the point's key hashes it.
@@ -130,6 +134,8 @@ def sweep(
     jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
     pool, workers = _pool(scheduler, workers, refine, len(jobs))
     spare = _spare_threads(engine, pool, workers if refine else min(workers, max(1, len(jobs))), scenario)
+    if on_cost is not None:
+        on_cost(sweep_cost(jobs, states, min(workers, max(1, len(jobs))), spare))
 
     for st in states.values():
         st.points_dir.mkdir(parents=True, exist_ok=True)

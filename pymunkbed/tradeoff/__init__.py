@@ -51,6 +51,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from .. import costs
 from ..cases import BOUNCE_GAP, floor_scene, pair_scene
 from ..scenario import Scenario, load_scenario
 from ..scene import build_scene
@@ -83,6 +84,7 @@ def tradeoff(
     out: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
     plan: Plan | None = None,
+    on_cost: Callable[[dict], None] | None = None,
 ) -> dict:
     """Measure every setting of the grid (:data:`QUICK` or :data:`FULL`, or ``plan``).
 
@@ -91,13 +93,20 @@ def tradeoff(
     With ``out``, writes tradeoff.csv, tradeoff.json, tradeoff.md and tradeoff.png.
     Returns ``{"rows", "references", "best", "best_unsafe", "tolerance", ...}``;
     ``best`` is the cheapest setting within the tolerance that stability.check accepts,
-    ``best_unsafe`` the cheapest within the tolerance at all.
+    ``best_unsafe`` the cheapest within the tolerance at all. ``on_cost(cost)`` is
+    told, before anything runs, ``{"settings", "seconds", "basis"}``: the wall time
+    the same tradeoff took on this machine before (:mod:`pymunkbed.costs`), or
+    ``seconds`` None where it never ran here.
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     plan = plan or (QUICK if quick else FULL)
     settings = grid(scenario, plan)
     t_start = time.perf_counter()
+    key = costs.scene_key(scenario.digest(), "tradeoff", None, 0.0, 0, dict(plan.__dict__), str(tolerance))
+    if on_cost is not None:
+        found = costs.learned(key, 0.0, 0.0)
+        on_cost({"settings": len(settings), "seconds": found[0] if found else None, "basis": "measured"})
     warm_up(scenario, settings)
     reference = reference_setting(settings)
     raws = []
@@ -122,6 +131,7 @@ def tradeoff(
     }
     if out is not None:
         write(result, out)
+    costs.record(key, 0.0, 0.0, 1, time.perf_counter() - t_start)  # what the next one is told
     return result
 
 

@@ -39,6 +39,7 @@ import time
 from pathlib import Path
 from typing import Callable
 
+from ... import costs
 from ...runner import run
 from ...scenario import Scenario
 from .analysis import AGREE, VERDICT_STATS, derive, verdict
@@ -66,15 +67,21 @@ def fluid_tradeoff(
     out: str | Path | None = None,
     progress: Callable[[int, int], None] | None = None,
     plan: Plan | None = None,
+    on_cost: Callable[[dict], None] | None = None,
 ) -> dict:
     """Measure every setting of :data:`QUICK` or :data:`FULL` (or ``plan``) on the small
     bubbling bed made from ``scenario`` (a Scenario, a path or a name). With ``out``,
     writes fluid_tradeoff.json and .csv after each setting and the .md and .png at the
-    end. Returns ``{"rows", "reference", "noise", "verdict", "plan", "bed", ...}``."""
+    end. Returns ``{"rows", "reference", "noise", "verdict", "plan", "bed", ...}``.
+    ``on_cost`` is told its expected wall time first, as for :func:`pymunkbed.tradeoff.tradeoff`."""
     plan = plan or (QUICK if quick else FULL)
     base = bed(scenario, plan)
     t_start = time.perf_counter()
     plan_settings = settings(plan)
+    key = costs.scene_key(base.digest(), "fluid-tradeoff", None, 0.0, 0, dict(plan.__dict__), "")
+    if on_cost is not None:
+        found = costs.learned(key, 0.0, 0.0)
+        on_cost({"settings": len(plan_settings), "seconds": found[0] if found else None, "basis": "measured"})
     # The interval factors' unit: the default interval at the base cell.
     default = default_every(setting_scenario(base, FluidSetting("base", plan.base_cell)))
     # Compile numba's kernels (or load them) before anything is timed.
@@ -118,6 +125,7 @@ def fluid_tradeoff(
     result["total_wall_s"] = time.perf_counter() - t_start
     if out is not None:
         write(result, out)
+    costs.record(key, 0.0, 0.0, 1, time.perf_counter() - t_start)  # what the next one is told
     for r in result["rows"]:
         r.pop("_halves", None)
     return result

@@ -19,14 +19,18 @@ from __future__ import annotations
 
 import math
 import os
+import time
+from contextlib import contextmanager
+from contextvars import ContextVar
 from functools import partial
 from pathlib import Path
+from typing import Callable
 
 import numpy as np
 
 from . import __version__, placement
 from .forces import Gravity
-from .operations import Operation
+from .operations import Operation, Reporter
 from .packing import random_positions_mixed
 from .scenario import Scenario, ScenarioError
 
@@ -35,6 +39,39 @@ SETTLED_SPEED = 0.01
 SETTLED_CHECKS = 3
 CHECK_INTERVAL = 0.02  # s
 MAX_TIME = 30.0  # s
+SAY_EVERY = 2.0  # s of wall time between the pour's progress lines
+
+#: Who is told of a pour (a line each :data:`SAY_EVERY` s), where someone asked: see :func:`telling`.
+_LISTENER: ContextVar[Callable[[str], None] | None] = ContextVar("pour_listener", default=None)
+
+
+@contextmanager
+def telling(say: Callable[[str], None]):
+    """Within it, a pour says that it starts, what it is at every :data:`SAY_EVERY` s of
+    wall time, and when it is done, each as one line to ``say``: a pour of a large bed
+    takes minutes, and the cost line of the run comes after it."""
+    token = _LISTENER.set(say)
+    try:
+        yield
+    finally:
+        _LISTENER.reset(token)
+
+
+class _Telling(Reporter):
+    """The pour's progress, in bed time and the fastest particle's speed against the limit."""
+
+    def __init__(self, say, stop):
+        # At the settle check's own steps: the pour's chunks, and so its bed, are as without it.
+        self.say, self.stop, self.every, self.last = say, stop, stop.every, time.monotonic()
+
+    def report(self, sim) -> None:
+        now = time.monotonic()
+        if now - self.last >= SAY_EVERY:
+            self.last = now
+            self.say(
+                f"pouring: t = {sim.t:.3g} s of bed time, fastest particle {self.stop.speed:.3g} m/s "
+                f"(settled below {self.stop.limit:.3g} m/s)"
+            )
 
 
 def cache_dir() -> Path:
@@ -115,8 +152,18 @@ def _pour(scenario: Scenario, radius, mass, species, seed: int) -> np.ndarray:
     engine = choice.build(scene, substeps)
     t_fall = math.sqrt(2 * height / g)
     stop = Settled(scene, engine.dt, t_fall)
-    sim = Simulation(scene, engine, substeps=substeps, operations=[stop])
+    say = _LISTENER.get()
+    reporters = [] if say is None else [_Telling(say, stop)]
+    if say is not None:
+        say(
+            f"pouring the bed: {len(radius):,} particles falling until they settle (at most {MAX_TIME:g} s of "
+            f"bed time); poured once, then kept in {cache_dir()}"
+        )
+    started = time.monotonic()
+    sim = Simulation(scene, engine, substeps=substeps, operations=[stop], reporters=reporters)
     reason = sim.run(int(math.ceil(MAX_TIME / choice.dt)))
+    if reason == "interrupted":
+        raise KeyboardInterrupt("while pouring the bed: nothing was kept, and the same command pours it again")
     if reason:
         raise ScenarioError(f"{where}: the bed failed while settling: {reason}")
     if sim.stopped_by is not stop:
@@ -124,6 +171,8 @@ def _pour(scenario: Scenario, radius, mass, species, seed: int) -> np.ndarray:
             f"{where}: the bed did not settle in {MAX_TIME:g} s (fastest particle "
             f"{stop.speed:.3g} m/s, settled below {stop.limit:.3g} m/s)"
         )
+    if say is not None:
+        say(f"poured: settled at t = {sim.t:.3g} s of bed time, in {time.monotonic() - started:.3g} s")
     pos = sim.positions()
     top = float((pos[:, 1] + radius).max())
     if top > box.height:

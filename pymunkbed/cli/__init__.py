@@ -6,11 +6,12 @@ import sys
 
 import click
 
-from .. import __version__
+from .. import __version__, pouring
 from ..results import NO_ROOM
 from .animate import animate_command
 from .bench import bench_command
 from .check import check_command
+from .options import say
 from .run import run_command
 from .sweep import sweep_command
 from .tradeoff import tradeoff_command
@@ -34,7 +35,8 @@ class _OneLineErrors(click.Group):
     def main(self, *args, **kwargs):
         kwargs.pop("standalone_mode", None)
         try:
-            rv = super().main(*args, standalone_mode=False, **kwargs)
+            with pouring.telling(say):  # a pour takes minutes on a large bed: it says so as it goes
+                rv = super().main(*args, standalone_mode=False, **kwargs)
         except getattr(click.exceptions, "NoArgsIsHelpError", ()) as err:
             click.echo(err.format_message())  # a bare `pymunkbed`: the help, as click prints it
             sys.exit(err.exit_code)
@@ -45,8 +47,12 @@ class _OneLineErrors(click.Group):
         except click.ClickException as err:
             err.show()
             sys.exit(err.exit_code)
-        except click.exceptions.Abort:  # Ctrl-C (click turns KeyboardInterrupt into Abort)
-            click.echo("Interrupted.", err=True)
+        except click.exceptions.Abort as err:  # Ctrl-C (click turns KeyboardInterrupt into Abort)
+            why = str(err.__context__ or "") if isinstance(err.__context__, KeyboardInterrupt) else ""
+            click.echo(f"Interrupted {why}" if why else "Interrupted.", err=True)  # "while …: how to go on"
+            sys.exit(130)
+        except KeyboardInterrupt as err:  # outside click's own handling: the same line
+            click.echo(f"Interrupted {err}" if str(err) else "Interrupted.", err=True)
             sys.exit(130)
         except MemoryError as err:  # the estimate let it through (or --unsafe): a failure, said in one line
             click.echo(f"Error: out of memory ({err or 'MemoryError'}); summary.json, if written, says where", err=True)

@@ -4,8 +4,9 @@ from __future__ import annotations
 
 import click
 
+from .. import engines as registry
 from ..bench import BEDS, DEFAULT_NS, bench, table
-from .options import EngineName, engine_flags, finite, shown
+from .options import EngineName, engine_flags, finite, say, shown
 
 
 @click.command("bench")
@@ -48,6 +49,11 @@ def bench_command(engines, ns, beds, engine_options, seconds, out):
         )
 
     options = {key: value for key, value, _ in engine_options.values()}
+    count = len(engines or registry.available()) * len(beds or BEDS) * len(ns or DEFAULT_NS)
+    say(
+        f"bench: {count} measurement{'s' if count != 1 else ''} of {seconds:g} s each, so at least "
+        f"{count * seconds:g} s, plus building and warming each bed (seconds at 100,000 particles)"
+    )
     result = bench(engines or None, ns or DEFAULT_NS, seconds, out, progress, beds or BEDS, options)
     if result["writer"]:  # under MPI, one rank speaks for all
         click.echo(table(result))

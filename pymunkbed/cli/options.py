@@ -222,10 +222,33 @@ def load(scenario: str | None, assignments: tuple[str, ...]):
     return sc
 
 
+#: The variables in which MPI launchers (Open MPI, MPICH and Intel MPI, MVAPICH, Slurm's srun) give a rank.
+RANK_VARIABLES = ("OMPI_COMM_WORLD_RANK", "PMI_RANK", "PMIX_RANK", "MV2_COMM_WORLD_RANK", "SLURM_PROCID")
+
+
+def rank() -> int:
+    """This process's MPI rank as its launcher gives it (0 outside MPI): under
+    ``mpirun -n K`` every rank runs the command, and one of them speaks."""
+    for name in RANK_VARIABLES:
+        value = os.environ.get(name, "")
+        if value.isdigit():
+            return int(value)
+    return 0
+
+
+def say(text: str) -> None:
+    """A line on stderr (a cost, a pour's progress), from rank 0 only."""
+    if rank() == 0:
+        click.echo(text, err=True)
+
+
 def progress_bar(label: str, length: int = 1000, unit: str = "steps"):
     """A progress bar on a terminal; elsewhere (a pipe, a log file) a line every
     :data:`PROGRESS_EVERY` s with the percent done, the rate in ``unit``/s and the
-    ETA. Returns ``(update, close)``; ``update(done, total)`` reports done of total."""
+    ETA; nothing on an MPI rank other than 0. Returns ``(update, close)``;
+    ``update(done, total)`` reports done of total."""
+    if rank() != 0:
+        return (lambda done, total: None), (lambda: None)
     if not sys.stderr.isatty():
         return _progress_lines(label, unit), (lambda: None)
     bar = click.progressbar(length=length, label=label, file=sys.stderr, show_eta=True)

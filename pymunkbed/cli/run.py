@@ -25,6 +25,7 @@ from .options import (
     max_steps_option,
     own_options,
     progress_bar,
+    say,
     scenario_argument,
     seed_option,
     set_option,
@@ -164,7 +165,7 @@ def run_command(
             trajectory.require()
     os.makedirs(out or ".", exist_ok=True)  # an unwritable --out fails now, before the estimate
     with bad_input():
-        click.echo(cost_line(prep, *estimate(prep)), err=True)
+        say(cost_line(prep, *estimate(prep)))
     fl = prep.scene.fluid
     update, close = progress_bar(f"{fl.name} v_f={prep.scene.fluid_velocity:g} m/s" if fl else "no fluid")
     with bad_input():

@@ -18,6 +18,7 @@ from .options import (
     load,
     max_steps_option,
     progress_bar,
+    say,
     scenario_argument,
     set_option,
     shown,
@@ -136,7 +137,7 @@ def sweep_command(
                 refine=refine,
                 force=force,
                 overwrite=overwrite,
-                on_cost=lambda cost: click.echo(sweep_cost_line(cost, refine), err=True),
+                on_cost=lambda cost: say(sweep_cost_line(cost, refine)),
                 progress=update,
                 until=until,
                 on_warning=lambda m: click.echo(f"Warning: {m}", err=True),
@@ -146,6 +147,13 @@ def sweep_command(
             )
         except SchedulerError as err:
             raise BadInput(f"--scheduler {scheduler}: {err}") from None
+        except KeyboardInterrupt as err:
+            if "pouring" in str(err):
+                raise
+            inside = "" if checkpoint_every else " (with --checkpoint-every, a point resumes from inside)"
+            raise KeyboardInterrupt(
+                f"while sweeping: the finished points are in {out}, and the same command resumes from them{inside}"
+            ) from None
         finally:
             close()
     for res in results.values():

@@ -6,7 +6,7 @@ from __future__ import annotations
 import click
 
 from .lines import tradeoff_cost_line
-from .options import bad_input, finite, load, progress_bar, scenario_argument, set_option, shown
+from .options import bad_input, finite, load, progress_bar, say, scenario_argument, set_option, shown
 
 
 @click.command("tradeoff")
@@ -59,7 +59,7 @@ def tradeoff_command(scenario, quick, tolerance, fluid_model, out, assignments):
 
 
 def _say_cost(cost: dict) -> None:
-    click.echo(tradeoff_cost_line(cost), err=True)
+    say(tradeoff_cost_line(cost))
 
 
 def _fluid_model(scenario, quick, out, assignments):

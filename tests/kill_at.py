@@ -5,7 +5,8 @@ WHEN is ``time``: the engine stops after AT s of bed time (rounded to its own
 steps), in the middle of whatever it was asked to advance, and the process (its
 whole process group, for a sweep's workers) is killed there. Or ``write``: the
 AT-th checkpoint write is killed half-way through its bytes, as a full disk or a
-power cut would leave it. Only engines driven by a :class:`Simulation` count.
+power cut would leave it; AT written ``N:F`` kills the N-th write after the
+fraction F of its bytes. Only engines driven by a :class:`Simulation` count.
 """
 
 import os
@@ -45,7 +46,7 @@ def kill_at_time(seconds: float) -> None:
     Simulation.__init__ = init
 
 
-def kill_in_write(nth: int) -> None:
+def kill_in_write(nth: int, fraction: float = 0.5) -> None:
     writes = [0]
 
     def half_then_die(path, data):
@@ -54,7 +55,7 @@ def kill_in_write(nth: int) -> None:
             return results.write_atomic(path, data)
         tmp = results.temporary(path)  # as write_atomic names it
         with open(tmp, "wb") as f:
-            f.write(data[: len(data) // 2])
+            f.write(data[: int(len(data) * fraction)])
         _die()
 
     checkpoint.write_atomic = half_then_die
@@ -63,5 +64,9 @@ def kill_in_write(nth: int) -> None:
 if __name__ == "__main__":
     when, at, sep, *args = sys.argv[1:]
     assert sep == "--", "usage: kill_at.py time|write AT -- ARGS"
-    {"time": lambda: kill_at_time(float(at)), "write": lambda: kill_in_write(int(at))}[when]()
+    nth, _, fraction = at.partition(":")
+    {
+        "time": lambda: kill_at_time(float(at)),
+        "write": lambda: kill_in_write(int(nth), float(fraction or 0.5)),
+    }[when]()
     main(args, prog_name="pymunkbed")

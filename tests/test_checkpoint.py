@@ -10,6 +10,7 @@ within the spread between seeds.
 
 import json
 import math
+import random
 import signal
 import subprocess
 import sys
@@ -158,18 +159,23 @@ KILLS = [
     ("pymunk", ("time", 4.3)),
     ("pymunk", ("write", 3)),
 ]
+# And two writes cut at random points (a seeded draw: the same on every run): which
+# write, and after what fraction of its bytes.
+_draw = random.Random(20261220)
+KILLS += [(case, ("write", f"{_draw.randint(2, 4)}:{_draw.random():.3f}")) for case in ("spring-dashpot", "pymunk")]
 
 
 @pytest.mark.parametrize("case, kill", KILLS, ids=[f"{c}-{w}-{a}" for c, (w, a) in KILLS])
 def test_sigkill_then_resume(tmp_path, case, kill, uninterrupted):
     engine, name, overrides, t_end = CASES[case]
-    what = f"{case} killed at {'t = %g s' % kill[1] if kill[0] == 'time' else 'checkpoint write %d' % kill[1]}"
+    what = f"{case} killed at {'t = %g s' % kill[1] if kill[0] == 'time' else 'checkpoint write %s' % kill[1]}"
     every = 0.5 if t_end > 1 else 0.2  # s between checkpoints
     whole, ref, sc = uninterrupted(case)
     # The checkpoint it resumes from: the last before the kill, at the run's own steps.
     dt, sample = whole.summary["dt"], sc.sample_interval
     apart = interval(every, dt, max(1, round(sample / dt))) * dt
-    last = (math.floor(round(kill[1] / dt) * dt / apart) * apart) if kill[0] == "time" else (kill[1] - 1) * apart
+    nth = int(str(kill[1]).partition(":")[0])
+    last = (math.floor(round(kill[1] / dt) * dt / apart) * apart) if kill[0] == "time" else (nth - 1) * apart
     dump = ["--dump", "0.05"] if h5py else []
     cut = tmp_path / "cut"
     scene = ([name] if name else []) + [a for o in overrides for a in ("--set", o)]

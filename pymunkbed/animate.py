@@ -45,7 +45,7 @@ def _capture(ax, title) -> list:
     mesh, the title; :func:`_restore` puts it back, to draw the frame later."""
     kept = [(title, title.get_text())]
     for artist in [*ax.collections, *ax.images]:
-        if isinstance(artist, QuadMesh) or isinstance(artist, AxesImage):
+        if isinstance(artist, (QuadMesh, AxesImage)):
             kept.append((artist, np.array(artist.get_array(), copy=True)))
         elif isinstance(artist, EllipseCollection):
             kept.append((artist, artist.get_offsets().astype(np.float32)))

@@ -8,11 +8,16 @@
   twice its Wen–Yu u_mf), [run] dt = 1e-4 s.
 
 The box is widened in proportion to N, so each bed keeps its height and its shape. Each measurement first settles the bed and compiles any
-kernels, then times the engine stepped through the :class:`Simulation` alone.
+kernels, then times the engine stepped through the :class:`Simulation` for
+``seconds`` of wall time (in chunks that double until the time is reached). With
+``sample`` it also takes a timeseries sample every ``sample`` steps, as a run does,
+and reports the share of the time the samples took. Every record has the
+process's peak resident memory so far (bench measures the sizes smallest first).
 """
 
 from __future__ import annotations
 
+import resource
 import time
 import warnings
 from pathlib import Path
@@ -22,6 +27,7 @@ import numpy as np
 from . import engines as registry
 from .errors import ScenarioWarning
 from .preparation import choose_engine
+from .reporters import Timeseries
 from .results import write_json
 from .scenario import RANGES, load_scenario
 from .scene import build_scene
@@ -74,13 +80,21 @@ def box_note(sc) -> str | None:
     )
 
 
-def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", options: dict | None = None) -> dict:
+def measure(
+    engine: str,
+    n: int,
+    seconds: float = 2.0,
+    bed: str = "resting",
+    options: dict | None = None,
+    sample: int | None = None,
+) -> dict:
     """Time one engine, with ``options`` of its own, on an N-particle ``bed`` for
-    about ``seconds`` of wall time."""
+    ``seconds`` of wall time; with a timeseries sample every ``sample`` steps."""
     sc, scene = bed_scene(n, bed)
     choice = choose_engine(sc, scene, engine, options=options)
     dt = choice.dt
-    sim = Simulation(scene, choice.build(scene))
+    series = [Timeseries(scene, sample)] if sample else []
+    sim = Simulation(scene, choice.build(scene), reporters=series)
     # Settle into contact (the lattice starts with a hair of clearance) and warm up.
     # Step counts come from the clock: shared(), so that under MPI every rank takes the same ones.
     t0 = time.perf_counter()
@@ -92,11 +106,18 @@ def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", opt
     t0 = time.perf_counter()
     sim.run(2)
     per_step = sim.engine.shared((time.perf_counter() - t0) / 2)
-    steps = max(3, int(seconds / max(per_step, 1e-9)))
     # Time inside the engine's own library step, where the engine measures it (Chipmunk's, LAMMPS's).
     inside0 = getattr(sim.engine, "library_seconds", None)
+    engine0, steps, reason = sim.wall, 0, None
+    chunk = max(1, int(0.05 * seconds / max(per_step, 1e-9)))
     t0 = time.perf_counter()
-    reason = sim.run(steps)
+    while True:  # chunks that double, the last cut to land on `seconds` (rank 0's clock under MPI)
+        reason = sim.run(chunk)
+        steps += chunk
+        elapsed = sim.engine.shared(time.perf_counter() - t0)
+        if reason or elapsed >= seconds:
+            break
+        chunk = max(1, min(2 * chunk, int((seconds - elapsed) * steps / elapsed) + 1))
     wall = time.perf_counter() - t0
     record = {
         "engine": engine,
@@ -110,6 +131,10 @@ def measure(engine: str, n: int, seconds: float = 2.0, bed: str = "resting", opt
         "status": reason or "ok",
         "ranks": sim.engine.ranks,
     }
+    if sample:
+        record["sample_every"] = sample
+        record["sampling_fraction"] = max(0.0, 1 - (sim.wall - engine0) / wall)  # outside the engine's steps
+    record["peak_rss_bytes"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024  # KiB on Linux
     note = box_note(sc)
     if note:
         record["note"] = note
@@ -142,18 +167,20 @@ def bench(
     progress=None,
     beds=BEDS,
     options: dict | None = None,
+    sample: int | None = None,
 ) -> dict:
-    """Measure every engine (default: every one available) at every N on every bed;
-    ``options`` (an engine's own, e.g. ``{"threads": 2}``) go to the engines that
-    have them. Writes ``bench.json`` into ``out``. Under MPI every rank measures;
+    """Measure every engine (default: every one available) at every N (smallest
+    first) on every bed; ``options`` (an engine's own, e.g. ``{"threads": 2}``) go to
+    the engines that have them; ``sample``: a timeseries sample every that many
+    steps. Writes ``bench.json`` into ``out``. Under MPI every rank measures;
     ``result["writer"]`` says whether this one wrote (and should print)."""
     engines = tuple(engines or registry.available())
     records, writer = [], True
     for engine in engines:
         own = registry.get(engine).declared(options or {})
         for bed in beds:
-            for n in ns:
-                records.append(measure(engine, n, seconds, bed, own))
+            for n in sorted(ns):  # the peak memory so far is then this size's
+                records.append(measure(engine, n, seconds, bed, own, sample))
                 writer = records[-1].pop("writes_output") and writer
                 if progress and writer:
                     progress(records[-1])
@@ -171,15 +198,16 @@ def bench(
 def table(result: dict) -> str:
     lines = [
         f"{'engine':16s} {'bed':8s} {'options':16s} {'N':>8s} {'ranks':>5s} {'steps':>7s} {'dt (s)':>9s} "
-        f"{'wall (s)':>9s} {'particle-steps/s':>17s} {'outside library':>16s}"
+        f"{'wall (s)':>9s} {'particle-steps/s':>17s} {'outside library':>16s} {'sampling':>9s} {'peak MB':>8s}"
     ]
     for r in result["records"]:
         frac = f"{100 * r['outside_library_fraction']:.1f} %" if "outside_library_fraction" in r else "-"
+        sampling = f"{100 * r['sampling_fraction']:.1f} %" if "sampling_fraction" in r else "-"
         opts = ",".join(f"{k}={v}" for k, v in r.get("options", {}).items()) or "-"
         lines.append(
             f"{r['engine']:16s} {r.get('bed', 'resting'):8s} {opts:16s} {r['n']:8d} {r['ranks']:5d} "
             f"{r['steps']:7d} {r['dt']:9.2e} {r['wall_time_s']:9.2f} {r['particle_steps_per_s']:17.3e} "
-            f"{frac:>16s}"
+            f"{frac:>16s} {sampling:>9s} {r.get('peak_rss_bytes', 0) / 1e6:8.0f}"
         )
     for key, bed in (("scaling_exponent", "resting"), ("scaling_exponent_active", "active")):
         for e, k in result.get(key, {}).items():

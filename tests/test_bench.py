@@ -54,3 +54,16 @@ def test_bench_says_it_widened_the_box_itself_and_warns_nothing(tmp_path):
     assert sc.box.width == 0.15 * 20_000 / 90 and box_note(sc) is None  # 33 m: inside the range
     sc, _ = bed_scene(90_000)
     assert box_note(sc).startswith("bench widened the box to 150 m for N = 90,000")
+
+
+def test_bench_times_its_seconds_and_the_samples_share(tmp_path):
+    """The timed window lasts at least --seconds (it stepped in chunks until then);
+    with --sample, a timeseries row every that many steps, and the share of the time
+    outside the engine's steps; every record has the process's peak memory."""
+    res = bench(["pymunk"], [90], seconds=0.2, beds=("resting",), sample=50)
+    (r,) = res["records"]
+    assert r["wall_time_s"] >= 0.2
+    assert r["sample_every"] == 50 and 0.0 < r["sampling_fraction"] < 1.0
+    assert r["peak_rss_bytes"] > 50e6  # Python, numpy and pymunk at least
+    plain = bench(["pymunk"], [90], seconds=0.2, beds=("resting",))["records"][0]
+    assert "sampling_fraction" not in plain and plain["wall_time_s"] >= 0.2

@@ -62,7 +62,7 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
         handles = [
             Patch(facecolor=SPECIES_COLORS[i % len(SPECIES_COLORS)][0], label=name) for i, name in enumerate(names)
         ]
-        ax.legend(handles=handles, fontsize=5, loc="upper right", frameon=False)
+        ax.legend(handles=handles, fontsize=5, loc="best", frameon=False)  # where the discs leave room
     ax.plot([0, 0, width, width, 0], [height, 0, 0, height, height], color="k", lw=1)
     ax.set_xlim(-0.05 * width, 1.05 * width)
     shown = height if top is None else top

@@ -192,17 +192,18 @@ def snapshots_figure(res, path) -> Path:
     sc = res.scenario
     pts = res.grid or res.points
     n = len(pts)
-    cols = min(n, 11)
-    rows = math.ceil(n / cols)
     beds = [np.load(p["positions_file"]) for p in pts]
     # Every panel shows the same part of the box, to one scale: the part the highest bed reached.
     d = sc.particles.diameter if sc is not None else 2 * max(p["radius"] for p in pts)
     top = view_top(max(bed_top(b, p["radius"]) for b, p in zip(beds, pts)), sc.box.height, d, sc.box.width)
     shown = sc.box.height if top is None else top
-    tall = 4.4  # in, a row: over 480 px at 110 dpi
-    panel = min(4.0, max(1.05, (tall - 1.2) * sc.box.width / shown))
-    margin = 0.3 if top is None else 1.3  # the box beside the first panel
-    fig, axes = plt.subplots(rows, cols, figsize=(panel * cols + margin, tall * rows + 0.5), squeeze=False)
+    # A panel at most 3.2 in tall and 2.4 in wide, the rows at most 22 in wide: over 480 px at 110 dpi.
+    panel = min(2.4, max(1.05, 3.2 * sc.box.width / shown))
+    row = panel * shown / sc.box.width + 1.2
+    rows = math.ceil(n / max(1, int(22 / panel)))
+    cols = math.ceil(n / rows)  # the rows filled evenly
+    margin = 0.3 if top is None else 1.3  # the box beside the first panel of a row
+    fig, axes = plt.subplots(rows, cols, figsize=(panel * cols + margin, row * rows + 0.5), squeeze=False)
     fig.subplots_adjust(left=margin / (panel * cols + margin))
     for ax in axes.flat:
         ax.axis("off")

@@ -130,9 +130,9 @@ _LABEL_OFFSETS = (
 
 
 def label_points(ax, xs, ys, labels, fontsize=8) -> None:
-    """Each point's label beside it, at the first place that overlaps no label put
-    before it nor another point's marker (else where it overlaps fewest): greedy, so
-    that a cluster of settings stays readable. Call once the axes' limits and the
+    """Each point's label beside it, at the first place inside the axes that overlaps
+    no label put before it nor another point's marker (else where it overlaps fewest):
+    greedy, so that a cluster of settings stays readable. Call once the axes' limits and the
     figure's layout are final."""
     fig = ax.figure
     renderer = fig.canvas.get_renderer()
@@ -140,11 +140,13 @@ def label_points(ax, xs, ys, labels, fontsize=8) -> None:
     pad = 5.0 * fig.dpi / 72  # a marker's half-width, px
     markers = [(cx - pad, cy - pad, cx + pad, cy + pad) for cx, cy in centres]
     placed: list[tuple] = []
+    frame = ax.get_window_extent(renderer)
 
     def hits(box, own) -> int:
         x0, y0, x1, y1 = box
         others = placed + [m for i, m in enumerate(markers) if i != own]
-        return sum(x0 < b[2] and b[0] < x1 and y0 < b[3] and b[1] < y1 for b in others)
+        outside = x0 < frame.x0 or x1 > frame.x1 or y0 < frame.y0 or y1 > frame.y1
+        return sum(x0 < b[2] and b[0] < x1 and y0 < b[3] and b[1] < y1 for b in others) + 10 * outside
 
     for i, (x, y, label) in enumerate(zip(xs, ys, labels)):
         best = None

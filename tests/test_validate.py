@@ -14,6 +14,10 @@ FIELDS = {"case", "engine", "measured", "expected", "tolerance", "passed"}
 def test_validate_quick_passes_and_writes_files(tmp_path):
     result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
     assert result.exit_code == 0, result.output
+    # Its cost first, then a line as each case finishes: no silent minutes.
+    told = [ln for ln in result.output.splitlines() if ln.startswith("validate: ")]
+    assert told[0].startswith("validate: 11 cases") and len(told) == 12, told
+    assert told[-1].startswith("validate: rolling done (11/11 cases")
     for name in ("validate.md", "validate.json", "validate.png", "validate_beds.png"):
         assert (tmp_path / name).stat().st_size > 0
     records = json.loads((tmp_path / "validate.json").read_text())["records"]

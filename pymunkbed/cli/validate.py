@@ -6,7 +6,8 @@ import sys
 
 import click
 
-from .options import shown
+from .lines import duration
+from .options import say, shown
 
 
 @click.command("validate")
@@ -22,7 +23,17 @@ def validate_command(quick, out):
     """Check every engine against analytic results and each other; exit 1 if any check fails."""
     from ..validate import validate  # local import: numba compiles on first use
 
-    records = validate(quick=quick, out=out)
+    def cost(c):
+        head = f"validate: {c['cases']} cases"
+        if c["seconds"] is None:
+            say(f"{head}; no estimate yet: its first run on this machine (the full one took 11 min on 2 cores)")
+        else:
+            say(f"{head}: about {duration(c['seconds'])} of wall time (±15%, as it took here before)")
+
+    def progress(label, done, total, seconds):
+        say(f"validate: {label} done ({done}/{total} cases, {seconds:.3g} s)")
+
+    records = validate(quick=quick, out=out, progress=progress, on_cost=cost)
     failed = [r for r in records if r["passed"] is False]
     checks = [r for r in records if r["passed"] is not None]
     for r in records:

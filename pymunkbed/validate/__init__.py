@@ -17,7 +17,9 @@ from __future__ import annotations
 
 import time
 from pathlib import Path
+from typing import Callable
 
+from .. import costs
 from ..cases import (
     FLUIDIZED_RISE,
     bisect_fluidization,
@@ -47,10 +49,18 @@ from .checks import (
 from .figures import bed_figure, figure, markdown
 
 
-def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
+def validate(
+    quick: bool = False,
+    out: str | Path | None = None,
+    progress: Callable[[str, int, int, float], None] | None = None,
+    on_cost: Callable[[dict], None] | None = None,
+) -> list[dict]:
     """Run every case; with ``out``, write validate.md, validate.json, validate.png and
     validate_beds.png there. Returns the records; the suite passed if every
-    ``record["passed"]`` is not False."""
+    ``record["passed"]`` is not False. ``progress(case, done, total, seconds)`` is
+    told as each case finishes; ``on_cost({"cases", "seconds"})`` first, with the
+    time the same validation took on this machine before (None where it never ran
+    here: :mod:`pymunkbed.costs`)."""
     curves, traces, sweep, beds, records, timing = {}, {}, {}, {}, [], {}
     cases = (
         ("floor bounce", lambda: case_floor_bounce(quick)),
@@ -78,10 +88,17 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
             )
         ),
     )
-    for label, fn in cases:
+    key = costs.scene_key("validate", "all", None, 0.0, 0, {"quick": bool(quick)}, "")
+    if on_cost is not None:
+        found = costs.learned(key, 0.0, 0.0)
+        on_cost({"cases": len(cases), "seconds": found[0] if found else None})
+    start = time.perf_counter()
+    for i, (label, fn) in enumerate(cases):
         t0 = time.perf_counter()
         records.extend(fn())
         timing[label] = time.perf_counter() - t0
+        if progress is not None:
+            progress(label, i + 1, len(cases), timing[label])
     if out is not None:
         out = Path(out)
         out.mkdir(parents=True, exist_ok=True)
@@ -89,6 +106,7 @@ def validate(quick: bool = False, out: str | Path | None = None) -> list[dict]:
         write_atomic(out / "validate.md", markdown(records, quick))
         figure(curves, traces, sweep, out / "validate.png")
         bed_figure(beds, out / "validate_beds.png")
+    costs.record(key, 0.0, 0.0, 1, time.perf_counter() - start)
     return records
 
 

@@ -3,12 +3,13 @@ then took, on the bundled scenes.
 
     python benchmarks/bench_estimates.py [--out runs/bench_estimates] [--skip-slow]
 
-Each command runs twice with an empty cost history (``PYMUNKBED_CACHE`` a fresh
-folder, the poured beds copied in so that no pour is timed): the first is
-estimated from its start timing ("timed"), the second from the first ("measured").
-``paper`` also runs at a velocity between two learned ones ("interpolated"). The
-time taken is from the moment the cost line is printed (on stderr) to the
-command's exit: what the user waits for once told. Prints a Markdown table and
+Each command runs twice, each time into a fresh folder, with an empty cost history
+at the start (``PYMUNKBED_CACHE`` a fresh folder, the poured beds copied in so that
+no pour is timed): the first is estimated from its start timing ("timed"), the
+second from the first ("measured"). ``paper`` also runs at another velocity
+("interpolated", from the nearest learned one). The time taken is from the moment
+the cost line is printed to the command's last line of output (its result): what
+the user waits for once told. Prints a Markdown table and
 writes ``estimates.json``. Run it on a quiet machine: it measures wall time.
 """
 
@@ -36,7 +37,7 @@ RUNS = [
     ("run densities", ["run", "densities"]),
     ("run bubbling", ["run", "bubbling"]),
     ("run paper --until steady", ["run", "paper", "--until", "steady"]),
-    ("sweep (the quick start's)", ["sweep"]),
+    ("sweep --fluid liquid (the quick start's)", ["sweep", "--fluid", "liquid"]),
     ("tradeoff --quick", ["tradeoff", "--quick"]),
     ("tradeoff", ["tradeoff"]),
 ]
@@ -45,23 +46,33 @@ SECONDS = re.compile(r"about ([\d.]+) (s|min|h) of wall time")
 UNIT = {"s": 1.0, "min": 60.0, "h": 3600.0}
 
 
+BASES = (
+    ("timed as", "timed"),
+    ("as this scene's earlier runs", "measured"),
+    ("at other velocities", "interpolated"),
+    ("as earlier runs here", "measured"),
+    ("from earlier runs here", "interpolated"),
+    ("as it took here before", "measured"),
+)
+
+
 def timed_command(args: list[str], out: Path, env: dict) -> tuple[float | None, float, str, str]:
-    """(stated s, taken s from the cost line to the exit, the cost line, its basis)."""
+    """(stated s, taken s from the cost line to the last line, the cost line, its basis)."""
     cmd = [sys.executable, "-m", "pymunkbed", *args, "--out", str(out)]
-    if args[0] in ("run", "sweep"):
-        cmd.append("--overwrite")
-    p = subprocess.Popen(cmd, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True, env=env)
-    stated, line, start = None, "", None
-    for text in p.stderr:
+    env = dict(env, PYTHONUNBUFFERED="1")  # each line as it is printed, stdout's and stderr's in order
+    p = subprocess.Popen(cmd, stderr=subprocess.STDOUT, stdout=subprocess.PIPE, text=True, env=env)
+    stated, line, start, last = None, "", None, None
+    for text in p.stdout:
+        last = time.perf_counter()
         m = SECONDS.search(text)
         if start is None and ("of wall time" in text or "no estimate yet" in text):
-            start, line = time.perf_counter(), text.strip()
+            start, line = last, text.strip()
             stated = float(m.group(1)) * UNIT[m.group(2)] if m else None
     p.wait()
     if p.returncode != 0:
         raise SystemExit(f"{' '.join(args)}: exit {p.returncode}")
-    taken = time.perf_counter() - (start or time.perf_counter())
-    basis = next((b for b in ("timed as", "earlier runs", "interpolated", "before") if b in line), "none")
+    taken = (last or 0.0) - (start or last or 0.0)
+    basis = next((b for key, b in BASES if key in line), "none")
     return stated, taken, line, basis
 
 
@@ -83,16 +94,20 @@ def main() -> None:
             continue
         tries = 1 if "→" in name else 2  # the interpolated one after both paper runs
         for k in range(tries):
-            stated, taken, line, basis = timed_command(args, out / re.sub(r"\W+", "_", name), env)
-            rows.append({"command": name, "try": k + 1, "stated_s": stated, "taken_s": taken, "line": line})
+            folder = out / f"{re.sub(r'[^A-Za-z0-9]+', '_', name)}_{k + 1}"
+            shutil.rmtree(folder, ignore_errors=True)
+            stated, taken, line, basis = timed_command(args, folder, env)
+            rows.append(
+                {"command": name, "try": k + 1, "basis": basis, "stated_s": stated, "taken_s": taken, "line": line}
+            )
             ratio = f"{taken / stated:.2f}" if stated else "-"
             print(f"{name} #{k + 1}: said {stated} s, took {taken:.2f} s (took/said {ratio}) [{basis}]", flush=True)
     (out / "estimates.json").write_text(json.dumps(rows, indent=2) + "\n")
-    print("\n| command | try | said (s) | took (s) | took / said |\n|---|---|---|---|---|")
+    print("\n| command | try | basis | said (s) | took (s) | took / said |\n|---|---|---|---|---|---|")
     for r in rows:
         said = f"{r['stated_s']:.3g}" if r["stated_s"] else "none"
         ratio = f"{r['taken_s'] / r['stated_s']:.2f}" if r["stated_s"] else "-"
-        print(f"| {r['command']} | {r['try']} | {said} | {r['taken_s']:.3g} | {ratio} |")
+        print(f"| {r['command']} | {r['try']} | {r['basis']} | {said} | {r['taken_s']:.3g} | {ratio} |")
     shutil.rmtree(cache, ignore_errors=True)
 
 

@@ -39,6 +39,11 @@ KEEP = 24
 #: machine: benchmarks/bench_estimates.py, tabled in benchmarks/RESULTS.md.
 UNCERTAINTY = {"measured": 0.15, "interpolated": 0.3, "timed": 1.0}
 
+#: What a run costs besides its steps (s): the engine built, the snapshot drawn and the
+#: files closed, which a start timing does not see. Measured here as a learned run's
+#: cost less its start timing on the bundled pair and drop scenes (0.10 and 0.14 s).
+FIXED_S = 0.1
+
 
 def history_path() -> Path:
     root = os.environ.get("PYMUNKBED_CACHE") or os.path.join(

@@ -309,4 +309,5 @@ def expected(prep: Prepared, timed: float) -> tuple[float, str, float]:
     found = costs.learned(prep.cost_key, prep.scene.fluid_velocity, prep.t_end)
     per_step, basis, steps = found if found else (timed, "timed", None)
     steps = steps if steps and prep.inputs.get("until") == "steady" else prep.steps
-    return per_step * steps, basis, costs.UNCERTAINTY[basis]
+    fixed = costs.FIXED_S if basis == "timed" else 0.0  # a learned cost has its run's fixed part in it
+    return per_step * steps + fixed, basis, costs.UNCERTAINTY[basis]

@@ -112,6 +112,8 @@ def measure(
     chunk = max(1, int(0.05 * seconds / max(per_step, 1e-9)))
     t0 = time.perf_counter()
     while True:  # chunks that double, the last cut to land on `seconds` (rank 0's clock under MPI)
+        if sample:  # whole sample intervals: every run() samples at its end, as a run's last step
+            chunk = max(sample, round(chunk / sample) * sample)
         reason = sim.run(chunk)
         steps += chunk
         elapsed = sim.engine.shared(time.perf_counter() - t0)

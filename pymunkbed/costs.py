@@ -3,11 +3,12 @@ per scene, so that the next estimate of that scene is learned, not guessed.
 
 A run's first estimate times the scene as it starts
 (:func:`pymunkbed.preparation.estimate`). A bed at rest costs less a step than the
-same bed lifted and colliding: the paper's default run took 1.6 times its start
-timing. So every run that finishes records its scene's key (scenario digest,
+same bed lifted and colliding: the paper's default run took 1.8 times its start
+timing (benchmarks/RESULTS.md, *Estimates that hold*). So every run that finishes records its scene's key (scenario digest,
 engine, fluid, dt, substeps, engine options, stop), its velocity (m/s), t_end (s),
 steps and wall time (s) in ``$PYMUNKBED_CACHE/costs.json`` (default
-``~/.cache/pymunkbed``), at most :data:`KEEP` records a scene. The next estimate of
+``~/.cache/pymunkbed``), at most :data:`KEEP` records a scene and :data:`SCENES`
+scenes (the least recently run dropped first). The next estimate of
 that scene takes, in this order:
 
 1. ``measured``: the median cost a step of the earlier runs at the same velocity
@@ -31,8 +32,10 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-#: Records kept per scene (the oldest dropped first).
+#: Records kept per scene (the oldest dropped first), and scenes kept (the least recently run
+#: dropped first): each run rewrites the file, so it must not grow with every scene ever run.
 KEEP = 24
+SCENES = 500
 
 #: The relative uncertainty an estimate states, by its basis ("timed": the start
 #: timing, which a lifting bed may exceed two-fold). How well they hold on this
@@ -45,11 +48,16 @@ UNCERTAINTY = {"measured": 0.15, "interpolated": 0.3, "timed": 1.0}
 FIXED_S = 0.1
 
 
-def history_path() -> Path:
-    root = os.environ.get("PYMUNKBED_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "pymunkbed"
+def cache_root() -> Path:
+    """pymunkbed's cache (poured beds, costs): ``$PYMUNKBED_CACHE``, else ``~/.cache/pymunkbed``."""
+    return Path(
+        os.environ.get("PYMUNKBED_CACHE")
+        or os.path.join(os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "pymunkbed")
     )
-    return Path(root) / "costs.json"
+
+
+def history_path() -> Path:
+    return cache_root() / "costs.json"
 
 
 def scene_key(digest: str, engine: str, fluid, dt: float, substeps: int, options: dict, until: str) -> str:
@@ -84,9 +92,11 @@ def record(key: str, velocity: float, t_end: float, steps: int, wall: float) -> 
     try:
         with _locked(path):
             data = _read()
-            runs = data.setdefault(key, [])
+            runs = data.pop(key, [])  # put back last: the most recently run
             runs.append({"velocity": float(velocity), "t_end": float(t_end), "per_step": wall / steps, "steps": steps})
             data[key] = runs[-KEEP:]
+            for old in list(data)[: max(0, len(data) - SCENES)]:
+                del data[old]
             fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".costs-", suffix=".tmp")
             with os.fdopen(fd, "w") as f:
                 json.dump(data, f)

@@ -29,6 +29,7 @@ from typing import Callable
 import numpy as np
 
 from . import __version__, placement
+from .costs import cache_root
 from .forces import Gravity
 from .operations import Operation, Reporter
 from .packing import random_positions_mixed
@@ -75,11 +76,8 @@ class _Telling(Reporter):
 
 
 def cache_dir() -> Path:
-    """Where poured beds are kept: ``$PYMUNKBED_CACHE``, else ``~/.cache/pymunkbed``."""
-    root = os.environ.get("PYMUNKBED_CACHE") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "pymunkbed"
-    )
-    return Path(root) / "poured"
+    """Where poured beds are kept: ``poured`` in :func:`pymunkbed.costs.cache_root`."""
+    return cache_root() / "poured"
 
 
 class Settled(Operation):

@@ -41,6 +41,15 @@ def test_at_most_keep_records_a_scene_the_oldest_dropped(history):
     assert len(kept) == costs.KEEP and kept[0]["velocity"] == 5.0
 
 
+def test_at_most_scenes_kept_the_least_recently_run_dropped(history, monkeypatch):
+    monkeypatch.setattr(costs, "SCENES", 3)
+    for key in ("a", "b", "c"):
+        costs.record(key, 1.0, 1.0, steps=1, wall=1.0)
+    costs.record("a", 1.0, 1.0, steps=1, wall=1.0)  # run again: the most recent
+    costs.record("d", 1.0, 1.0, steps=1, wall=1.0)
+    assert list(costs._read()) == ["c", "a", "d"]
+
+
 def test_an_unreadable_history_is_ignored_and_replaced(history):
     history.write_text("{not json")
     assert costs.learned("k", 1.0, 1.0) is None

@@ -43,7 +43,7 @@ SWEEP_IDENTITY = ("digest", "engine", "t_end", "dt", "substeps", "unsafe", "stop
 
 def other_sweep(folder: str | Path, settings: dict) -> str | None:
     """Why ``folder``'s sweep.json is another sweep than one with ``settings``
-    (the first setting that differs, as ``key: there, here``); None where the
+    (the first setting that differs, as ``key X there, Y here``); None where the
     folder holds no sweep, or this one."""
     path = Path(folder) / "sweep.json"
     if not path.exists():

@@ -174,8 +174,10 @@ def test_sigkill_then_resume(tmp_path, case, kill, uninterrupted):
     # The checkpoint it resumes from: the last before the kill, at the run's own steps.
     dt, sample = whole.summary["dt"], sc.sample_interval
     apart = interval(every, dt, max(1, round(sample / dt))) * dt
-    nth = int(str(kill[1]).partition(":")[0])
-    last = (math.floor(round(kill[1] / dt) * dt / apart) * apart) if kill[0] == "time" else (nth - 1) * apart
+    if kill[0] == "time":
+        last = math.floor(round(kill[1] / dt) * dt / apart) * apart
+    else:  # the checkpoint before the N-th write ("N" or "N:fraction")
+        last = (int(str(kill[1]).partition(":")[0]) - 1) * apart
     dump = ["--dump", "0.05"] if h5py else []
     cut = tmp_path / "cut"
     scene = ([name] if name else []) + [a for o in overrides for a in ("--set", o)]

@@ -57,7 +57,7 @@ def test_a_tolerance_missed_fails_its_check(monkeypatch):
 
 def test_validate_exits_1_when_a_check_fails(tmp_path, monkeypatch):
     failing = validate_module.record("stokes_rise", "pymunk", 1.1, 1.0, 0.01)
-    monkeypatch.setattr(validate_module, "validate", lambda quick, out: [failing])
+    monkeypatch.setattr(validate_module, "validate", lambda quick, out, **told: [failing])
     result = CliRunner().invoke(main, ["validate", "--quick", "--out", str(tmp_path)])
     assert result.exit_code == 1, result.output
     assert "FAIL stokes_rise" in result.output and "0/1 checks passed" in result.output

@@ -7,7 +7,7 @@ from __future__ import annotations
 import heapq
 
 from .. import costs
-from ..preparation import estimate, prepare
+from ..preparation import estimate
 
 #: What a sweep spends besides its points (s): the workers starting and importing,
 #: the figures (benchmarks/bench_estimates.py measures how well the total holds).
@@ -21,25 +21,17 @@ def point_cost(state, velocity: float, options: tuple = ()) -> tuple[float, str]
     """``(wall seconds, basis)`` of one point of the fluid ``state`` (a sweep's
     :class:`~pymunkbed.sweep.report._Fluid`) at ``velocity`` (m/s), with the engine
     ``options`` its worker gets (its threads)."""
-    prep = prepare(
-        state.scenario,
-        state.fluid,
-        velocity,
-        t_end=state.t_end,
-        dt=state.dt,
-        engine=state.engine,
-        substeps=state.substeps,
-        unsafe=True,
-        on_warning=lambda message: None,
-        max_steps=state.max_steps,
-        **dict(options),
-    )
+    prep = state._prepare(velocity, **dict(options))
     found = costs.learned(prep.cost_key, velocity, prep.t_end)
     if found:
         per_step, basis, steps = found
         return per_step * (steps if steps and state.scenario.stop == "steady" else prep.steps), basis
+    if dict(options).get("threads", 1) != 1:
+        # Timed on one thread: a parallel kernel here would start OpenMP in the parent,
+        # and a worker forked from it then fails. So a point on several threads is timed high.
+        prep = state._prepare(velocity, **{**dict(options), "threads": 1})
     per_step, timed = estimate(prep, seconds=TIMING_S)
-    return (per_step * prep.steps if timed else 0.0), "timed"
+    return (per_step * prep.steps + costs.FIXED_S if timed else 0.0), "timed"
 
 
 def makespan(seconds: list[float], workers: int) -> float:

@@ -5,11 +5,12 @@ Both take a :class:`~pymunkbed.sweep.points._Job` and return a future of
 from __future__ import annotations
 
 import multiprocessing
+import os
 import queue
 import signal
 from concurrent.futures import ProcessPoolExecutor
 
-from .. import __version__
+from .. import __version__, costs
 from . import points
 from .points import _Job, run_point
 
@@ -22,11 +23,14 @@ class SchedulerError(RuntimeError):
     scheduler does not answer, or its workers cannot run this pymunkbed."""
 
 
-def _init_worker(progress) -> None:
+def _init_worker(progress, cache: str) -> None:
     # Workers leave Ctrl-C to the parent, which stops them; a point is either
     # finished (point.json written) or not, never half-written.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     points.PROGRESS_QUEUE = progress
+    # The parent's cache (poured beds, costs), not the fork server's: a server started
+    # earlier in this process may have seen another PYMUNKBED_CACHE.
+    os.environ["PYMUNKBED_CACHE"] = cache
 
 
 def _worker_version() -> str:
@@ -58,7 +62,10 @@ class _LocalPool:
         context = _start_method()
         self.queue = context.Queue()
         self.executor = ProcessPoolExecutor(
-            max_workers=workers, initializer=_init_worker, initargs=(self.queue,), mp_context=context
+            max_workers=workers,
+            initializer=_init_worker,
+            initargs=(self.queue, str(costs.cache_root())),
+            mp_context=context,
         )
 
     def submit(self, job: _Job):

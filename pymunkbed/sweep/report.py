@@ -194,8 +194,9 @@ class _Fluid:
         self.add(point, reused=True)
         return True
 
-    def _prepare(self, velocity: float):
+    def _prepare(self, velocity: float, **options):
         # unsafe=True: prepare returns the refusal rather than raising it; check() decides.
+        # ``options``: the engine's own, as a worker gets them (its threads).
         return prepare(
             self.scenario,
             self.fluid,
@@ -207,6 +208,7 @@ class _Fluid:
             unsafe=True,
             on_warning=_ignore,
             max_steps=self.max_steps,
+            **options,
         )
 
     def check(self, velocity: float) -> int:

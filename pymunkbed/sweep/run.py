@@ -285,10 +285,16 @@ class _Queue:
 
     def add(self, jobs) -> None:
         for job in jobs:
-            if claims.take(Path(job.folder)):
-                self.pending[self.pool.submit(replace(job, options=self.spare))] = job
-            else:
+            if not claims.take(Path(job.folder)):
                 self.waiting.append(job)
+                continue
+            st = self.states[job.fluid]
+            if st.reuse_finished(job):  # another sweep finished it (and let go) since this one looked
+                claims.release(Path(job.folder))
+                st.write_csv()
+                self.count.finished(job)
+                continue
+            self.pending[self.pool.submit(replace(job, options=self.spare))] = job
 
     def step(self) -> None:
         """Wait up to half a second for a point, pass on the running points' steps,

@@ -12,7 +12,7 @@ import warnings
 from dataclasses import dataclass, field
 from typing import Callable
 
-from . import costs, engines, memory, stability
+from . import costs, engines, memory, stability, trajectory
 from .errors import ScenarioError
 from .operations import SteadyState
 from .scenario import STOPS, Scenario
@@ -180,6 +180,7 @@ def prepare(
     on_warning: Callable[[str], None] | None = None,
     max_steps: float = MAX_STEPS,
     until: str | None = None,
+    dump: float | None = None,
     **options,
 ) -> Prepared:
     """Check the run's own inputs, build the scene, choose the engine and its dt,
@@ -187,7 +188,8 @@ def prepare(
     :func:`pymunkbed.animate.animate` do before they step. ``options`` are the
     engine's own (e.g. ``integrator="euler"``), on top of its scenario section.
     A run of more than ``max_steps`` engine steps is refused, naming dt and the
-    key that set it. ``until`` (default ``[run] stop``) is when the run stops (see :func:`run`)."""
+    key that set it. ``until`` (default ``[run] stop``) is when the run stops (see :func:`run`).
+    ``dump`` (s, or None): the run dumps its trajectory, which the memory check counts."""
     _check_inputs(velocity, t_end, dt, seed, max_steps)
     until = scenario.stop if until is None else until
     if until not in STOPS:
@@ -204,10 +206,11 @@ def prepare(
         max_steps=max_steps,
         options=options,
         until=until,
+        dump=dump,
     )
     t_src = "--t-end" if t_end is not None and float(t_end) != scenario.t_end else "[run] t_end"
     t_end = scenario.t_end if t_end is None else float(t_end)
-    _check_memory(scenario, engine or scenario.engine, unsafe, on_warning)  # before the scene is built
+    _check_memory(scenario, engine or scenario.engine, unsafe, on_warning, dump is not None)  # before the scene
     scene = build_scene(scenario, fluid, velocity, seed)
     choice = choose_engine(scenario, scene, engine, dt, t_end, options)
     why = choice.cls.refusal(scene, choice.options)
@@ -234,23 +237,28 @@ def prepare(
     return Prepared(scene, choice, t_end, n_sub, findings, refused, scenario, inputs)
 
 
-def peak_memory(scenario: Scenario, engine: str | None = None) -> float | None:
+def peak_memory(scenario: Scenario, engine: str | None = None, dump: bool = False) -> float | None:
     """The estimated peak memory (bytes) of a run of ``scenario`` on ``engine``
-    (default: the scenario's), or None where the engine declares no figure."""
-    return memory.estimate(scenario.particles.count, engines.get(engine or scenario.engine).bytes_per_particle)
+    (default: the scenario's), a ``dump``'s frames included, or None where the engine
+    declares no figure."""
+    need = memory.estimate(scenario.particles.count, engines.get(engine or scenario.engine).bytes_per_particle)
+    if need is not None and dump:
+        need += trajectory.BATCH_BYTES + scenario.particles.count * trajectory.BYTES_PER_PARTICLE
+    return need
 
 
-def _check_memory(scenario: Scenario, engine: str, unsafe: bool, on_warning) -> None:
+def _check_memory(scenario: Scenario, engine: str, unsafe: bool, on_warning, dump: bool = False) -> None:
     """Refuse a run that would not fit in the memory this process may use (``unsafe``:
-    warn and go on)."""
+    warn and go on), a ``dump``'s frames included where it dumps."""
     if engine not in engines.available():
         return  # choose_engine says why
-    need, room = peak_memory(scenario, engine), memory.available()
+    need, room = peak_memory(scenario, engine, dump), memory.available()
     if need is None or room is None or need <= room[0]:
         return
     n = scenario.particles.count
     message = (
-        f"{scenario.source}: [particles] count: {n:,} particles on {engine} need about "
+        f"{scenario.source}: [particles] count: {n:,} particles on {engine}{' with --dump' if dump else ''} "
+        "need about "
         f"{memory.size(need)} of memory, more than {room[1]} ({memory.size(room[0])}); "
         "fewer particles, or --unsafe to try anyway"
     )

@@ -138,6 +138,7 @@ def run(
         unsafe=unsafe,
         on_warning=on_warning,
         max_steps=max_steps,
+        dump=dump,
         until=until,
         **options,
     )

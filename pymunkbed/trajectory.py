@@ -50,11 +50,20 @@ from .simulation import Reporter
 IO_EXTRA = "pip install 'pymunkbed[io]'"
 EXTXYZ, XDMF, HDF5 = "trajectory.extxyz", "trajectory.xdmf", "trajectory.h5"
 
-#: Frames a run sends its writer at once (90 particles: 180 kB).
+#: Frames a run sends its writer at once (90 particles: 180 kB), or fewer where they
+#: would hold more than BATCH_BYTES (a million-disc frame is 32 MB: each goes alone, where
+#: 64 of them took 2 GB in the run and as much again on their way).
 BATCH = 64
+BATCH_BYTES = 32e6
 #: Frames the writer keeps before it opens the HDF5 file to add them (it is closed
-#: between writes, so that a kill of both processes leaves a readable file).
+#: between writes, so that a kill of both processes leaves a readable file), or fewer
+#: where they would hold more than H5_BYTES.
 H5_FRAMES = 256
+H5_BYTES = 64e6
+#: What a dump adds to a run's peak memory, a particle (B), beside a batch's BATCH_BYTES:
+#: the frame's text and its arrays on their way. Measured on the million-disc bed
+#: (spring-dashpot, 5 frames): 0.90 GB peak with the dump against 0.66 GB without.
+BYTES_PER_PARTICLE = 240.0
 
 
 def require() -> None:
@@ -78,15 +87,17 @@ class Dump(Reporter):
         self._times: list[float] = []
         self._data: list[np.ndarray] = []
         self._grids: list = []
+        self._bytes = 0
 
     def report(self, sim) -> None:
         pos, vel = sim.positions(), sim.velocities()
         self._times.append(sim.t)
         self._data.append(np.hstack((pos, vel)))
+        self._bytes += self._data[-1].nbytes
         # The fluid's fields here, in the run: a coupled fluid's depend on the run's own state.
         grid = self.scene.fluid_model.grid_fields(self.scene, pos, vel, sim)
         self._grids.append(None if grid is None else grid[1])
-        if len(self._times) >= BATCH:
+        if len(self._times) >= BATCH or self._bytes >= BATCH_BYTES:
             self._send()
 
     def state(self) -> dict:
@@ -103,7 +114,7 @@ class Dump(Reporter):
     def _send(self) -> None:
         if self._times:
             self._writer().add(np.array(self._times), np.stack(self._data), self._grids)
-            self._times, self._data, self._grids = [], [], []
+            self._times, self._data, self._grids, self._bytes = [], [], [], 0
 
     def _writer(self):
         if self._files is None:
@@ -235,6 +246,7 @@ class _Files:
         self.times: list[float] = []
         self._xyz = None
         self._pending: list[tuple] = []  # frames not yet in the HDF5 file: (index, positions, velocities, grid)
+        self._pending_bytes = 0
         self._written = 0  # frames in the HDF5 file
         self._xml_frames = 0  # frames in the XML at its last write
         self._xml: dict[str, list[str]] = {"fluid": [], "particles": []}  # each frame's <Grid>, made once
@@ -254,13 +266,14 @@ class _Files:
         ``grids`` each frame's fluid fields ({name: array}, or None)."""
         if self._xyz is None:
             self._xyz = _locked(open(self.folder / EXTXYZ, "wb"))
-        text = "".join(self._head % t + self._rows % tuple(d.ravel().tolist()) for t, d in zip(times, data))
-        with naming(self.folder / EXTXYZ):
-            self._xyz.write(text.encode())
+        for t, d in zip(times, data):  # a frame's text at a time: a batch's whole was its size again
+            with naming(self.folder / EXTXYZ):
+                self._xyz.write((self._head % t + self._rows % tuple(d.ravel().tolist())).encode())
         for t, d, g in zip(times, data, grids if grids is not None else [None] * len(times)):
             self._pending.append((len(self.times), _xyz(d[:, :2]), _xyz(d[:, 2:]), g))
+            self._pending_bytes += self._pending[-1][1].nbytes + self._pending[-1][2].nbytes
             self.times.append(float(t))
-        if len(self._pending) >= H5_FRAMES:
+        if len(self._pending) >= H5_FRAMES or self._pending_bytes >= H5_BYTES:
             self._flush()
 
     def sync(self) -> dict:
@@ -326,7 +339,7 @@ class _Files:
                                 fluid[name] = f.require_group(f"fluid/{name}")
                             _put(fluid[name], frame, value[None])  # one layer in z: see _write_xml
             self._written += len(self._pending)
-            self._pending = []
+            self._pending, self._pending_bytes = [], 0
         if self._written > self._xml_frames and (xml or self._written >= 1.5 * self._xml_frames):
             self._write_xml()
 

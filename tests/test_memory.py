@@ -9,7 +9,7 @@ import json
 import pytest
 from click.testing import CliRunner
 
-from pymunkbed import engines, load_scenario, memory, reporters
+from pymunkbed import engines, load_scenario, memory, reporters, trajectory
 from pymunkbed.cli import main
 from pymunkbed.preparation import peak_memory, prepare
 from pymunkbed.scenario import ScenarioError
@@ -70,3 +70,12 @@ def test_out_of_memory_mid_run_fails_with_its_summary(monkeypatch, tmp_path):
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "failed" and summary["reason"].startswith("out of memory at t = ")
     assert len((tmp_path / "timeseries.csv").read_text().splitlines()) == 1 + 4  # the rows before it, kept
+
+
+def test_a_dump_is_counted_in_the_estimate_and_the_refusal(monkeypatch):
+    sc = load_scenario(overrides=BIG)
+    plain, dumped = peak_memory(sc, "spring-dashpot"), peak_memory(sc, "spring-dashpot", dump=True)
+    assert dumped == pytest.approx(plain + trajectory.BATCH_BYTES + 2_000_000 * trajectory.BYTES_PER_PARTICLE)
+    monkeypatch.setattr(memory, "available", lambda: ((plain + dumped) / 2, "available memory"))
+    with pytest.raises(ScenarioError, match="2,000,000 particles on spring-dashpot with --dump need about"):
+        prepare(sc, engine="spring-dashpot", dump=0.01)

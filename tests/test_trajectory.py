@@ -97,3 +97,33 @@ def test_cli_dump_writes_the_three_files(tmp_path):
     assert res.exit_code == 0, res.output
     assert "trajectory.extxyz, trajectory.xdmf, trajectory.h5" in res.output
     assert (tmp_path / "trajectory.extxyz").read_text().count("Lattice=") == 3
+
+
+def test_large_frames_go_to_the_writer_alone_and_the_files_are_the_same(tmp_path, monkeypatch):
+    """A batch is cut where its frames would hold more than BATCH_BYTES (a million-disc
+    frame is 32 MB; 64 of them buffered took gigabytes), and the writer's HDF5 flush at
+    H5_BYTES: the files come out the same as with the whole batches."""
+    sc = load_scenario(overrides=["particles.count=20", "run.sample_interval=0.01"])
+    whole = tmp_path / "whole"
+    run(sc, t_end=0.2, dump=0.01, out=whole)
+    sent = []
+    send = trajectory.Dump._send
+
+    def counted(self):
+        if self._times:
+            sent.append(len(self._times))
+        return send(self)
+
+    monkeypatch.setattr(trajectory.Dump, "_send", counted)
+    monkeypatch.setattr(trajectory, "BATCH_BYTES", 1)  # every frame over the limit
+    monkeypatch.setattr(trajectory, "H5_BYTES", 1)
+    alone = tmp_path / "alone"
+    run(sc, t_end=0.2, dump=0.01, out=alone)
+    assert sent and set(sent) == {1} and len(sent) == 21  # t = 0, 0.01, …, 0.2: one a send
+    assert (alone / trajectory.EXTXYZ).read_bytes() == (whole / trajectory.EXTXYZ).read_bytes()
+    import h5py
+
+    with h5py.File(whole / trajectory.HDF5) as a, h5py.File(alone / trajectory.HDF5) as b:
+        assert len(a["particles/position"]) == len(b["particles/position"]) == 21
+        for k in a["particles/position"]:
+            np.testing.assert_array_equal(a["particles/position"][k][()], b["particles/position"][k][()])

@@ -33,7 +33,7 @@ def cost_line(prep: Prepared, per_step: float, timed: int) -> str:
         f"{head}: {about} {duration(cost)} of wall time ({why}; "
         f"{per_step * 1e6:.3g} us a step over {timed:,} timed steps)"
     )
-    need = peak_memory(prep.scenario, c.name)
+    need = peak_memory(prep.scenario, c.name, prep.inputs.get("dump") is not None)
     return line if need is None else f"{line}, peak memory about {memory.size(need)}"
 
 

@@ -159,6 +159,7 @@ def run_command(
             on_warning=warn,
             max_steps=max_steps,
             until=until,
+            dump=dump,
             **options,
         )
         if dump is not None:

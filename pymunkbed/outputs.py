@@ -64,11 +64,13 @@ def other_sweep(folder: str | Path, settings: dict) -> str | None:
     return None
 
 
-def check_sweep_folder(folder: str | Path, settings: dict) -> None:
-    """Raise a one-line :class:`ScenarioError` when ``folder`` holds another sweep."""
+def check_sweep_folder(folder: str | Path, settings: dict, overwrite: bool = False) -> bool:
+    """Whether ``folder`` holds another sweep, which ``overwrite`` lets this one
+    replace; without it, such a folder raises a one-line :class:`ScenarioError`."""
     why = other_sweep(folder, settings)
-    if why:
+    if why and not overwrite:
         raise ScenarioError(f"{folder}: holds another sweep's results ({why}); {OVERWRITE}")
+    return why is not None
 
 
 def _short(value) -> str:

@@ -13,7 +13,7 @@ from pathlib import Path
 from typing import Callable
 
 from .. import __version__, engines, trajectory
-from ..outputs import check_sweep_folder, other_sweep
+from ..outputs import check_sweep_folder
 from ..preparation import MAX_STEPS
 from ..results import is_temporary
 from ..scenario import Scenario, ScenarioError
@@ -127,15 +127,14 @@ def sweep(
         for name in names
     }
     for st in states.values():
-        if other_sweep(st.folder, st.settings(list(grid))):
-            if not overwrite:
-                check_sweep_folder(st.folder, st.settings(list(grid)))
+        if check_sweep_folder(st.folder, st.settings(list(grid)), overwrite):
             _drop_report(st.folder)
     jobs = [j for st in states.values() for v in grid if (j := st.job(v, "grid", force))]
     pool, workers = _pool(scheduler, workers, refine, len(jobs))
-    spare = _spare_threads(engine, pool, workers if refine else min(workers, max(1, len(jobs))), scenario)
+    at_once = min(workers, max(1, len(jobs)))  # the grid's points running together
+    spare = _spare_threads(engine, pool, workers if refine else at_once, scenario)
     if on_cost is not None:
-        on_cost(sweep_cost(jobs, states, min(workers, max(1, len(jobs))), spare))
+        on_cost(sweep_cost(jobs, states, at_once, spare))
 
     for st in states.values():
         st.points_dir.mkdir(parents=True, exist_ok=True)
@@ -284,12 +283,14 @@ class _Queue:
         return bool(self.pending or self.waiting)
 
     def add(self, jobs) -> None:
+        """Claim each job's point and submit it, or read it where another sweep has
+        finished it; a point another sweep still holds waits (see :meth:`step`)."""
         for job in jobs:
             if not claims.take(Path(job.folder)):
                 self.waiting.append(job)
                 continue
             st = self.states[job.fluid]
-            if st.reuse_finished(job):  # another sweep finished it (and let go) since this one looked
+            if st.reuse_finished(job):  # finished by the sweep that held it, or since this one looked
                 claims.release(Path(job.folder))
                 st.write_csv()
                 self.count.finished(job)
@@ -314,13 +315,7 @@ class _Queue:
                 claims.release(Path(job.folder))
             self.count.finished(job)
         waiting, self.waiting = self.waiting, []
-        for job in waiting:
-            st = self.states[job.fluid]
-            if st.reuse_finished(job):
-                st.write_csv()
-                self.count.finished(job)
-            else:
-                self.add([job])  # run here once the other sweep's claim is gone
+        self.add(waiting)  # each read once its holder lets go of it, or run here if it left it unfinished
         if time.monotonic() - self.refreshed > claims.REFRESH_S:
             claims.refresh(job.folder for job in self.pending.values())
             self.refreshed = time.monotonic()

@@ -126,3 +126,21 @@ def learned(key: str, velocity: float, t_end: float) -> tuple[float, str, int | 
         w = (velocity - lo) / (hi - lo)
         return (1 - w) * cost[lo] + w * cost[hi], "interpolated", None
     return cost[min(cost, key=lambda v: abs(v - velocity))], "interpolated", None
+
+
+def job_key(job: str, **what) -> str:
+    """The key of a whole command's cost (a tradeoff, a validation): ``job`` and
+    what changes its time (its grid, its scenario's digest, ``quick``)."""
+    return scene_key(job, job, None, 0.0, 0, what, "")
+
+
+def took_before(key: str) -> float | None:
+    """The wall time (s) the command of ``key`` (:func:`job_key`) took here, the median of
+    its last runs; None where it never ran here."""
+    found = learned(key, 0.0, 0.0)
+    return found[0] if found else None
+
+
+def took(key: str, seconds: float) -> None:
+    """Keep the wall time (s) the command of ``key`` took, for :func:`took_before`."""
+    record(key, 0.0, 0.0, 1, seconds)

@@ -51,13 +51,14 @@ def sweep_cost_line(cost: dict, refine: bool = False) -> str:
     )
 
 
-def tradeoff_cost_line(cost: dict) -> str:
-    """A tradeoff's cost before it starts: its settings, and the time it took here before."""
-    head = f"tradeoff: {cost['settings']} settings"
-    if cost["seconds"] is None:
-        return f"{head}; no estimate yet: its first run on this machine (the next is told this one's time)"
-    plus = costs.UNCERTAINTY[cost["basis"]]
-    return f"{head}: about {duration(cost['seconds'])} of wall time (±{plus:.0%}, as it took here before)"
+def job_cost_line(head: str, seconds: float | None, first: str = "the next is told this one's time") -> str:
+    """A whole command's cost before it starts (a tradeoff's, a validation's): ``head``
+    (its name and count), then the time it took here before, or that it has none
+    yet (``first``: what to say beside that)."""
+    if seconds is None:
+        return f"{head}; no estimate yet: its first run on this machine ({first})"
+    plus = costs.UNCERTAINTY["measured"]
+    return f"{head}: about {duration(seconds)} of wall time (±{plus:.0%}, as it took here before)"
 
 
 def duration(seconds: float) -> str:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import click
 
-from .lines import tradeoff_cost_line
+from .lines import job_cost_line
 from .options import bad_input, finite, load, progress_bar, say, scenario_argument, set_option, shown
 
 
@@ -59,7 +59,7 @@ def tradeoff_command(scenario, quick, tolerance, fluid_model, out, assignments):
 
 
 def _say_cost(cost: dict) -> None:
-    say(tradeoff_cost_line(cost))
+    say(job_cost_line(f"tradeoff: {cost['count']} settings", cost["seconds"]))
 
 
 def _fluid_model(scenario, quick, out, assignments):

@@ -6,8 +6,11 @@ import sys
 
 import click
 
-from .lines import duration
+from .lines import job_cost_line
 from .options import say, shown
+
+#: What a first validation is told beside "no estimate yet": the full one's time on this project's 2-core machine.
+FIRST_FULL = "the full one took 11 min on 2 cores"
 
 
 @click.command("validate")
@@ -24,11 +27,7 @@ def validate_command(quick, out):
     from ..validate import validate  # local import: numba compiles on first use
 
     def cost(c):
-        head = f"validate: {c['cases']} cases"
-        if c["seconds"] is None:
-            say(f"{head}; no estimate yet: its first run on this machine (the full one took 11 min on 2 cores)")
-        else:
-            say(f"{head}: about {duration(c['seconds'])} of wall time (±15%, as it took here before)")
+        say(job_cost_line(f"validate: {c['count']} cases", c["seconds"], FIRST_FULL))
 
     def progress(label, done, total, seconds):
         say(f"validate: {label} done ({done}/{total} cases, {seconds:.3g} s)")

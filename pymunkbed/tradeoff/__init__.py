@@ -94,19 +94,18 @@ def tradeoff(
     Returns ``{"rows", "references", "best", "best_unsafe", "tolerance", ...}``;
     ``best`` is the cheapest setting within the tolerance that stability.check accepts,
     ``best_unsafe`` the cheapest within the tolerance at all. ``on_cost(cost)`` is
-    told, before anything runs, ``{"settings", "seconds", "basis"}``: the wall time
-    the same tradeoff took on this machine before (:mod:`pymunkbed.costs`), or
-    ``seconds`` None where it never ran here.
+    told, before anything runs, ``{"count", "seconds"}``: its settings, and the wall
+    time the same tradeoff took on this machine before (:func:`pymunkbed.costs.took_before`:
+    None where it never ran here).
     """
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario)
     plan = plan or (QUICK if quick else FULL)
     settings = grid(scenario, plan)
     t_start = time.perf_counter()
-    key = costs.scene_key(scenario.digest(), "tradeoff", None, 0.0, 0, dict(plan.__dict__), str(tolerance))
+    key = costs.job_key("tradeoff", digest=scenario.digest(), plan=dict(plan.__dict__), tolerance=tolerance)
     if on_cost is not None:
-        found = costs.learned(key, 0.0, 0.0)
-        on_cost({"settings": len(settings), "seconds": found[0] if found else None, "basis": "measured"})
+        on_cost({"count": len(settings), "seconds": costs.took_before(key)})
     warm_up(scenario, settings)
     reference = reference_setting(settings)
     raws = []
@@ -131,7 +130,7 @@ def tradeoff(
     }
     if out is not None:
         write(result, out)
-    costs.record(key, 0.0, 0.0, 1, time.perf_counter() - t_start)  # what the next one is told
+    costs.took(key, time.perf_counter() - t_start)  # what the next one is told
     return result
 
 

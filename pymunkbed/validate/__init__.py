@@ -58,9 +58,9 @@ def validate(
     """Run every case; with ``out``, write validate.md, validate.json, validate.png and
     validate_beds.png there. Returns the records; the suite passed if every
     ``record["passed"]`` is not False. ``progress(case, done, total, seconds)`` is
-    told as each case finishes; ``on_cost({"cases", "seconds"})`` first, with the
-    time the same validation took on this machine before (None where it never ran
-    here: :mod:`pymunkbed.costs`)."""
+    told as each case finishes; ``on_cost({"count", "seconds"})`` first: its cases,
+    and the time the same validation took on this machine before
+    (:func:`pymunkbed.costs.took_before`: None where it never ran here)."""
     curves, traces, sweep, beds, records, timing = {}, {}, {}, {}, [], {}
     cases = (
         ("floor bounce", lambda: case_floor_bounce(quick)),
@@ -88,10 +88,9 @@ def validate(
             )
         ),
     )
-    key = costs.scene_key("validate", "all", None, 0.0, 0, {"quick": bool(quick)}, "")
+    key = costs.job_key("validate", quick=bool(quick))
     if on_cost is not None:
-        found = costs.learned(key, 0.0, 0.0)
-        on_cost({"cases": len(cases), "seconds": found[0] if found else None})
+        on_cost({"count": len(cases), "seconds": costs.took_before(key)})
     start = time.perf_counter()
     for i, (label, fn) in enumerate(cases):
         t0 = time.perf_counter()
@@ -106,7 +105,7 @@ def validate(
         write_atomic(out / "validate.md", markdown(records, quick))
         figure(curves, traces, sweep, out / "validate.png")
         bed_figure(beds, out / "validate_beds.png")
-    costs.record(key, 0.0, 0.0, 1, time.perf_counter() - start)
+    costs.took(key, time.perf_counter() - start)
     return records
 
 

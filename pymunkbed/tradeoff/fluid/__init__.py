@@ -78,10 +78,9 @@ def fluid_tradeoff(
     base = bed(scenario, plan)
     t_start = time.perf_counter()
     plan_settings = settings(plan)
-    key = costs.scene_key(base.digest(), "fluid-tradeoff", None, 0.0, 0, dict(plan.__dict__), "")
+    key = costs.job_key("fluid-tradeoff", digest=base.digest(), plan=dict(plan.__dict__))
     if on_cost is not None:
-        found = costs.learned(key, 0.0, 0.0)
-        on_cost({"settings": len(plan_settings), "seconds": found[0] if found else None, "basis": "measured"})
+        on_cost({"count": len(plan_settings), "seconds": costs.took_before(key)})
     # The interval factors' unit: the default interval at the base cell.
     default = default_every(setting_scenario(base, FluidSetting("base", plan.base_cell)))
     # Compile numba's kernels (or load them) before anything is timed.
@@ -125,7 +124,7 @@ def fluid_tradeoff(
     result["total_wall_s"] = time.perf_counter() - t_start
     if out is not None:
         write(result, out)
-    costs.record(key, 0.0, 0.0, 1, time.perf_counter() - t_start)  # what the next one is told
+    costs.took(key, time.perf_counter() - t_start)  # what the next one is told
     for r in result["rows"]:
         r.pop("_halves", None)
     return result

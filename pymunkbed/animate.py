@@ -21,7 +21,7 @@ from matplotlib.text import Text
 from PIL import Image
 
 from . import metrics
-from .plotting import bed_figsize, bed_top, box_inset, draw_bed, move_bed, plt, view_top
+from .plotting import bed_figsize, bed_top, box_inset, draw_bed, move_bed, plt, show_up_to, view_top
 from .preparation import MAX_STEPS, prepare
 from .scenario import Scenario
 from .simulation import Reporter
@@ -204,7 +204,7 @@ def animate(
     # Drawn now that the bed's reach is known: the part of the box it went, the box beside.
     top = view_top(max(grab.tops, default=scene.height), scene.height, 2 * float(np.max(scene.radius)), scene.width)
     if top is not None:
-        ax.set_ylim(-0.02 * top, top + 0.02 * scene.height)
+        show_up_to(ax, scene.height, top)
         box_inset(ax, scene.width, scene.height, top)
     size = bed_figsize(scene.width, scene.height, top, model.figure_width, tall=5.0)
     fig.set_size_inches(*size)

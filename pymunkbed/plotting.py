@@ -65,8 +65,7 @@ def draw_bed(ax, positions, radius, width, height, title=None, species=None, nam
         ax.legend(handles=handles, fontsize=5, loc="best", frameon=False)  # where the discs leave room
     ax.plot([0, 0, width, width, 0], [height, 0, 0, height, height], color="k", lw=1)
     ax.set_xlim(-0.05 * width, 1.05 * width)
-    shown = height if top is None else top
-    ax.set_ylim(-0.02 * shown, shown + 0.02 * height)
+    show_up_to(ax, height, top)
     ax.set_frame_on(False)  # the box is drawn; a cropped view's top edge would read as its roof
     ax.set_aspect("equal")
     ax.set_xticks([])
@@ -95,6 +94,12 @@ def view_top(top: float, height: float, diameter: float, width: float = 0.0) -> 
     box anyway."""
     shown = max(1.25 * top, top + 4 * diameter, 0.5 * width)
     return None if shown >= WHOLE_BOX_FROM * height else shown
+
+
+def show_up_to(ax, height, top) -> None:
+    """``ax`` shows a box ``height`` (m) tall from its floor up to ``top`` (m; None: all of it)."""
+    shown = height if top is None else top
+    ax.set_ylim(-0.02 * shown, shown + 0.02 * height)
 
 
 def box_inset(ax, width, height, top, size=0.35, gap=0.1):

@@ -43,12 +43,11 @@ def _xy(points, key):
     return np.array([p["fluid_velocity"] for p in pts]), np.array([p[key] for p in pts])
 
 
-def _save(fig, path, layout: bool = True) -> Path:
+def _save(fig, path) -> Path:
     """The figure at ``path``, whole (its legends beside the axes included): drawn
     beside it and renamed into place, so that a reader, or another sweep drawing the
     same figure, never meets half a PNG."""
-    if layout:
-        fig.tight_layout()
+    fig.tight_layout()
     try:
         with replacing(path) as tmp:
             fig.savefig(tmp, dpi=110, bbox_inches="tight")
@@ -194,7 +193,7 @@ def snapshots_figure(res, path) -> Path:
     n = len(pts)
     beds = [np.load(p["positions_file"]) for p in pts]
     # Every panel shows the same part of the box, to one scale: the part the highest bed reached.
-    d = sc.particles.diameter if sc is not None else 2 * max(p["radius"] for p in pts)
+    d = sc.particles.diameter
     top = view_top(max(bed_top(b, p["radius"]) for b, p in zip(beds, pts)), sc.box.height, d, sc.box.width)
     shown = sc.box.height if top is None else top
     # A panel at most 3.2 in tall and 2.4 in wide, the rows at most 22 in wide: over 480 px at 110 dpi.

@@ -308,14 +308,26 @@ def estimate(prep: Prepared, seconds: float = 0.2) -> tuple[float, int]:
     return spent / max(timed, 1), timed
 
 
-def expected(prep: Prepared, timed: float) -> tuple[float, str, float]:
-    """``(wall seconds, basis, relative uncertainty)`` of the run: learned from this
-    scene's earlier runs on this machine where there are some
-    (:func:`pymunkbed.costs.learned`), else the start timing ``timed`` (s a step of
-    dt, from :func:`estimate`) over every step to t_end. A run that stops once steady
-    is given the steps its earlier runs took, where they are known; else t_end's."""
+def learned_cost(prep: Prepared) -> tuple[float, str] | None:
+    """``(wall seconds, basis)`` of the run from this scene's earlier runs on this
+    machine (:func:`pymunkbed.costs.learned`), or None where there are none. A run
+    that stops once steady is given the steps its earlier runs took, where known."""
     found = costs.learned(prep.cost_key, prep.scene.fluid_velocity, prep.t_end)
-    per_step, basis, steps = found if found else (timed, "timed", None)
-    steps = steps if steps and prep.inputs.get("until") == "steady" else prep.steps
-    fixed = costs.FIXED_S if basis == "timed" else 0.0  # a learned cost has its run's fixed part in it
-    return per_step * steps + fixed, basis, costs.UNCERTAINTY[basis]
+    if found is None:
+        return None
+    per_step, basis, steps = found
+    return per_step * (steps if steps and prep.inputs.get("until") == "steady" else prep.steps), basis
+
+
+def timed_cost(prep: Prepared, per_step: float) -> float:
+    """The run's wall seconds from a start timing (``per_step``, s a step of dt, from
+    :func:`estimate`): every step to t_end, and the fixed part the timing cannot see
+    (a learned cost has it in it)."""
+    return per_step * prep.steps + costs.FIXED_S
+
+
+def expected(prep: Prepared, timed: float) -> tuple[float, str, float]:
+    """``(wall seconds, basis, relative uncertainty)`` of the run: :func:`learned_cost`
+    where this scene ran here before, else :func:`timed_cost` of ``timed``."""
+    seconds, basis = learned_cost(prep) or (timed_cost(prep, timed), "timed")
+    return seconds, basis, costs.UNCERTAINTY[basis]

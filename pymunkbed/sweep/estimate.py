@@ -7,7 +7,7 @@ from __future__ import annotations
 import heapq
 
 from .. import costs
-from ..preparation import estimate
+from ..preparation import estimate, learned_cost, timed_cost
 
 #: What a sweep spends besides its points (s): the workers starting and importing,
 #: the figures (benchmarks/bench_estimates.py measures how well the total holds).
@@ -22,16 +22,15 @@ def point_cost(state, velocity: float, options: tuple = ()) -> tuple[float, str]
     :class:`~pymunkbed.sweep.report._Fluid`) at ``velocity`` (m/s), with the engine
     ``options`` its worker gets (its threads)."""
     prep = state._prepare(velocity, **dict(options))
-    found = costs.learned(prep.cost_key, velocity, prep.t_end)
+    found = learned_cost(prep)
     if found:
-        per_step, basis, steps = found
-        return per_step * (steps if steps and state.scenario.stop == "steady" else prep.steps), basis
+        return found
     if dict(options).get("threads", 1) != 1:
         # Timed on one thread: a parallel kernel here would start OpenMP in the parent,
         # and a worker forked from it then fails. So a point on several threads is timed high.
         prep = state._prepare(velocity, **{**dict(options), "threads": 1})
     per_step, timed = estimate(prep, seconds=TIMING_S)
-    return (per_step * prep.steps + costs.FIXED_S if timed else 0.0), "timed"
+    return (timed_cost(prep, per_step) if timed else 0.0), "timed"
 
 
 def makespan(seconds: list[float], workers: int) -> float:

@@ -242,7 +242,7 @@ def tradeoff_figure(result: dict, path) -> None:
     )
     handles, labels = main.get_legend_handles_labels()
     if len(small) < 6:  # the grid's free cell holds the legend, off every panel's data
-        free = fig.add_subplot(grid_spec[(len(small)) // 3, 2 + len(small) % 3 :])
+        free = fig.add_subplot(grid_spec[len(small) // 3, 2 + len(small) % 3 :])
         free.axis("off")
         free.legend(handles, labels, fontsize=7, loc="center", ncol=1 if len(small) % 3 == 2 else 2)
         fig.tight_layout()

@@ -54,7 +54,7 @@ def figure(curves: dict, traces: dict, sweep: dict, path: Path) -> None:
     for name, (t_e, y) in ((k, v) for k, v in curves.items() if k != "exact"):
         ax[0].plot(t_e, (y - exact[: len(y)]) * 1e6, label=name)
     ax[0].set(xlabel="t (s)", ylabel="y − y_exact (µm)", title="Stokes rise at v_f = 60 m/s (dt = 1e-4 s)")
-    ax[0].legend(loc="best")
+    ax[0].legend()
     for name, trace in traces.items():
         v, rise = zip(*trace)
         ax[1].plot(v, rise, _style(name)[0], label=name, alpha=0.7)
@@ -67,7 +67,7 @@ def figure(curves: dict, traces: dict, sweep: dict, path: Path) -> None:
         yscale="symlog",
         title="Minimum fluidization: bisection",
     )
-    ax[1].legend(fontsize=8, loc="best")
+    ax[1].legend(fontsize=8)
     several = len({name for name, _, _ in sweep}) > 1
     for (name, k, integrator), pts in sweep.items():
         dt = [p[0] for p in pts]
@@ -83,7 +83,7 @@ def figure(curves: dict, traces: dict, sweep: dict, path: Path) -> None:
         ylabel="effective e, one floor bounce",
         title="Explicit Euler (paper Eq. 12) gains energy",
     )
-    ax[2].legend(fontsize=8, loc="best")
+    ax[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
@@ -106,7 +106,7 @@ def bed_figure(beds: dict, path: Path) -> None:
         ax[i].axhline(1.0, color="k", lw=0.8, label="bed weight / area")
         ax[i].axvline(1.0, color="c", lw=0.8, ls="--", label="Wen–Yu u_mf")
         ax[i].set(xlabel="u / u_mf (Wen–Yu)", ylabel="ΔP / (bed weight / area)", title=f"paper's bed, {fluid}")
-        ax[i].legend(fontsize=8, loc="best")
+        ax[i].legend(fontsize=8)
     rz_drawn = False
     for key, pts in beds.items():
         if key[0] == "expansion":
@@ -116,7 +116,7 @@ def bed_figure(beds: dict, path: Path) -> None:
                 ax[2].plot(u, rz, "k:", label="Richardson–Zaki")
                 rz_drawn = True
     ax[2].set(xlabel="u (m/s)", ylabel="bed voidage ε", title="Liquid bed expansion (gidaspow)")
-    ax[2].legend(fontsize=8, loc="best")
+    ax[2].legend(fontsize=8)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -110,7 +110,9 @@ def figure(result: dict, path) -> None:
                 color="C1" if r["model"] == "imposed" else "C0",
                 mfc="none" if r["refusal"] else None,
             )
-            xs, ys, names = xs + [r["cost"]], ys + [y], names + [r["label"]]
+            xs.append(r["cost"])
+            ys.append(y)
+            names.append(r["label"])
         labelled.append((ax, xs, ys, names))
         noise = result["noise"].get(key)
         if noise:
